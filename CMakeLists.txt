@@ -1,0 +1,105 @@
+cmake_minimum_required(VERSION 3.25)
+project(heed VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(HEED_BUILD_TESTS "Build the unit tests" ON)
+option(HEED_BUILD_BENCH "Build the benchmarks" ON)
+option(HEED_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+add_compile_options(-Wall -Wextra)
+if(HEED_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(Threads REQUIRED)
+
+# The core library: no ROS, no CLI.
+add_library(heed_lib
+  src/core/csv.cc
+  src/core/drive.cc
+  src/core/geometry.cc
+  src/core/time.cc
+  src/attention/analysis.cc
+  src/attention/cascade.cc
+  src/attention/cases.cc
+  src/attention/conditioning.cc
+  src/attention/gaze.cc
+  src/attention/kmeans.cc
+  src/attention/metrics.cc
+  src/io/drive_folder.cc
+  src/io/model_json.cc
+  src/io/output_dir.cc
+  src/report/tables.cc
+  src/sim/study.cc
+)
+target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(heed_lib PUBLIC fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
+
+# The command-line front end.
+add_library(heed_cli
+  src/cli/analyze.cc
+  src/cli/cli.cc
+  src/cli/demo.cc
+  src/cli/simulate.cc
+)
+target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11)
+add_executable(heed apps/heed_main.cc)
+target_link_libraries(heed PRIVATE heed_cli)
+
+# Tools.
+add_executable(heed_kmeans apps/heed_kmeans.cc)
+target_link_libraries(heed_kmeans PRIVATE heed_lib)
+
+if(HEED_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_executable(heed_tests
+    src/core/angles_test.cc
+    src/core/csv_test.cc
+    src/core/geometry_test.cc
+    src/core/time_test.cc
+    src/attention/cascade_test.cc
+    src/attention/cases_test.cc
+    src/attention/conditioning_test.cc
+    src/attention/gaze_test.cc
+    src/attention/kmeans_test.cc
+    src/attention/metrics_test.cc
+    src/io/drive_folder_test.cc
+    src/io/model_json_test.cc
+    src/sim/study_test.cc
+    src/cli/cli_test.cc
+  )
+  target_link_libraries(heed_tests PRIVATE heed_cli GTest::gtest GTest::gtest_main)
+  target_compile_definitions(heed_tests PRIVATE
+    HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    HEED_BINARY="$<TARGET_FILE:heed>")
+  add_dependencies(heed_tests heed)
+  include(GoogleTest)
+  gtest_discover_tests(heed_tests DISCOVERY_TIMEOUT 60)
+
+  find_program(SYSTEM_PYTHON3 /usr/bin/python3)
+  add_test(NAME kmeans_matches_sklearn
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_kmeans_sklearn.py
+            --heed-kmeans $<TARGET_FILE:heed_kmeans>)
+  add_test(NAME analyze_matches_numpy_reference
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_reference.py
+            --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/reference_check)
+endif()
+
+if(HEED_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_executable(heed_bench bench/attention_bench.cc)
+  target_link_libraries(heed_bench PRIVATE heed_lib benchmark::benchmark)
+endif()

@@ -1,0 +1,56 @@
+// The offline method end to end (METHOD.md M3-M8) over drives already in memory.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "heed/attention/cascade.h"
+#include "heed/attention/cases.h"
+#include "heed/attention/conditioning.h"
+#include "heed/attention/gaze.h"
+#include "heed/attention/kmeans.h"
+#include "heed/attention/metrics.h"
+
+namespace heed::attention {
+
+struct AnalysisOptions {
+  HeadConditioningOptions head;
+  GazeOptions gaze;
+  EligibilityOptions eligibility;
+  KMeansOptions kmeans;
+  std::string Validate() const;
+};
+
+struct DriveSummary {
+  std::string drive, driver, source;
+  size_t n_head_rows = 0, n_head_invalid = 0, n_head_outliers = 0;
+  size_t n_object_rows = 0, n_unknown_class_rows = 0;
+  size_t n_cases = 0;
+};
+
+struct CaseResult {
+  Case c;  // `c.detections` is emptied after the metrics to bound memory
+  CaseMetrics metrics;
+};
+
+struct DriveAnalysis {
+  DriveSummary summary;
+  std::vector<CaseResult> cases;
+};
+
+// M3, M6, M7 for one drive.
+DriveAnalysis AnalyzeDrive(const Drive& drive, const std::vector<Site>& sites,
+                           const AnalysisOptions& options);
+
+struct StudyClassification {
+  CascadeModel model;
+  bool fitted = false;             // false when a given model was applied
+  std::vector<CaseLabels> labels;  // one per case
+};
+
+// M8: fits the cascade on the cases (or applies `model` when given) and labels them.
+Result<StudyClassification> ClassifyCases(const std::vector<CaseResult>& cases,
+                                          const AnalysisOptions& options,
+                                          const CascadeModel* model);
+
+}  // namespace heed::attention

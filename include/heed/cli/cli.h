@@ -1,0 +1,44 @@
+// The `heed` command line: subcommands analyze, simulate, demo. main() only calls RunCli.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "heed/attention/analysis.h"
+#include "heed/core/status.h"
+#include "heed/report/tables.h"
+
+namespace heed::cli {
+
+int RunCli(int argc, char** argv);
+
+// Maps a Status to the process exit code (METHOD.md M9: non-zero on bad input).
+int ExitCode(const Status& s);
+
+struct AnalyzeRequest {
+  std::vector<std::string> drive_dirs;
+  std::string sites_path;  // empty: each lap is one case at site "all"
+  std::string out_dir;
+  std::string model_path;  // empty: fit the cascade
+  uint64_t seed = 0;
+  bool quiet = false;
+  attention::AnalysisOptions options;
+};
+
+struct AnalyzeReport {
+  std::vector<attention::DriveSummary> drives;
+  std::vector<attention::CaseResult> cases;
+  attention::StudyClassification classification;
+  report::DriverTable drivers;
+  std::vector<std::string> warnings;
+};
+
+// Reads the drives, analyses them and writes OUT_DIR/{cases.csv,drivers.csv,model.json}
+// all or nothing. Progress goes to stderr unless quiet.
+Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& request);
+
+// One line per case: id, scenario, attention and the four fractions.
+std::string FormatCaseSummary(const AnalyzeReport& report);
+
+}  // namespace heed::cli

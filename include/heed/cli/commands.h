@@ -1,0 +1,25 @@
+// Registration of the subcommands on the CLI11 app (internal to the CLI).
+#pragma once
+
+#include <functional>
+#include <utility>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "heed/core/status.h"
+
+namespace heed::cli {
+
+struct CommandContext {
+  std::vector<std::pair<CLI::App*, std::function<int()>>> runs;
+};
+
+void RegisterAnalyze(CLI::App& app, CommandContext& ctx);
+void RegisterSimulate(CLI::App& app, CommandContext& ctx);
+void RegisterDemo(CLI::App& app, CommandContext& ctx);
+
+// Prints "heed: error: MESSAGE" on stderr and returns the exit code.
+int ReportError(const Status& s);
+
+}  // namespace heed::cli

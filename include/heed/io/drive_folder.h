@@ -1,0 +1,54 @@
+// Drive-folder adapter (METHOD.md M2): reads head.csv, objects.csv, ego.csv, drive.yaml and
+// the sites GeoJSON into core types, and writes drive folders (used by the simulator).
+#pragma once
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "heed/core/drive.h"
+#include "heed/core/status.h"
+
+namespace heed::io {
+
+Result<std::vector<HeadSample>> ReadHeadCsv(const std::string& path);
+// `unknown_rows` receives the number of rows whose class is not a known name or alias.
+Result<std::vector<Detection>> ReadObjectsCsv(const std::string& path, size_t* unknown_rows);
+Result<std::vector<EgoPose>> ReadEgoCsv(const std::string& path);
+// `folder_name` is the default drive name.
+Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name);
+// Reads a whole drive folder; drive.yaml is optional, the three CSV files are required.
+Result<Drive> ReadDriveFolder(const std::string& folder);
+
+// Sites: a GeoJSON FeatureCollection of Polygon (or MultiPolygon) features with
+// properties.name, in the map frame.
+Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path);
+Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path);
+
+// Streams a drive folder to disk: rows are appended as they are produced.
+class DriveFolderWriter {
+ public:
+  static Result<DriveFolderWriter> Create(const std::string& folder);
+  DriveFolderWriter(DriveFolderWriter&& other) noexcept;
+  DriveFolderWriter& operator=(DriveFolderWriter&&) = delete;
+  DriveFolderWriter(const DriveFolderWriter&) = delete;
+  ~DriveFolderWriter();
+
+  void Write(const HeadSample& h);
+  // `class_name` is written as given (so aliases can be exercised).
+  void Write(const Detection& d, const char* class_name);
+  void Write(const EgoPose& e);
+  // Writes drive.yaml and closes the CSV files.
+  Status Finish(const DriveMeta& meta);
+
+ private:
+  DriveFolderWriter() = default;
+  std::string folder_;
+  std::FILE* head_ = nullptr;
+  std::FILE* objects_ = nullptr;
+  std::FILE* ego_ = nullptr;
+};
+
+Status WriteSitesGeoJson(const std::string& path, const std::vector<Site>& sites);
+
+}  // namespace heed::io

@@ -1,0 +1,76 @@
+// A simulator of the paper's study (a T-junction site, 7 drivers, 25 laps) that writes drive
+// folders (METHOD.md M2) plus the truth per lap. Deterministic for a given seed.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "heed/core/drive.h"
+#include "heed/core/status.h"
+
+namespace heed::sim {
+
+struct LapPlan {
+  int lap = 1;
+  bool regular = true;      // truth: regular (true) or low (false) attention
+  bool scenario_ii = false; // pedestrians at the site (Scenario II) or vehicles only (I)
+};
+
+struct DriverPlan {
+  std::string driver;
+  std::vector<LapPlan> laps;
+};
+
+// The paper's Table II: A-G, 25 laps, 10 of them low; 10 Scenario II laps drawn by `seed`.
+std::vector<DriverPlan> PaperStudyPlan(uint64_t seed);
+// One driver ("L") with laps until `hours` of driving; ~40 % low laps, ~40 % Scenario II.
+std::vector<DriverPlan> LongDrivePlan(double hours, uint64_t seed);
+
+// The T-junction site polygon (map frame) the simulated route passes once per lap.
+Site JunctionSite();
+
+struct StudyOptions {
+  uint64_t seed = 1;
+  std::vector<DriverPlan> drivers;  // empty: PaperStudyPlan(seed)
+  double head_rate_hz = 30.0;
+  double perception_rate_hz = 10.0;
+  double ego_rate_hz = 10.0;
+  double start_time_s = 1600000000.0;
+  // Perception.
+  double sensor_range_m = 40.0;
+  double sensor_half_fov_deg = 80.0;  // three front cameras
+  double p_detect_vehicle = 0.92;
+  double p_detect_pedestrian = 0.85;
+  double position_noise_m = 0.15;
+  double false_detections_per_scan = 0.2;
+  double unknown_class_per_scan = 0.05;
+  // Head pose.
+  double head_noise_deg = 1.5;
+  double head_outlier_rate = 0.015;
+  double head_low_confidence_rate = 0.03;
+  double head_dropout_beyond_deg = 60.0;  // no face found beyond this yaw
+  double head_gap_rate_per_s = 0.05;      // camera gaps (no rows) per second
+  std::string Validate() const;
+};
+
+struct StudySummary {
+  size_t drives = 0;
+  size_t laps = 0;
+  size_t head_rows = 0;
+  size_t object_rows = 0;
+  size_t ego_rows = 0;
+  double driven_s = 0.0;
+  std::vector<std::string> drive_dirs;  // one folder per driver
+  std::string sites_path;
+  std::string truth_path;
+};
+
+// Writes OUT/drive_<driver>/ (head.csv, objects.csv, ego.csv, drive.yaml), OUT/sites.geojson
+// and OUT/truth.csv (driver,lap,attention,scenario). `progress` is called after each lap.
+using Progress = std::function<void(size_t laps_done, size_t laps_total)>;
+Result<StudySummary> WriteStudy(const std::string& out_dir, const StudyOptions& options,
+                                const Progress& progress = nullptr);
+
+}  // namespace heed::sim

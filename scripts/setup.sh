@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package heed needs to build, test and benchmark.
+# Idempotent: quiet and quick when everything is present.
+set -euo pipefail
+PKGS=(
+  build-essential cmake ninja-build pkg-config time
+  libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev libeigen3-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  python3-numpy python3-pandas python3-sklearn
+  clang-format clang-tidy
+)
+missing=()
+for p in "${PKGS[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+  echo "setup: installing ${missing[*]}" >&2
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi

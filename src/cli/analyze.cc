@@ -1,0 +1,167 @@
+#include <cstdio>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "heed/cli/cli.h"
+#include "heed/io/drive_folder.h"
+#include "heed/io/model_json.h"
+#include "heed/io/output_dir.h"
+
+namespace heed::cli {
+
+int ExitCode(const Status& s) { return static_cast<int>(s.code()); }
+
+Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
+  auto log = [&](const std::string& msg) {
+    if (!req.quiet) fmt::print(stderr, "{}\n", msg);
+  };
+  if (req.drive_dirs.empty()) return InvalidInput("analyze: no drive folder given");
+  if (req.out_dir.empty()) return InvalidInput("analyze: --out is required");
+  attention::AnalysisOptions options = req.options;
+  options.kmeans.seed = req.seed;
+  if (const std::string e = options.Validate(); !e.empty()) {
+    return InvalidInput("analyze: options: " + e);
+  }
+  std::vector<Site> sites;
+  if (!req.sites_path.empty()) {
+    auto s = io::ReadSitesGeoJson(req.sites_path);
+    if (!s) return s.status();
+    sites = std::move(*s);
+  }
+  std::optional<attention::CascadeModel> model;
+  if (!req.model_path.empty()) {
+    auto m = io::ReadModelJson(req.model_path);
+    if (!m) return m.status();
+    model = std::move(*m);
+  }
+  AnalyzeReport report;
+  std::set<std::string> drive_names;
+  const size_t n = req.drive_dirs.size();
+  for (size_t i = 0; i < n; ++i) {
+    log(fmt::format("[{}/{}] reading {}", i + 1, n, req.drive_dirs[i]));
+    auto drive = io::ReadDriveFolder(req.drive_dirs[i]);
+    if (!drive) return drive.status();
+    if (!drive_names.insert(drive->meta.drive).second) {
+      return InvalidInput(fmt::format("{}: drive name '{}' is used by another drive folder (set "
+                                      "'drive' in drive.yaml)",
+                                      req.drive_dirs[i], drive->meta.drive));
+    }
+    attention::DriveAnalysis a = attention::AnalyzeDrive(*drive, sites, options);
+    if (a.summary.n_unknown_class_rows > 0) {
+      report.warnings.push_back(fmt::format("{}: {} objects.csv row(s) of unknown class ignored",
+                                            req.drive_dirs[i], a.summary.n_unknown_class_rows));
+    }
+    log(fmt::format("[{}/{}] {}: {} head rows ({} invalid, {} outliers), {} detections, {} case(s)",
+                    i + 1, n, a.summary.drive, a.summary.n_head_rows, a.summary.n_head_invalid,
+                    a.summary.n_head_outliers, a.summary.n_object_rows, a.summary.n_cases));
+    report.drives.push_back(a.summary);
+    for (auto& c : a.cases) report.cases.push_back(std::move(c));
+  }
+  if (!sites.empty()) {
+    std::set<std::string> used;
+    for (const auto& c : report.cases) used.insert(c.c.site);
+    if (used.empty()) {
+      return InvalidInput(fmt::format("{}: no site matches any case (no ego.csv position of any "
+                                      "lap lies inside a site polygon; check the map frame)",
+                                      req.sites_path));
+    }
+    for (const auto& s : sites) {
+      if (!used.contains(s.name)) {
+        report.warnings.push_back(
+            fmt::format("{}: site '{}' matches no case", req.sites_path, s.name));
+      }
+    }
+  }
+  if (report.cases.empty()) {
+    return InvalidInput("analyze: no case found (no ego.csv sample inside any lap)");
+  }
+  auto cls = attention::ClassifyCases(report.cases, options, model ? &*model : nullptr);
+  if (!cls) return cls.status().WithContext("analyze: cannot classify");
+  report.classification = std::move(*cls);
+  report.drivers = report::BuildDriverTable(report.cases, report.classification.labels);
+  size_t eligible = 0;
+  for (const auto& l : report.classification.labels) eligible += l.eligible ? 1 : 0;
+  io::OutputDir out(req.out_dir);
+  HEED_RETURN_IF_ERROR(
+      out.Add("cases.csv", report::CasesCsv(report.cases, report.classification.labels)));
+  HEED_RETURN_IF_ERROR(out.Add("drivers.csv", report::DriversCsv(report.drivers)));
+  HEED_RETURN_IF_ERROR(
+      out.Add("model.json", io::ModelToJson(report.classification.model, options, eligible)));
+  HEED_RETURN_IF_ERROR(out.Commit());
+  for (const auto& w : report.warnings) log("warning: " + w);
+  return report;
+}
+
+std::string FormatCaseSummary(const AnalyzeReport& r) {
+  size_t w = 7;
+  for (const auto& c : r.cases) w = std::max(w, c.c.id.size());
+  std::string out = fmt::format("{:<{}}  {:>5} {:>5}  {:>6} {:>6} {:>6} {:>6}  {:>8}  {}\n", "case",
+                                w, "n_veh", "n_ped", "fv_veh", "pv_veh", "fv_ped", "pv_ped",
+                                "scenario", "attention");
+  for (size_t i = 0; i < r.cases.size(); ++i) {
+    const auto& c = r.cases[i];
+    const auto& m = c.metrics;
+    const auto& l = r.classification.labels[i];
+    out += fmt::format("{:<{}}  {:>5} {:>5}  {:>5.1f}% {:>5.1f}% {:>5.1f}% {:>5.1f}%  {:>8}  {}\n",
+                       c.c.id, w, m.vehicle.n, m.pedestrian.n, 100 * m.vehicle.fv(),
+                       100 * m.vehicle.pv(), 100 * m.pedestrian.fv(), 100 * m.pedestrian.pv(),
+                       l.scenario.empty() ? "-" : l.scenario, l.attention);
+  }
+  return out;
+}
+
+}  // namespace heed::cli
+
+#include <memory>
+
+#include "heed/cli/commands.h"
+
+namespace heed::cli {
+
+void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
+  auto req = std::make_shared<AnalyzeRequest>();
+  CLI::App* sub = app.add_subcommand(
+      "analyze",
+      "Analyse drive folders with the paper's method (METHOD.md M3-M8): writes OUT_DIR/cases.csv,\n"
+      "OUT_DIR/drivers.csv (the paper's Table II) and OUT_DIR/model.json.");
+  sub->add_option("drives", req->drive_dirs, "Drive folders (head.csv, objects.csv, ego.csv, "
+                                             "optional drive.yaml)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  sub->add_option("--sites", req->sites_path,
+                  "GeoJSON FeatureCollection of site polygons (map frame); default: each lap is "
+                  "one case at site 'all'");
+  sub->add_option("--out", req->out_dir, "Output folder")->required();
+  sub->add_option("--model", req->model_path,
+                  "Classify with a saved model.json instead of fitting a new one");
+  sub->add_option("--seed", req->seed, "K-Means seed")->capture_default_str();
+  auto& g = req->options.gaze;
+  sub->add_option("--fv-half-deg", g.fv_half_deg, "Focus-vision half-width (M5)")
+      ->capture_default_str();
+  sub->add_option("--pv-outer-deg", g.pv_outer_deg, "Peripheral-vision outer edge (M5)")
+      ->capture_default_str();
+  sub->add_option("--roi-ahead-m", g.roi_ahead_m, "ROI depth ahead (M4)")->capture_default_str();
+  sub->add_option("--roi-side-m", g.roi_side_m, "ROI half-width to each side (M4)")
+      ->capture_default_str();
+  sub->add_flag("--cyclists-separate", [req](int64_t) { req->options.gaze.cyclists_as_pedestrians = false; },
+                "Do not count cyclists with pedestrians");
+  sub->add_flag("-q,--quiet", req->quiet, "No progress or summary output");
+  ctx.runs.emplace_back(sub, [req]() {
+    auto r = RunAnalysis(*req);
+    if (!r) return ReportError(r.status());
+    if (!req->quiet) {
+      size_t eligible = 0;
+      for (const auto& l : r->classification.labels) eligible += l.eligible ? 1 : 0;
+      fmt::print("{}\n{} case(s), {} eligible, model {}; wrote {}/cases.csv, drivers.csv, "
+                 "model.json\n",
+                 report::FormatDriverTable(r->drivers), r->cases.size(), eligible,
+                 r->classification.fitted ? "fitted" : "applied from " + req->model_path,
+                 req->out_dir);
+    }
+    return 0;
+  });
+}
+
+}  // namespace heed::cli

@@ -1,0 +1,224 @@
+#include "heed/core/csv.h"
+
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+
+#include <fmt/format.h>
+
+namespace heed {
+namespace {
+
+constexpr size_t kChunk = 1 << 20;
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
+  return s;
+}
+
+}  // namespace
+
+bool ParseDouble(std::string_view s, double* out) {
+  s = Trim(s);
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  if (s.empty()) return false;
+  const char* first = s.data();
+  const char* last = s.data() + s.size();
+  auto [ptr, ec] = std::from_chars(first, last, *out);
+  if (ec == std::errc::result_out_of_range) return false;
+  return ec == std::errc() && ptr == last;
+}
+
+Result<std::unique_ptr<CsvReader>> CsvReader::Open(const std::string& path) {
+  std::unique_ptr<CsvReader> r(new CsvReader());
+  r->path_ = path;
+  r->file_ = std::fopen(path.c_str(), "rb");
+  if (r->file_ == nullptr) {
+    return IoError(fmt::format("{}: cannot open ({})", path, std::strerror(errno)));
+  }
+  r->buf_.resize(kChunk);
+  std::string_view line;
+  // The header is the first non-blank line.
+  while (true) {
+    if (!r->ReadLine(&line)) {
+      if (!r->status_.ok()) return r->status_;
+      return InvalidInput(fmt::format("{}: empty file (no header row)", path));
+    }
+    if (!Trim(line).empty()) break;
+  }
+  if (!r->SplitFields(line)) return r->status_;
+  for (auto f : r->fields_) r->header_.emplace_back(Trim(f));
+  for (size_t i = 0; i < r->header_.size(); ++i) {
+    if (r->header_[i].empty()) {
+      return InvalidInput(fmt::format("{}:{}: header column {} has no name", path, r->line_, i + 1));
+    }
+  }
+  return r;
+}
+
+CsvReader::~CsvReader() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+int CsvReader::Column(std::string_view name) const {
+  for (size_t i = 0; i < header_.size(); ++i) {
+    if (header_[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+Result<int> CsvReader::RequireColumn(std::string_view name) const {
+  const int c = Column(name);
+  if (c < 0) {
+    return InvalidInput(fmt::format("{}:1: missing required column '{}'", path_, name));
+  }
+  return c;
+}
+
+bool CsvReader::ReadLine(std::string_view* line) {
+  while (true) {
+    const char* start = buf_.data() + begin_;
+    const void* nl = std::memchr(start, '\n', end_ - begin_);
+    if (nl != nullptr) {
+      const size_t len = static_cast<size_t>(static_cast<const char*>(nl) - start);
+      *line = std::string_view(start, len);
+      begin_ += len + 1;
+      ++line_;
+      return true;
+    }
+    if (eof_) {
+      if (begin_ == end_) return false;
+      *line = std::string_view(start, end_ - begin_);  // last line without a newline
+      begin_ = end_;
+      ++line_;
+      return true;
+    }
+    // Move the partial line to the front and refill.
+    const size_t rest = end_ - begin_;
+    if (begin_ > 0) {
+      std::memmove(buf_.data(), buf_.data() + begin_, rest);
+      begin_ = 0;
+      end_ = rest;
+    }
+    if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);  // a very long line
+    const size_t got = std::fread(buf_.data() + end_, 1, buf_.size() - end_, file_);
+    end_ += got;
+    if (got == 0) {
+      if (std::ferror(file_)) {
+        status_ = IoError(fmt::format("{}: read error after line {}", path_, line_));
+        return false;
+      }
+      eof_ = true;
+    }
+  }
+}
+
+bool CsvReader::SplitFields(std::string_view line) {
+  fields_.clear();
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  if (line.find('"') == std::string_view::npos) {
+    size_t pos = 0;
+    while (true) {
+      const size_t comma = line.find(',', pos);
+      if (comma == std::string_view::npos) {
+        fields_.push_back(line.substr(pos));
+        break;
+      }
+      fields_.push_back(line.substr(pos, comma - pos));
+      pos = comma + 1;
+    }
+    return true;
+  }
+  // Slow path with RFC 4180 quotes: unescape into owned strings.
+  unquoted_.clear();
+  std::string cur;
+  bool in_quotes = false;
+  std::vector<std::string> parts;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (in_quotes) {
+      if (c == '"') {
+        if (i + 1 < line.size() && line[i + 1] == '"') {
+          cur.push_back('"');
+          ++i;
+        } else {
+          in_quotes = false;
+        }
+      } else {
+        cur.push_back(c);
+      }
+    } else if (c == '"') {
+      in_quotes = true;
+    } else if (c == ',') {
+      parts.push_back(std::move(cur));
+      cur.clear();
+    } else {
+      cur.push_back(c);
+    }
+  }
+  if (in_quotes) {
+    status_ = InvalidInput(fmt::format("{}:{}: unterminated quoted field", path_, line_));
+    return false;
+  }
+  parts.push_back(std::move(cur));
+  unquoted_ = std::move(parts);
+  for (const auto& p : unquoted_) fields_.emplace_back(p);
+  return true;
+}
+
+bool CsvReader::Next() {
+  if (!status_.ok()) return false;
+  std::string_view line;
+  while (ReadLine(&line)) {
+    if (Trim(line).empty()) continue;
+    if (!SplitFields(line)) return false;
+    if (fields_.size() != header_.size()) {
+      status_ = InvalidInput(fmt::format("{}:{}: row has {} fields, header has {} (truncated row?)",
+                                         path_, line_, fields_.size(), header_.size()));
+      return false;
+    }
+    return true;
+  }
+  return false;
+}
+
+Status CsvReader::RowError(int col, const std::string& message) const {
+  return InvalidInput(
+      fmt::format("{}:{}: column '{}': {}", path_, line_, header_[static_cast<size_t>(col)], message));
+}
+
+Status CsvReader::RowError(const std::string& message) const {
+  return InvalidInput(fmt::format("{}:{}: {}", path_, line_, message));
+}
+
+Result<double> CsvReader::Double(int col, const double* empty_value) const {
+  const std::string_view f = Field(col);
+  if (empty_value != nullptr && Trim(f).empty()) return *empty_value;
+  double v = 0.0;
+  if (!ParseDouble(f, &v)) {
+    if (Trim(f).empty()) return RowError(col, "empty value");
+    return RowError(col, fmt::format("'{}' is not a number", f));
+  }
+  return v;
+}
+
+Result<long long> CsvReader::Int(int col, const long long* empty_value) const {
+  std::string_view f = Trim(Field(col));
+  if (empty_value != nullptr && f.empty()) return *empty_value;
+  if (!f.empty() && f.front() == '+') f.remove_prefix(1);
+  long long v = 0;
+  auto [ptr, ec] = std::from_chars(f.data(), f.data() + f.size(), v);
+  if (f.empty() || ec != std::errc() || ptr != f.data() + f.size()) {
+    // Accept integral floats such as "3.0" written by some tools.
+    double d = 0.0;
+    if (ParseDouble(f, &d) && d == static_cast<double>(static_cast<long long>(d))) {
+      return static_cast<long long>(d);
+    }
+    return RowError(col, fmt::format("'{}' is not an integer", Field(col)));
+  }
+  return v;
+}
+
+}  // namespace heed

@@ -1,0 +1,546 @@
+#include "heed/io/drive_folder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "heed/core/csv.h"
+
+namespace heed::io {
+namespace fs = std::filesystem;
+namespace {
+
+// Checks the time column of the current row: finite, and increasing relative to `prev`.
+Status CheckTime(const CsvReader& r, int col, double t, double prev, bool have_prev,
+                 bool strictly) {
+  if (!std::isfinite(t)) return r.RowError(col, fmt::format("time is not finite ({})", t));
+  if (have_prev) {
+    if (t < prev) {
+      return r.RowError(col, fmt::format("time goes backwards ({:.6f} after {:.6f}); rows must "
+                                         "be sorted by time",
+                                         t, prev));
+    }
+    if (strictly && t == prev) return r.RowError(col, fmt::format("duplicate time {:.6f}", t));
+  }
+  return Status::Ok();
+}
+
+Status CheckFinite(const CsvReader& r, int col, double v) {
+  if (!std::isfinite(v)) return r.RowError(col, fmt::format("value is not finite ({})", v));
+  return Status::Ok();
+}
+
+Status NoRows(const CsvReader& r) {
+  return InvalidInput(fmt::format("{}: no data rows after the header", r.path()));
+}
+
+}  // namespace
+
+Result<std::vector<HeadSample>> ReadHeadCsv(const std::string& path) {
+  auto opened = CsvReader::Open(path);
+  if (!opened) return opened.status();
+  CsvReader& r = **opened;
+  auto ct = r.RequireColumn("t");
+  if (!ct) return ct.status();
+  auto cy = r.RequireColumn("yaw_deg");
+  if (!cy) return cy.status();
+  const int cp = r.Column("pitch_deg"), cr = r.Column("roll_deg"), cc = r.Column("confidence");
+  const double nan = kNaN, one = 1.0;
+  std::vector<HeadSample> out;
+  while (r.Next()) {
+    HeadSample h;
+    auto t = r.Double(*ct);
+    if (!t) return t.status();
+    HEED_RETURN_IF_ERROR(CheckTime(r, *ct, *t, out.empty() ? 0 : out.back().t, !out.empty(), true));
+    h.t = *t;
+    auto yaw = r.Double(*cy, &nan);  // empty = no estimate for this frame
+    if (!yaw) return yaw.status();
+    h.yaw_deg = *yaw;
+    if (cp >= 0) {
+      auto v = r.Double(cp, &nan);
+      if (!v) return v.status();
+      h.pitch_deg = *v;
+    }
+    if (cr >= 0) {
+      auto v = r.Double(cr, &nan);
+      if (!v) return v.status();
+      h.roll_deg = *v;
+    }
+    if (cc >= 0) {
+      auto v = r.Double(cc, &one);
+      if (!v) return v.status();
+      if (std::isnan(*v) || *v < 0.0 || *v > 1.0) {
+        return r.RowError(cc, fmt::format("confidence {} is outside [0, 1]", *v));
+      }
+      h.confidence = *v;
+    }
+    out.push_back(h);
+  }
+  if (!r.status().ok()) return r.status();
+  if (out.empty()) return NoRows(r);
+  return out;
+}
+
+Result<std::vector<Detection>> ReadObjectsCsv(const std::string& path, size_t* unknown_rows) {
+  auto opened = CsvReader::Open(path);
+  if (!opened) return opened.status();
+  CsvReader& r = **opened;
+  int cols[4];
+  const char* names[4] = {"t", "class", "x_m", "y_m"};
+  for (int i = 0; i < 4; ++i) {
+    auto c = r.RequireColumn(names[i]);
+    if (!c) return c.status();
+    cols[i] = *c;
+  }
+  const int cid = r.Column("id"), cw = r.Column("width_m"), cl = r.Column("length_m");
+  const double nan = kNaN;
+  const long long no_id = -1;
+  std::vector<Detection> out;
+  size_t unknown = 0;
+  // Class names repeat: remember the last one to skip the lookup.
+  std::string last_name;
+  ObjectClass last_class = ObjectClass::kUnknown;
+  while (r.Next()) {
+    Detection d;
+    auto t = r.Double(cols[0]);
+    if (!t) return t.status();
+    HEED_RETURN_IF_ERROR(
+        CheckTime(r, cols[0], *t, out.empty() ? 0 : out.back().t, !out.empty(), false));
+    d.t = *t;
+    const std::string_view name = r.Field(cols[1]);
+    if (name != last_name) {
+      last_name.assign(name);
+      last_class = ParseObjectClass(name);
+    }
+    d.cls = last_class;
+    if (d.cls == ObjectClass::kUnknown) ++unknown;
+    auto x = r.Double(cols[2]);
+    if (!x) return x.status();
+    HEED_RETURN_IF_ERROR(CheckFinite(r, cols[2], *x));
+    auto y = r.Double(cols[3]);
+    if (!y) return y.status();
+    HEED_RETURN_IF_ERROR(CheckFinite(r, cols[3], *y));
+    d.x_m = *x;
+    d.y_m = *y;
+    if (cid >= 0) {
+      auto id = r.Int(cid, &no_id);
+      if (!id) return id.status();
+      d.id = *id;
+    }
+    if (cw >= 0) {
+      auto v = r.Double(cw, &nan);
+      if (!v) return v.status();
+      d.width_m = *v;
+    }
+    if (cl >= 0) {
+      auto v = r.Double(cl, &nan);
+      if (!v) return v.status();
+      d.length_m = *v;
+    }
+    out.push_back(d);
+  }
+  if (!r.status().ok()) return r.status();
+  if (unknown_rows != nullptr) *unknown_rows = unknown;
+  return out;
+}
+
+Result<std::vector<EgoPose>> ReadEgoCsv(const std::string& path) {
+  auto opened = CsvReader::Open(path);
+  if (!opened) return opened.status();
+  CsvReader& r = **opened;
+  int cols[4];
+  const char* names[4] = {"t", "x_m", "y_m", "heading_rad"};
+  for (int i = 0; i < 4; ++i) {
+    auto c = r.RequireColumn(names[i]);
+    if (!c) return c.status();
+    cols[i] = *c;
+  }
+  const int cs = r.Column("speed_mps");
+  const double nan = kNaN;
+  std::vector<EgoPose> out;
+  while (r.Next()) {
+    EgoPose e;
+    auto t = r.Double(cols[0]);
+    if (!t) return t.status();
+    HEED_RETURN_IF_ERROR(
+        CheckTime(r, cols[0], *t, out.empty() ? 0 : out.back().t, !out.empty(), true));
+    e.t = *t;
+    double* dst[3] = {&e.x_m, &e.y_m, &e.heading_rad};
+    for (int i = 1; i < 4; ++i) {
+      auto v = r.Double(cols[i]);
+      if (!v) return v.status();
+      HEED_RETURN_IF_ERROR(CheckFinite(r, cols[i], *v));
+      *dst[i - 1] = *v;
+    }
+    if (cs >= 0) {
+      auto v = r.Double(cs, &nan);
+      if (!v) return v.status();
+      e.speed_mps = *v;
+    }
+    out.push_back(e);
+  }
+  if (!r.status().ok()) return r.status();
+  if (out.empty()) return NoRows(r);
+  return out;
+}
+
+namespace {
+
+Status YamlError(const std::string& path, const YAML::Node& node, const std::string& key,
+                 const std::string& message) {
+  const YAML::Mark m = node.Mark();
+  if (m.line >= 0) {
+    return InvalidInput(fmt::format("{}:{}: key '{}': {}", path, m.line + 1, key, message));
+  }
+  return InvalidInput(fmt::format("{}: key '{}': {}", path, key, message));
+}
+
+template <typename T>
+Result<T> YamlScalar(const std::string& path, const YAML::Node& node, const std::string& key) {
+  if (!node.IsScalar()) return YamlError(path, node, key, "expected a single value");
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    return YamlError(path, node, key, fmt::format("'{}' has the wrong type", node.Scalar()));
+  }
+}
+
+Result<double> YamlFinite(const std::string& path, const YAML::Node& node, const std::string& key) {
+  auto v = YamlScalar<double>(path, node, key);
+  if (!v) return v.status();
+  if (!std::isfinite(*v)) return YamlError(path, node, key, "value is not finite");
+  return *v;
+}
+
+}  // namespace
+
+Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name) {
+  DriveMeta meta;
+  meta.drive = folder_name;
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    return IoError(fmt::format("{}: cannot open", path));
+  } catch (const YAML::Exception& e) {
+    return InvalidInput(fmt::format("{}:{}: malformed YAML: {}", path, e.mark.line + 1, e.msg));
+  }
+  if (root.IsNull()) return meta;  // an empty file: all defaults
+  if (!root.IsMap()) return InvalidInput(fmt::format("{}: top level must be a mapping", path));
+  static const std::set<std::string> kKnown = {"drive", "driver", "eye_point_m", "laps"};
+  for (const auto& kv : root) {
+    const auto key = kv.first.as<std::string>();
+    if (!kKnown.contains(key)) {
+      return YamlError(path, kv.first, key,
+                       "unknown key (known: drive, driver, eye_point_m, laps)");
+    }
+  }
+  if (root["drive"]) {
+    auto v = YamlScalar<std::string>(path, root["drive"], "drive");
+    if (!v) return v.status();
+    if (v->empty()) return YamlError(path, root["drive"], "drive", "must not be empty");
+    meta.drive = *v;
+  }
+  if (root["driver"]) {
+    auto v = YamlScalar<std::string>(path, root["driver"], "driver");
+    if (!v) return v.status();
+    if (v->empty()) return YamlError(path, root["driver"], "driver", "must not be empty");
+    meta.driver = *v;
+  }
+  if (const YAML::Node e = root["eye_point_m"]) {
+    if (!e.IsSequence() || e.size() != 2) {
+      return YamlError(path, e, "eye_point_m", "expected a list of two numbers [x, y]");
+    }
+    auto x = YamlFinite(path, e[0], "eye_point_m[0]");
+    if (!x) return x.status();
+    auto y = YamlFinite(path, e[1], "eye_point_m[1]");
+    if (!y) return y.status();
+    meta.eye_point_m = {*x, *y};
+  }
+  if (const YAML::Node laps = root["laps"]) {
+    if (!laps.IsSequence()) return YamlError(path, laps, "laps", "expected a list of laps");
+    std::set<int> seen;
+    for (size_t i = 0; i < laps.size(); ++i) {
+      const YAML::Node l = laps[i];
+      const std::string key = fmt::format("laps[{}]", i);
+      if (!l.IsMap()) return YamlError(path, l, key, "expected {lap, start, end}");
+      for (const char* k : {"lap", "start", "end"}) {
+        if (!l[k]) return YamlError(path, l, key, fmt::format("missing '{}'", k));
+      }
+      auto lap = YamlScalar<int>(path, l["lap"], key + ".lap");
+      if (!lap) return lap.status();
+      if (*lap < 1) return YamlError(path, l["lap"], key + ".lap", "lap numbers start at 1");
+      if (!seen.insert(*lap).second) {
+        return YamlError(path, l["lap"], key + ".lap", fmt::format("lap {} listed twice", *lap));
+      }
+      auto start = YamlFinite(path, l["start"], key + ".start");
+      if (!start) return start.status();
+      auto end = YamlFinite(path, l["end"], key + ".end");
+      if (!end) return end.status();
+      if (!(*end > *start)) {
+        return YamlError(path, l["end"], key + ".end", "end must be after start");
+      }
+      meta.laps.push_back({*lap, *start, *end});
+    }
+    std::sort(meta.laps.begin(), meta.laps.end(),
+              [](const LapInterval& a, const LapInterval& b) { return a.start < b.start; });
+    for (size_t i = 1; i < meta.laps.size(); ++i) {
+      if (meta.laps[i].start < meta.laps[i - 1].end) {
+        return InvalidInput(fmt::format("{}: key 'laps': lap {} overlaps lap {}", path,
+                                        meta.laps[i].lap, meta.laps[i - 1].lap));
+      }
+    }
+  }
+  return meta;
+}
+
+Result<Drive> ReadDriveFolder(const std::string& folder) {
+  Drive d;
+  d.source = folder;
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) {
+    return IoError(fmt::format("{}: not a drive folder (no such directory)", folder));
+  }
+  const fs::path dir(folder);
+  std::string name = dir.filename().string();
+  if (name.empty()) name = dir.parent_path().filename().string();
+  const fs::path yaml = dir / "drive.yaml";
+  if (fs::exists(yaml, ec)) {
+    auto meta = ReadDriveYaml(yaml.string(), name);
+    if (!meta) return meta.status();
+    d.meta = std::move(*meta);
+  } else {
+    d.meta.drive = name;
+  }
+  auto head = ReadHeadCsv((dir / "head.csv").string());
+  if (!head) return head.status();
+  d.head = std::move(*head);
+  auto objects = ReadObjectsCsv((dir / "objects.csv").string(), &d.unknown_class_rows);
+  if (!objects) return objects.status();
+  d.objects = std::move(*objects);
+  auto ego = ReadEgoCsv((dir / "ego.csv").string());
+  if (!ego) return ego.status();
+  d.ego = std::move(*ego);
+  return d;
+}
+
+namespace {
+
+// Line number of byte offset `pos` in `text` (1-based).
+size_t LineOf(const std::string& text, size_t pos) {
+  pos = std::min(pos, text.size());
+  return 1 + static_cast<size_t>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n'));
+}
+
+Result<Polygon> ParseRing(const nlohmann::json& ring, const std::string& where) {
+  if (!ring.is_array()) return InvalidInput(where + ": a ring must be an array of [x, y]");
+  Polygon p;
+  for (size_t i = 0; i < ring.size(); ++i) {
+    const auto& pt = ring[i];
+    if (!pt.is_array() || pt.size() < 2 || !pt[0].is_number() || !pt[1].is_number()) {
+      return InvalidInput(fmt::format("{}: point {} is not [x, y]", where, i));
+    }
+    const Vec2 v{pt[0].get<double>(), pt[1].get<double>()};
+    if (!std::isfinite(v.x) || !std::isfinite(v.y)) {
+      return InvalidInput(fmt::format("{}: point {} is not finite", where, i));
+    }
+    p.vertices.push_back(v);
+  }
+  // GeoJSON closes rings by repeating the first point; drop it.
+  if (p.vertices.size() >= 2 && p.vertices.front().x == p.vertices.back().x &&
+      p.vertices.front().y == p.vertices.back().y) {
+    p.vertices.pop_back();
+  }
+  if (p.vertices.size() < 3) {
+    return InvalidInput(fmt::format("{}: polygon has {} distinct points, needs at least 3", where,
+                                    p.vertices.size()));
+  }
+  return p;
+}
+
+}  // namespace
+
+Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    std::string what = e.what();
+    const auto p = what.find("syntax error");
+    if (p != std::string::npos) what = what.substr(p);
+    return InvalidInput(fmt::format("{}:{}: malformed GeoJSON: {}", path, LineOf(text, e.byte), what));
+  }
+  if (!j.is_object() || j.value("type", "") != "FeatureCollection" || !j.contains("features") ||
+      !j["features"].is_array()) {
+    return InvalidInput(fmt::format("{}: expected a GeoJSON FeatureCollection with 'features'", path));
+  }
+  std::vector<Site> sites;
+  std::set<std::string> names;
+  const auto& features = j["features"];
+  for (size_t i = 0; i < features.size(); ++i) {
+    const auto& f = features[i];
+    const std::string where0 = fmt::format("{}: features[{}]", path, i);
+    if (!f.is_object()) return InvalidInput(where0 + ": not an object");
+    if (!f.contains("properties") || !f["properties"].is_object() ||
+        !f["properties"].contains("name") || !f["properties"]["name"].is_string()) {
+      return InvalidInput(where0 + ": missing properties.name");
+    }
+    Site s;
+    s.name = f["properties"]["name"].get<std::string>();
+    if (s.name.empty() || s.name.find_first_of("/,\n\"") != std::string::npos) {
+      return InvalidInput(where0 + ": properties.name must be non-empty and free of / , \" and newlines");
+    }
+    const std::string where = fmt::format("{} ('{}')", where0, s.name);
+    if (!names.insert(s.name).second) return InvalidInput(where + ": site name used twice");
+    if (!f.contains("geometry") || !f["geometry"].is_object()) {
+      return InvalidInput(where + ": missing geometry");
+    }
+    const auto& g = f["geometry"];
+    const std::string type = g.value("type", "");
+    if (!g.contains("coordinates") || !g["coordinates"].is_array()) {
+      return InvalidInput(where + ": geometry has no coordinates");
+    }
+    std::vector<const nlohmann::json*> rings;
+    if (type == "Polygon") {
+      for (const auto& r : g["coordinates"]) rings.push_back(&r);
+    } else if (type == "MultiPolygon") {
+      for (const auto& poly : g["coordinates"]) {
+        if (!poly.is_array()) return InvalidInput(where + ": MultiPolygon member is not an array");
+        for (const auto& r : poly) rings.push_back(&r);
+      }
+    } else {
+      return InvalidInput(fmt::format("{}: geometry type '{}' is not Polygon", where, type));
+    }
+    if (rings.empty()) return InvalidInput(where + ": polygon has no rings");
+    for (size_t k = 0; k < rings.size(); ++k) {
+      auto ring = ParseRing(*rings[k], fmt::format("{} ring {}", where, k));
+      if (!ring) return ring.status();
+      s.rings.push_back(std::move(*ring));
+    }
+    s.bounds = BoundingBox(s.rings[0]);
+    for (const auto& r : s.rings) {
+      const Box2 b = BoundingBox(r);
+      s.bounds.min_x = std::min(s.bounds.min_x, b.min_x);
+      s.bounds.min_y = std::min(s.bounds.min_y, b.min_y);
+      s.bounds.max_x = std::max(s.bounds.max_x, b.max_x);
+      s.bounds.max_y = std::max(s.bounds.max_y, b.max_y);
+    }
+    sites.push_back(std::move(s));
+  }
+  if (sites.empty()) return InvalidInput(fmt::format("{}: the FeatureCollection has no features", path));
+  return sites;
+}
+
+Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return IoError(fmt::format("{}: cannot open", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseSitesGeoJson(ss.str(), path);
+}
+
+Result<DriveFolderWriter> DriveFolderWriter::Create(const std::string& folder) {
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  if (ec) return IoError(fmt::format("{}: cannot create folder ({})", folder, ec.message()));
+  DriveFolderWriter w;
+  w.folder_ = folder;
+  w.head_ = std::fopen((fs::path(folder) / "head.csv").c_str(), "wb");
+  w.objects_ = std::fopen((fs::path(folder) / "objects.csv").c_str(), "wb");
+  w.ego_ = std::fopen((fs::path(folder) / "ego.csv").c_str(), "wb");
+  if (w.head_ == nullptr || w.objects_ == nullptr || w.ego_ == nullptr) {
+    return IoError(fmt::format("{}: cannot create CSV files", folder));
+  }
+  fmt::print(w.head_, "t,yaw_deg,pitch_deg,roll_deg,confidence\n");
+  fmt::print(w.objects_, "t,id,class,x_m,y_m,width_m,length_m\n");
+  fmt::print(w.ego_, "t,x_m,y_m,heading_rad,speed_mps\n");
+  return w;
+}
+
+DriveFolderWriter::DriveFolderWriter(DriveFolderWriter&& o) noexcept
+    : folder_(std::move(o.folder_)), head_(o.head_), objects_(o.objects_), ego_(o.ego_) {
+  o.head_ = o.objects_ = o.ego_ = nullptr;
+}
+
+DriveFolderWriter::~DriveFolderWriter() {
+  for (std::FILE* f : {head_, objects_, ego_}) {
+    if (f != nullptr) std::fclose(f);
+  }
+}
+
+void DriveFolderWriter::Write(const HeadSample& h) {
+  if (std::isfinite(h.yaw_deg)) {
+    fmt::print(head_, "{:.4f},{:.3f},{:.3f},{:.3f},{:.3f}\n", h.t, h.yaw_deg, h.pitch_deg,
+               h.roll_deg, h.confidence);
+  } else {
+    fmt::print(head_, "{:.4f},,,,{:.3f}\n", h.t, h.confidence);
+  }
+}
+
+void DriveFolderWriter::Write(const Detection& d, const char* class_name) {
+  fmt::print(objects_, "{:.4f},{},{},{:.3f},{:.3f},{:.2f},{:.2f}\n", d.t, d.id, class_name, d.x_m,
+             d.y_m, d.width_m, d.length_m);
+}
+
+void DriveFolderWriter::Write(const EgoPose& e) {
+  fmt::print(ego_, "{:.4f},{:.3f},{:.3f},{:.5f},{:.3f}\n", e.t, e.x_m, e.y_m, e.heading_rad,
+             e.speed_mps);
+}
+
+Status DriveFolderWriter::Finish(const DriveMeta& meta) {
+  bool ok = true;
+  for (std::FILE** f : {&head_, &objects_, &ego_}) {
+    if (*f != nullptr) {
+      ok = (std::fclose(*f) == 0) && ok;
+      *f = nullptr;
+    }
+  }
+  YAML::Emitter y;
+  y << YAML::BeginMap << YAML::Key << "drive" << YAML::Value << meta.drive << YAML::Key << "driver"
+    << YAML::Value << meta.driver << YAML::Key << "eye_point_m" << YAML::Value << YAML::Flow
+    << YAML::BeginSeq << meta.eye_point_m.x << meta.eye_point_m.y << YAML::EndSeq;
+  if (!meta.laps.empty()) {
+    y << YAML::Key << "laps" << YAML::Value << YAML::BeginSeq;
+    for (const auto& l : meta.laps) {
+      y << YAML::Flow << YAML::BeginMap << YAML::Key << "lap" << YAML::Value << l.lap << YAML::Key
+        << "start" << YAML::Value << fmt::format("{:.4f}", l.start) << YAML::Key << "end"
+        << YAML::Value << fmt::format("{:.4f}", l.end) << YAML::EndMap;
+    }
+    y << YAML::EndSeq;
+  }
+  y << YAML::EndMap;
+  std::ofstream out(fs::path(folder_) / "drive.yaml");
+  out << y.c_str() << "\n";
+  ok = ok && static_cast<bool>(out);
+  if (!ok) return IoError(fmt::format("{}: write failed", folder_));
+  return Status::Ok();
+}
+
+Status WriteSitesGeoJson(const std::string& path, const std::vector<Site>& sites) {
+  nlohmann::json fc = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};
+  for (const Site& s : sites) {
+    nlohmann::json rings = nlohmann::json::array();
+    for (const Polygon& r : s.rings) {
+      nlohmann::json ring = nlohmann::json::array();
+      for (const Vec2& v : r.vertices) ring.push_back({v.x, v.y});
+      if (!r.vertices.empty()) ring.push_back({r.vertices[0].x, r.vertices[0].y});
+      rings.push_back(ring);
+    }
+    fc["features"].push_back({{"type", "Feature"},
+                              {"properties", {{"name", s.name}}},
+                              {"geometry", {{"type", "Polygon"}, {"coordinates", rings}}}});
+  }
+  std::ofstream out(path);
+  out << fc.dump(1) << "\n";
+  if (!out) return IoError(fmt::format("{}: write failed", path));
+  return Status::Ok();
+}
+
+}  // namespace heed::io

@@ -1,0 +1,43 @@
+#include "heed/io/output_dir.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+
+namespace heed::io {
+namespace fs = std::filesystem;
+
+OutputDir::~OutputDir() {
+  if (committed_) return;
+  std::error_code ec;
+  for (const auto& [tmp, final_path] : pending_) fs::remove(tmp, ec);
+}
+
+Status OutputDir::Add(const std::string& name, const std::string& content) {
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec) return IoError(fmt::format("{}: cannot create folder ({})", dir_, ec.message()));
+  const fs::path final_path = fs::path(dir_) / name;
+  const fs::path tmp = fs::path(dir_) / fmt::format(".{}.tmp-{}", name, ::getpid());
+  pending_.emplace_back(tmp.string(), final_path.string());
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  out << content;
+  out.close();
+  if (!out) return IoError(fmt::format("{}: write failed", final_path.string()));
+  return Status::Ok();
+}
+
+Status OutputDir::Commit() {
+  std::error_code ec;
+  for (const auto& [tmp, final_path] : pending_) {
+    fs::rename(tmp, final_path, ec);
+    if (ec) return IoError(fmt::format("{}: cannot rename into place ({})", final_path, ec.message()));
+  }
+  committed_ = true;
+  return Status::Ok();
+}
+
+}  // namespace heed::io
