@@ -82,6 +82,9 @@ if(HEED_BUILD_TESTS)
     src/cli/cli_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli GTest::gtest GTest::gtest_main)
+  target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # GCC 12 reports a false -Wrestrict inside std::string at -O3 (GCC bug 105329).
+  target_compile_options(heed_tests PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
   target_compile_definitions(heed_tests PRIVATE
     HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     HEED_BINARY="$<TARGET_FILE:heed>")

@@ -1,0 +1,191 @@
+// End-to-end tests of the heed binary: the simulated study, determinism, model reuse and the
+// bad-input contract (one line naming the file, non-zero exit, nothing written).
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include "src/testing/test_util.h"
+
+namespace heed::cli {
+namespace {
+
+using heed::testing::ReadFile;
+using heed::testing::ScratchDir;
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr
+};
+
+RunResult RunHeed(const std::string& args) {
+  const std::string cmd = std::string(HEED_BINARY) + " " + args + " 2>&1";
+  RunResult r;
+  std::FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  size_t n = 0;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+size_t Lines(const std::string& s) { return static_cast<size_t>(std::count(s.begin(), s.end(), '\n')); }
+
+// One simulated study shared by the tests of this file.
+class CliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new ScratchDir();
+    const RunResult r = RunHeed("simulate --quiet --seed 1 --out " + dir_->Sub("study"));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::string Drives() {
+    std::string s;
+    for (const char* d : {"A", "B", "C", "D", "E", "F", "G"}) {
+      s += dir_->Sub(std::string("study/drive_") + d) + " ";
+    }
+    return s;
+  }
+  static std::string Sites() { return dir_->Sub("study/sites.geojson"); }
+  static ScratchDir* dir_;
+};
+ScratchDir* CliTest::dir_ = nullptr;
+
+TEST_F(CliTest, AnalyzeTheSimulatedStudy) {
+  const std::string out = dir_->Sub("out1");
+  const RunResult r = RunHeed("analyze --quiet " + Drives() + "--sites " + Sites() + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output, "");  // --quiet
+  const std::string cases = ReadFile(out + "/cases.csv");
+  EXPECT_EQ(Lines(cases), 26u);  // header + 25 cases
+  EXPECT_EQ(cases.rfind("case_id,drive,driver,lap,site,t_start,t_end,n_vehicle,n_pedestrian,"
+                        "n_vehicle_nohead,n_pedestrian_nohead,fv_vehicle,pv_vehicle,fv_pedestrian,"
+                        "pv_pedestrian,vehicle_share,head_coverage,s_vehicle,s_pedestrian,"
+                        "scenario,attention\ndrive_A/lap1/junction,drive_A,A,1,junction,",
+                        0),
+            0u);
+  const std::string drivers = ReadFile(out + "/drivers.csv");
+  EXPECT_EQ(Lines(drivers), 8u);  // header + 7 drivers
+  EXPECT_EQ(drivers.rfind("driver,lap_1,lap_2,lap_3,lap_4,lap_5,lap_6,lap_7\nA,", 0), 0u);
+  EXPECT_NE(ReadFile(out + "/model.json").find("\"heed-attention-model\""), std::string::npos);
+  // No temporary files are left behind.
+  for (const auto& e : fs::directory_iterator(out)) {
+    EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
+  }
+  // Deterministic: a second run gives the same bytes.
+  const std::string out2 = dir_->Sub("out2");
+  ASSERT_EQ(RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --out " + out2).exit_code, 0);
+  EXPECT_EQ(cases, ReadFile(out2 + "/cases.csv"));
+  EXPECT_EQ(ReadFile(out + "/model.json"), ReadFile(out2 + "/model.json"));
+  // Applying the saved model to the same drives reproduces the labels.
+  const std::string out3 = dir_->Sub("out3");
+  const RunResult applied = RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --model " +
+                                out + "/model.json --out " + out3);
+  ASSERT_EQ(applied.exit_code, 0) << applied.output;
+  EXPECT_EQ(cases, ReadFile(out3 + "/cases.csv"));
+}
+
+TEST_F(CliTest, WithoutSitesEachLapIsOneCase) {
+  const std::string out = dir_->Sub("out_all");
+  const RunResult r = RunHeed("analyze -q " + Drives() + "--out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string cases = ReadFile(out + "/cases.csv");
+  EXPECT_EQ(Lines(cases), 26u);
+  EXPECT_NE(cases.find("drive_G/lap7/all,"), std::string::npos);
+}
+
+TEST_F(CliTest, DemoPrintsTheTable) {
+  const RunResult r = RunHeed("demo --quiet --out " + dir_->Sub("demo"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("the paper's Table II"), std::string::npos);
+  EXPECT_NE(r.output.find("drive_G/lap7/junction"), std::string::npos);
+  EXPECT_NE(r.output.find("Agreement with the simulator's truth"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir_->Sub("demo/analysis/drivers.csv")));
+}
+
+TEST_F(CliTest, HelpOnEverySubcommand) {
+  for (const char* sub : {"analyze", "simulate", "demo"}) {
+    const RunResult r = RunHeed(std::string(sub) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << sub;
+    EXPECT_NE(r.output.find("--out"), std::string::npos) << sub;
+  }
+  EXPECT_NE(RunHeed("").exit_code, 0);
+}
+
+// Copies drive A of the study into a folder and replaces one of its files.
+std::string BrokenDrive(const ScratchDir& dir, const std::string& src, const std::string& file,
+                        const std::string& content) {
+  const std::string d = dir.Sub("broken");
+  fs::copy(src, d, fs::copy_options::recursive);
+  std::ofstream(d + "/" + file, std::ios::binary) << content;
+  return d;
+}
+
+TEST_F(CliTest, BadInputGivesOneLineAndWritesNothing) {
+  struct Case {
+    std::string file, content, expected;
+  };
+  const std::vector<Case> cases = {
+      {"head.csv", "t,yaw\n0,1\n", "head.csv:1: missing required column 'yaw_deg'"},
+      {"head.csv", "", "head.csv: empty file (no header row)"},
+      {"objects.csv", "t,class,x_m,y_m\n1600000000.0,car,abc,1\n",
+       "objects.csv:2: column 'x_m': 'abc' is not a number"},
+      {"ego.csv", "t,x_m,y_m,heading_rad\n1,0,0,0\n1,0,0,0\n",
+       "ego.csv:3: column 't': duplicate time"},
+      {"drive.yaml", "laps: [\n", "drive.yaml:2: malformed YAML"},
+  };
+  for (const auto& c : cases) {
+    ScratchDir dir;
+    const std::string drive = BrokenDrive(dir, dir_->Sub("study/drive_A"), c.file, c.content);
+    const std::string out = dir.Sub("out");
+    const RunResult r = RunHeed("analyze " + drive + " --sites " + Sites() + " --out " + out);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("heed: error: " + drive + "/" + c.expected), std::string::npos)
+        << r.output;
+    // Progress lines aside, the error is one line.
+    EXPECT_EQ(r.output.substr(r.output.find("heed: error:")).find('\n'),
+              r.output.substr(r.output.find("heed: error:")).size() - 1);
+    EXPECT_FALSE(fs::exists(out + "/cases.csv")) << c.file;
+  }
+}
+
+TEST_F(CliTest, SitesThatMatchNoCase) {
+  ScratchDir dir;
+  const std::string far = dir.Write(
+      "far.geojson",
+      R"({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"name": "x"},
+      "geometry": {"type": "Polygon", "coordinates": [[[5000,5000],[5010,5000],[5010,5010]]]}}]})");
+  const RunResult r = RunHeed("analyze -q " + Drives() + "--sites " + far + " --out " + dir.Sub("o"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find(far + ": no site matches any case"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("o/cases.csv")));
+  const std::string bad = dir.Write("bad.geojson", "{\"type\": ");
+  const RunResult b = RunHeed("analyze -q " + Drives() + "--sites " + bad + " --out " + dir.Sub("o"));
+  EXPECT_EQ(b.exit_code, 2);
+  EXPECT_NE(b.output.find(bad + ":1: malformed GeoJSON"), std::string::npos) << b.output;
+}
+
+TEST_F(CliTest, ClassifierThatCannotSplit) {
+  // A single drive with one lap: fewer than two eligible cases cannot be fitted.
+  ScratchDir dir;
+  const std::string d = dir.Sub("one");
+  fs::copy(dir_->Sub("study/drive_A"), d, fs::copy_options::recursive);
+  std::ofstream(d + "/drive.yaml") << "driver: A\n";
+  const RunResult r = RunHeed("analyze -q " + d + " --sites " + Sites() + " --out " + dir.Sub("o"));
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("cannot classify"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("o/cases.csv")));
+}
+
+}  // namespace
+}  // namespace heed::cli

@@ -1,0 +1,188 @@
+#include "heed/io/drive_folder.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "src/testing/test_util.h"
+
+namespace heed::io {
+namespace {
+
+using heed::testing::ScratchDir;
+
+constexpr const char* kHead = "t,yaw_deg,confidence\n0.0,1.0,0.9\n0.1,,0\n0.2,3.0,\n";
+constexpr const char* kObjects =
+    "t,class,x_m,y_m,id,extra\n0.0,Car,5,1,7,a\n0.0,PERSON,6,-1,,b\n0.1,traffic_sign,3,0,2,c\n"
+    "0.1,bike,4,0,3,d\n0.1,tram,4,0,3,d\n";
+constexpr const char* kEgo = "t,x_m,y_m,heading_rad,speed_mps\n0,0,0,0,1\n1,1,0,0,1\n";
+
+std::string MakeDrive(const ScratchDir& dir, const std::string& name, const std::string& head,
+                      const std::string& objects, const std::string& ego,
+                      const std::string& yaml = "") {
+  dir.Write(name + "/head.csv", head);
+  dir.Write(name + "/objects.csv", objects);
+  dir.Write(name + "/ego.csv", ego);
+  if (!yaml.empty()) dir.Write(name + "/drive.yaml", yaml);
+  return dir.Sub(name);
+}
+
+// Reads a drive whose files are given and returns the error message ("" when it loads).
+std::string ErrorOf(const std::string& head, const std::string& objects, const std::string& ego,
+                    const std::string& yaml = "") {
+  ScratchDir dir;
+  auto d = ReadDriveFolder(MakeDrive(dir, "d", head, objects, ego, yaml));
+  if (d) return "";
+  // Strip the scratch path so the expectation reads naturally.
+  std::string m = d.status().message();
+  const auto pos = m.find("/d/");
+  return pos == std::string::npos ? m : m.substr(pos + 3);
+}
+
+TEST(DriveFolderTest, ReadsAllFilesWithDefaultsAndAliases) {
+  ScratchDir dir;
+  auto d = ReadDriveFolder(MakeDrive(dir, "lap_run_03", kHead, kObjects, kEgo));
+  ASSERT_TRUE(d) << d.status().message();
+  EXPECT_EQ(d->meta.drive, "lap_run_03");  // folder name
+  EXPECT_EQ(d->meta.driver, "unknown");
+  ASSERT_EQ(d->head.size(), 3u);
+  EXPECT_TRUE(std::isnan(d->head[1].yaw_deg));  // empty yaw: no estimate
+  EXPECT_EQ(d->head[2].confidence, 1.0);        // empty confidence: default 1
+  ASSERT_EQ(d->objects.size(), 5u);
+  EXPECT_EQ(d->objects[0].cls, ObjectClass::kVehicle);
+  EXPECT_EQ(d->objects[0].id, 7);
+  EXPECT_EQ(d->objects[1].cls, ObjectClass::kPedestrian);
+  EXPECT_EQ(d->objects[1].id, -1);  // empty id: default -1
+  EXPECT_EQ(d->objects[2].cls, ObjectClass::kUnknown);
+  EXPECT_EQ(d->objects[3].cls, ObjectClass::kCyclist);
+  EXPECT_EQ(d->objects[4].cls, ObjectClass::kVehicle);
+  EXPECT_EQ(d->unknown_class_rows, 1u);
+  EXPECT_TRUE(std::isnan(d->objects[0].width_m));
+  ASSERT_EQ(d->ego.size(), 2u);
+  EXPECT_EQ(d->ego[1].x_m, 1.0);
+}
+
+TEST(DriveFolderTest, ClassAliases) {
+  EXPECT_EQ(ParseObjectClass("Van"), ObjectClass::kVehicle);
+  EXPECT_EQ(ParseObjectClass("truck"), ObjectClass::kVehicle);
+  EXPECT_EQ(ParseObjectClass("BUS"), ObjectClass::kVehicle);
+  EXPECT_EQ(ParseObjectClass("person_sitting"), ObjectClass::kPedestrian);
+  EXPECT_EQ(ParseObjectClass("Bicycle"), ObjectClass::kCyclist);
+  EXPECT_EQ(ParseObjectClass("dog"), ObjectClass::kUnknown);
+}
+
+TEST(DriveFolderTest, DriveYaml) {
+  ScratchDir dir;
+  auto d = ReadDriveFolder(MakeDrive(dir, "x", kHead, kObjects, kEgo,
+                                     "drive: run3\ndriver: B\neye_point_m: [0.5, -0.4]\nlaps:\n"
+                                     "  - {lap: 2, start: 10, end: 20}\n"
+                                     "  - {lap: 1, start: 0, end: 10}\n"));
+  ASSERT_TRUE(d) << d.status().message();
+  EXPECT_EQ(d->meta.drive, "run3");
+  EXPECT_EQ(d->meta.driver, "B");
+  EXPECT_EQ(d->meta.eye_point_m.y, -0.4);
+  ASSERT_EQ(d->meta.laps.size(), 2u);
+  EXPECT_EQ(d->meta.laps[0].lap, 1);  // sorted by start
+}
+
+TEST(DriveFolderTest, Badarg) {
+  EXPECT_EQ(ErrorOf("t,conf\n0,1\n", kObjects, kEgo), "head.csv:1: missing required column 'yaw_deg'");
+  EXPECT_EQ(ErrorOf(kHead, "t,class,x_m\n0,car,1\n", kEgo),
+            "objects.csv:1: missing required column 'y_m'");
+  EXPECT_EQ(ErrorOf("t,yaw_deg\n0,abc\n", kObjects, kEgo),
+            "head.csv:2: column 'yaw_deg': 'abc' is not a number");
+  EXPECT_EQ(ErrorOf("t,yaw_deg\n0,1\nnan,2\n", kObjects, kEgo),
+            "head.csv:3: column 't': time is not finite (nan)");
+  EXPECT_EQ(ErrorOf(kHead, kObjects, "t,x_m,y_m,heading_rad\ninf,0,0,0\n"),
+            "ego.csv:2: column 't': time is not finite (inf)");
+  EXPECT_EQ(ErrorOf("", kObjects, kEgo), "head.csv: empty file (no header row)");
+  EXPECT_EQ(ErrorOf("t,yaw_deg\n", kObjects, kEgo), "head.csv: no data rows after the header");
+  EXPECT_EQ(ErrorOf("t,yaw_deg\n0,1\n0.1\n", kObjects, kEgo),
+            "head.csv:3: row has 1 fields, header has 2 (truncated row?)");
+  EXPECT_EQ(ErrorOf("t,yaw_deg\n1,1\n0.5,2\n", kObjects, kEgo),
+            "head.csv:3: column 't': time goes backwards (0.500000 after 1.000000); rows must be "
+            "sorted by time");
+  EXPECT_EQ(ErrorOf(kHead, kObjects, "t,x_m,y_m,heading_rad\n0,0,0,0\n0,1,0,0\n"),
+            "ego.csv:3: column 't': duplicate time 0.000000");
+  EXPECT_EQ(ErrorOf(kHead, "t,class,x_m,y_m\n1,car,1,1\n0,car,1,1\n", kEgo),
+            "objects.csv:3: column 't': time goes backwards (0.000000 after 1.000000); rows must "
+            "be sorted by time");
+  EXPECT_EQ(ErrorOf(kHead, "t,class,x_m,y_m\n1,car,nan,1\n", kEgo),
+            "objects.csv:2: column 'x_m': value is not finite (nan)");
+  EXPECT_EQ(ErrorOf("t,yaw_deg,confidence\n0,1,1.5\n", kObjects, kEgo),
+            "head.csv:2: column 'confidence': confidence 1.5 is outside [0, 1]");
+  EXPECT_EQ(ErrorOf(kHead, kObjects, kEgo, "laps: [ {lap: 1, start: 0\n"),
+            "drive.yaml:2: malformed YAML: end of map flow not found");
+  EXPECT_EQ(ErrorOf(kHead, kObjects, kEgo, "laps:\n  - {lap: 1, start: 5, end: 2}\n"),
+            "drive.yaml:2: key 'laps[0].end': end must be after start");
+  EXPECT_EQ(ErrorOf(kHead, kObjects, kEgo,
+                    "laps:\n  - {lap: 1, start: 0, end: 5}\n  - {lap: 2, start: 4, end: 8}\n"),
+            "drive.yaml: key 'laps': lap 2 overlaps lap 1");
+  EXPECT_EQ(ErrorOf(kHead, kObjects, kEgo, "laps:\n  - {lap: x, start: 0, end: 5}\n"),
+            "drive.yaml:2: key 'laps[0].lap': 'x' has the wrong type");
+  EXPECT_EQ(ErrorOf(kHead, kObjects, kEgo, "driverr: A\n"),
+            "drive.yaml:1: key 'driverr': unknown key (known: drive, driver, eye_point_m, laps)");
+}
+
+TEST(DriveFolderTest, MissingFileAndFolder) {
+  ScratchDir dir;
+  dir.Write("d/head.csv", kHead);
+  dir.Write("d/ego.csv", kEgo);
+  auto d = ReadDriveFolder(dir.Sub("d"));
+  ASSERT_FALSE(d);
+  EXPECT_NE(d.status().message().find("objects.csv: cannot open"), std::string::npos);
+  auto none = ReadDriveFolder(dir.Sub("nothing"));
+  ASSERT_FALSE(none);
+  EXPECT_NE(none.status().message().find("not a drive folder"), std::string::npos);
+}
+
+constexpr const char* kSites = R"({"type": "FeatureCollection", "features": [
+ {"type": "Feature", "properties": {"name": "junction"},
+  "geometry": {"type": "Polygon", "coordinates": [[[0,0],[10,0],[10,10],[0,10],[0,0]]]}}]})";
+
+TEST(SitesTest, ParsesPolygons) {
+  auto s = ParseSitesGeoJson(kSites, "sites.geojson");
+  ASSERT_TRUE(s) << s.status().message();
+  ASSERT_EQ(s->size(), 1u);
+  EXPECT_EQ((*s)[0].name, "junction");
+  EXPECT_EQ((*s)[0].rings[0].vertices.size(), 4u);  // closing point dropped
+  EXPECT_TRUE(PointInSite((*s)[0], {10, 5}));
+}
+
+TEST(SitesTest, RoundTrip) {
+  ScratchDir dir;
+  auto s = ParseSitesGeoJson(kSites, "x");
+  ASSERT_TRUE(s);
+  const std::string p = dir.Sub("s.geojson");
+  ASSERT_TRUE(WriteSitesGeoJson(p, *s).ok());
+  auto back = ReadSitesGeoJson(p);
+  ASSERT_TRUE(back);
+  EXPECT_EQ((*back)[0].rings[0].vertices.size(), 4u);
+}
+
+TEST(SitesTest, Badarg) {
+  auto err = [](const std::string& text) {
+    auto s = ParseSitesGeoJson(text, "s.geojson");
+    return s ? std::string() : s.status().message();
+  };
+  EXPECT_EQ(err("{\"type\": \"FeatureCollection\",\n \"features\": [}"),
+            "s.geojson:2: malformed GeoJSON: syntax error while parsing value - unexpected '}'; "
+            "expected '[', '{', or a literal");
+  EXPECT_EQ(err(R"({"type": "Feature"})"),
+            "s.geojson: expected a GeoJSON FeatureCollection with 'features'");
+  EXPECT_EQ(err(R"({"type": "FeatureCollection", "features": [{"type": "Feature",
+    "properties": {"name": "a"}, "geometry": {"type": "Polygon",
+    "coordinates": [[[0,0],[1,0],[0,0]]]}}]})"),
+            "s.geojson: features[0] ('a') ring 0: polygon has 2 distinct points, needs at least 3");
+  EXPECT_EQ(err(R"({"type": "FeatureCollection", "features": [{"type": "Feature",
+    "properties": {}, "geometry": {"type": "Polygon", "coordinates": []}}]})"),
+            "s.geojson: features[0]: missing properties.name");
+  EXPECT_EQ(err(R"({"type": "FeatureCollection", "features": [{"type": "Feature",
+    "properties": {"name": "p"}, "geometry": {"type": "Point", "coordinates": [1, 2]}}]})"),
+            "s.geojson: features[0] ('p'): geometry type 'Point' is not Polygon");
+  EXPECT_EQ(err(R"({"type": "FeatureCollection", "features": []})"),
+            "s.geojson: the FeatureCollection has no features");
+}
+
+}  // namespace
+}  // namespace heed::io

@@ -1,0 +1,89 @@
+#include "heed/sim/study.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "heed/io/drive_folder.h"
+#include "src/testing/test_util.h"
+
+namespace heed::sim {
+namespace {
+
+using heed::testing::ReadFile;
+using heed::testing::ScratchDir;
+
+TEST(StudyPlanTest, PaperTableTwo) {
+  const auto plan = PaperStudyPlan(1);
+  ASSERT_EQ(plan.size(), 7u);
+  size_t laps = 0, low = 0, scenario_ii = 0;
+  for (const auto& d : plan) {
+    for (const auto& l : d.laps) {
+      ++laps;
+      low += l.regular ? 0 : 1;
+      scenario_ii += l.scenario_ii ? 1 : 0;
+    }
+    EXPECT_TRUE(d.laps[0].regular) << d.driver;  // every driver starts regular
+  }
+  EXPECT_EQ(laps, 25u);
+  EXPECT_EQ(low, 10u);
+  EXPECT_EQ(scenario_ii, 10u);
+  EXPECT_EQ(plan[6].driver, "G");
+  EXPECT_EQ(plan[6].laps.size(), 7u);
+  EXPECT_FALSE(plan[0].laps[1].regular);  // A: regular, low, low
+  EXPECT_FALSE(plan[0].laps[2].regular);
+  EXPECT_TRUE(plan[4].laps[2].regular);   // E: all regular
+}
+
+TEST(StudyTest, WritesReadableDeterministicDrives) {
+  ScratchDir a, b, c;
+  StudyOptions o;
+  o.seed = 7;
+  o.drivers = {PaperStudyPlan(7)[0]};  // driver A only, to keep the test short
+  auto sa = WriteStudy(a.path(), o);
+  ASSERT_TRUE(sa) << sa.status().message();
+  auto sb = WriteStudy(b.path(), o);
+  ASSERT_TRUE(sb);
+  o.seed = 8;
+  ASSERT_TRUE(WriteStudy(c.path(), o));
+  EXPECT_EQ(sa->laps, 3u);
+  for (const char* f : {"drive_A/head.csv", "drive_A/objects.csv", "drive_A/ego.csv",
+                        "drive_A/drive.yaml", "truth.csv", "sites.geojson"}) {
+    EXPECT_EQ(ReadFile(a.Sub(f)), ReadFile(b.Sub(f))) << f;  // same seed, same bytes
+  }
+  EXPECT_NE(ReadFile(a.Sub("drive_A/head.csv")), ReadFile(c.Sub("drive_A/head.csv")));
+  auto drive = io::ReadDriveFolder(a.Sub("drive_A"));
+  ASSERT_TRUE(drive) << drive.status().message();
+  EXPECT_EQ(drive->meta.driver, "A");
+  ASSERT_EQ(drive->meta.laps.size(), 3u);
+  EXPECT_EQ(drive->head.size(), sa->head_rows);
+  EXPECT_EQ(drive->objects.size(), sa->object_rows);
+  // Head at ~30 Hz, perception at 10 Hz, both over the laps' duration.
+  const double duration = drive->meta.laps.back().end - drive->meta.laps.front().start;
+  EXPECT_NEAR(duration, sa->driven_s, 1e-3);
+  EXPECT_GT(static_cast<double>(drive->head.size()), 25.0 * duration);
+  EXPECT_LE(static_cast<double>(drive->head.size()), 30.0 * duration + 1);
+  EXPECT_GT(drive->unknown_class_rows, 0u);  // unknown classes are exercised
+  size_t no_face = 0, low_conf = 0;
+  for (const auto& h : drive->head) {
+    no_face += std::isnan(h.yaw_deg) ? 1 : 0;
+    low_conf += (!std::isnan(h.yaw_deg) && h.confidence < 0.5) ? 1 : 0;
+  }
+  EXPECT_GT(no_face, 0u);   // dropouts beyond 60 deg
+  EXPECT_GT(low_conf, 0u);  // low-confidence rows
+  auto sites = io::ReadSitesGeoJson(sa->sites_path);
+  ASSERT_TRUE(sites);
+  EXPECT_EQ((*sites)[0].name, "junction");
+  const std::string truth = ReadFile(sa->truth_path);
+  EXPECT_EQ(truth.rfind("driver,lap,attention,scenario\nA,1,regular,", 0), 0u) << truth;
+}
+
+TEST(StudyTest, LongDrivePlanCoversTheDuration) {
+  const auto plan = LongDrivePlan(1.0, 3);
+  ASSERT_EQ(plan.size(), 1u);
+  EXPECT_GE(plan[0].laps.size(), 20u);
+}
+
+}  // namespace
+}  // namespace heed::sim
