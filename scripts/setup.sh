@@ -6,7 +6,7 @@ PKGS=(
   build-essential cmake ninja-build pkg-config time
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3-numpy python3-pandas python3-sklearn
+  python3-numpy python3-pandas python3-sklearn python3-yaml
   clang-format clang-tidy
 )
 missing=()

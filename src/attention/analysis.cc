@@ -28,7 +28,9 @@ DriveAnalysis AnalyzeDrive(const Drive& drive, const std::vector<Site>& sites,
   out.cases.reserve(cases.size());
   for (Case& c : cases) {
     CaseResult r;
-    r.metrics = ComputeCaseMetrics(drive, c, head, options.gaze).metrics;
+    auto m = ComputeCaseMetrics(drive, c, head, options.gaze, options.keep_detections);
+    r.metrics = m.metrics;
+    r.detections = std::move(m.detections);
     c.detections.clear();
     c.detections.shrink_to_fit();
     r.c = std::move(c);

@@ -36,7 +36,8 @@ const char* GazeZoneName(GazeZone z) {
 bool InRoi(const Detection& d, Vec2 eye_m, const GazeOptions& o) {
   if (!(d.x_m > 0.0 && d.x_m <= o.roi_ahead_m && std::abs(d.y_m) <= o.roi_side_m)) return false;
   const double b = std::atan2(d.y_m - eye_m.y, d.x_m - eye_m.x);
-  return std::abs(b) <= DegToRad(o.roi_half_fov_deg);
+  // Compared in degrees, like the zones, so that implementations agree at the boundary.
+  return RadToDeg(std::abs(b)) <= o.roi_half_fov_deg;
 }
 
 ObjectAngles ComputeAngles(const Detection& d, Vec2 eye_m, const GazeOptions& o) {

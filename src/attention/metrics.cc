@@ -29,6 +29,9 @@ CaseMetricsResult ComputeCaseMetrics(const Drive& drive, const Case& c, const Co
     }
     DetectionGaze g;
     g.index = i;
+    g.t = d.t;
+    g.cls = d.cls;
+    g.id = d.id;
     g.in_roi = counts != nullptr && InRoi(d, eye, o);
     if (g.in_roi) {
       const auto yaw = sampler.YawAt(d.t);

@@ -21,6 +21,7 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   if (req.out_dir.empty()) return InvalidInput("analyze: --out is required");
   attention::AnalysisOptions options = req.options;
   options.kmeans.seed = req.seed;
+  options.keep_detections = req.write_detections;
   if (const std::string e = options.Validate(); !e.empty()) {
     return InvalidInput("analyze: options: " + e);
   }
@@ -89,6 +90,9 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   HEED_RETURN_IF_ERROR(out.Add("drivers.csv", report::DriversCsv(report.drivers)));
   HEED_RETURN_IF_ERROR(
       out.Add("model.json", io::ModelToJson(report.classification.model, options, eligible)));
+  if (req.write_detections) {
+    HEED_RETURN_IF_ERROR(out.Add("detections.csv", report::DetectionsCsv(report.cases)));
+  }
   HEED_RETURN_IF_ERROR(out.Commit());
   for (const auto& w : report.warnings) log("warning: " + w);
   return report;
@@ -147,6 +151,9 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
       ->capture_default_str();
   sub->add_flag("--cyclists-separate", [req](int64_t) { req->options.gaze.cyclists_as_pedestrians = false; },
                 "Do not count cyclists with pedestrians");
+  sub->add_flag("--detections", req->write_detections,
+                "Also write OUT_DIR/detections.csv: every detection of every case with its ROI, "
+                "head data and gaze zone");
   sub->add_flag("-q,--quiet", req->quiet, "No progress or summary output");
   ctx.runs.emplace_back(sub, [req]() {
     auto r = RunAnalysis(*req);

@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include "heed/core/angles.h"
+
 namespace heed::report {
 namespace {
 
@@ -29,6 +31,31 @@ std::string CasesCsv(const std::vector<attention::CaseResult>& cases,
                        Num(m.vehicle.fv()), Num(m.vehicle.pv()), Num(m.pedestrian.fv()),
                        Num(m.pedestrian.pv()), Opt(m.vehicle_share), Opt(m.head_coverage),
                        Opt(l.s_vehicle), Opt(l.s_pedestrian), l.scenario, l.attention);
+  }
+  return out;
+}
+
+std::string DetectionsCsv(const std::vector<attention::CaseResult>& cases) {
+  std::string out =
+      "case_id,objects_row,t,id,class,in_roi,has_head,head_yaw_deg,bearing_deg,half_width_deg,"
+      "off_axis_deg,zone\n";
+  for (const auto& c : cases) {
+    for (const auto& d : c.detections) {
+      out += fmt::format("{},{},{:.6f},{},{},{},{}", c.c.id, d.index + 2, d.t, d.id,
+                         ObjectClassName(d.cls), d.in_roi ? 1 : 0, d.has_head ? 1 : 0);
+      if (d.in_roi && d.has_head) {
+        out += fmt::format(",{},{},{},{},{}\n", Num(RadToDeg(d.head_yaw_rad)),
+                           Num(RadToDeg(d.angles.bearing_rad)),
+                           Num(RadToDeg(d.angles.half_width_rad)),
+                           Num(RadToDeg(attention::OffAxisRad(d.angles, d.head_yaw_rad))),
+                           attention::GazeZoneName(d.zone));
+      } else if (d.in_roi) {
+        out += fmt::format(",,{},{},,\n", Num(RadToDeg(d.angles.bearing_rad)),
+                           Num(RadToDeg(d.angles.half_width_rad)));
+      } else {
+        out += ",,,,,\n";
+      }
+    }
   }
   return out;
 }

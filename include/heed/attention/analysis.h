@@ -18,6 +18,7 @@ struct AnalysisOptions {
   GazeOptions gaze;
   EligibilityOptions eligibility;
   KMeansOptions kmeans;
+  bool keep_detections = false;  // keep the per-detection gaze of every case (detections.csv)
   std::string Validate() const;
 };
 
@@ -31,6 +32,7 @@ struct DriveSummary {
 struct CaseResult {
   Case c;  // `c.detections` is emptied after the metrics to bound memory
   CaseMetrics metrics;
+  std::vector<DetectionGaze> detections;  // only with AnalysisOptions::keep_detections
 };
 
 struct DriveAnalysis {

@@ -32,7 +32,10 @@ struct CaseMetrics {
 
 // Zone of one detection of a case, for reports and per-object analyses.
 struct DetectionGaze {
-  uint32_t index = 0;  // into Drive::objects
+  uint32_t index = 0;  // into Drive::objects (0-based; objects.csv line = index + 2)
+  double t = 0.0;
+  ObjectClass cls = ObjectClass::kUnknown;
+  int64_t id = -1;
   bool in_roi = false;
   bool has_head = false;
   double head_yaw_rad = 0.0;

@@ -23,6 +23,7 @@ struct AnalyzeRequest {
   std::string model_path;  // empty: fit the cascade
   uint64_t seed = 0;
   bool quiet = false;
+  bool write_detections = false;  // also OUT_DIR/detections.csv
   attention::AnalysisOptions options;
 };
 

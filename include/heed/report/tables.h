@@ -12,6 +12,9 @@ namespace heed::report {
 std::string CasesCsv(const std::vector<attention::CaseResult>& cases,
                      const std::vector<attention::CaseLabels>& labels);
 
+// detections.csv: one row per detection of every case, with its gaze zone (M4/M5), for audits.
+std::string DetectionsCsv(const std::vector<attention::CaseResult>& cases);
+
 struct DriverTable {
   int max_lap = 0;
   std::vector<std::string> drivers;             // sorted
