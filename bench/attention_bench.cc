@@ -3,9 +3,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <filesystem>
 #include <random>
 
+#include "heed/attention/analysis.h"
 #include "heed/attention/conditioning.h"
 #include "heed/attention/gaze.h"
 #include "heed/io/drive_folder.h"
@@ -32,7 +35,7 @@ void BM_ConditionHeadYaw(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
-BENCHMARK(BM_ConditionHeadYaw)->Arg(30 * 60)->Arg(30 * 3600);
+BENCHMARK(BM_ConditionHeadYaw)->Arg(30 * 60)->Arg(30 * 600)->Arg(30 * 3600);
 
 void BM_ClassifyGaze(benchmark::State& state) {
   heed::attention::GazeOptions o;
@@ -73,4 +76,57 @@ BENCHMARK(BM_ReadObjectsCsv)->Arg(1000000);
 
 }  // namespace
 
+
+
+// Stages on a real drive folder: set HEED_BENCH_DRIVE (e.g. a `heed simulate --hours 1` drive)
+// and HEED_BENCH_SITES.
+namespace {
+
+const char* DriveDir() { return std::getenv("HEED_BENCH_DRIVE"); }
+
+void BM_StageReadHead(benchmark::State& state) {
+  if (DriveDir() == nullptr) return state.SkipWithError("HEED_BENCH_DRIVE is not set");
+  const std::string p = std::string(DriveDir()) + "/head.csv";
+  for (auto _ : state) benchmark::DoNotOptimize(heed::io::ReadHeadCsv(p).ok());
+}
+BENCHMARK(BM_StageReadHead)->Unit(benchmark::kMillisecond);
+
+void BM_StageReadObjects(benchmark::State& state) {
+  if (DriveDir() == nullptr) return state.SkipWithError("HEED_BENCH_DRIVE is not set");
+  const std::string p = std::string(DriveDir()) + "/objects.csv";
+  size_t unknown = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(heed::io::ReadObjectsCsv(p, &unknown).ok());
+}
+BENCHMARK(BM_StageReadObjects)->Unit(benchmark::kMillisecond);
+
+void BM_StageReadEgo(benchmark::State& state) {
+  if (DriveDir() == nullptr) return state.SkipWithError("HEED_BENCH_DRIVE is not set");
+  const std::string p = std::string(DriveDir()) + "/ego.csv";
+  for (auto _ : state) benchmark::DoNotOptimize(heed::io::ReadEgoCsv(p).ok());
+}
+BENCHMARK(BM_StageReadEgo)->Unit(benchmark::kMillisecond);
+
+void BM_StageAnalyzeDrive(benchmark::State& state) {
+  if (DriveDir() == nullptr) return state.SkipWithError("HEED_BENCH_DRIVE is not set");
+  auto drive = heed::io::ReadDriveFolder(DriveDir());
+  std::vector<heed::Site> sites;
+  if (const char* s = std::getenv("HEED_BENCH_SITES")) sites = *heed::io::ReadSitesGeoJson(s);
+  heed::attention::AnalysisOptions o;
+  const auto head = heed::attention::ConditionHeadYaw(drive->head, o.head);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(heed::attention::AnalyzeDrive(*drive, head, sites, o).cases.size());
+  }
+}
+BENCHMARK(BM_StageAnalyzeDrive)->Unit(benchmark::kMillisecond);
+
+void BM_StageConditionHead(benchmark::State& state) {
+  if (DriveDir() == nullptr) return state.SkipWithError("HEED_BENCH_DRIVE is not set");
+  auto head = heed::io::ReadHeadCsv(std::string(DriveDir()) + "/head.csv");
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(heed::attention::ConditionHeadYaw(*head, {}).t.size());
+  }
+}
+BENCHMARK(BM_StageConditionHead)->Unit(benchmark::kMillisecond);
+
+}  // namespace
 BENCHMARK_MAIN();

@@ -1,5 +1,7 @@
 #include "heed/attention/analysis.h"
 
+#include <future>
+
 namespace heed::attention {
 
 std::string AnalysisOptions::Validate() const {
@@ -12,6 +14,11 @@ std::string AnalysisOptions::Validate() const {
 
 DriveAnalysis AnalyzeDrive(const Drive& drive, const std::vector<Site>& sites,
                            const AnalysisOptions& options) {
+  return AnalyzeDrive(drive, ConditionHeadYaw(drive.head, options.head), sites, options);
+}
+
+DriveAnalysis AnalyzeDrive(const Drive& drive, const ConditionedHead& head,
+                           const std::vector<Site>& sites, const AnalysisOptions& options) {
   DriveAnalysis out;
   DriveSummary& s = out.summary;
   s.drive = drive.meta.drive;
@@ -19,22 +26,35 @@ DriveAnalysis AnalyzeDrive(const Drive& drive, const std::vector<Site>& sites,
   s.source = drive.source;
   s.n_object_rows = drive.objects.size();
   s.n_unknown_class_rows = drive.unknown_class_rows;
-  const ConditionedHead head = ConditionHeadYaw(drive.head, options.head);
   s.n_head_rows = head.n_input;
   s.n_head_invalid = head.n_invalid;
   s.n_head_outliers = head.n_outliers;
   std::vector<Case> cases = SplitCases(drive, sites);
   s.n_cases = cases.size();
-  out.cases.reserve(cases.size());
-  for (Case& c : cases) {
-    CaseResult r;
-    auto m = ComputeCaseMetrics(drive, c, head, options.gaze, options.keep_detections);
-    r.metrics = m.metrics;
-    r.detections = std::move(m.detections);
-    c.detections.clear();
-    c.detections.shrink_to_fit();
-    r.c = std::move(c);
-    out.cases.push_back(std::move(r));
+  out.cases.resize(cases.size());
+  // Cases are independent: compute their metrics on two threads.
+  auto work = [&](size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i) {
+      auto m = ComputeCaseMetrics(drive, cases[i], head, options.gaze, options.keep_detections);
+      CaseResult& r = out.cases[i];
+      r.metrics = m.metrics;
+      r.detections = std::move(m.detections);
+      cases[i].detections.clear();
+      cases[i].detections.shrink_to_fit();
+      r.c = std::move(cases[i]);
+    }
+  };
+  // Split by detection count so both halves carry about the same work.
+  size_t total = 0;
+  for (const Case& c : cases) total += c.detections.size();
+  size_t split = 0, acc = 0;
+  while (split < cases.size() && acc < total / 2) acc += cases[split++].detections.size();
+  if (cases.size() >= 2 && total >= 20000) {
+    auto other = std::async(std::launch::async, work, split, cases.size());
+    work(0, split);
+    other.get();
+  } else {
+    work(0, cases.size());
   }
   return out;
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <limits>
 
 #include <fmt/format.h>
@@ -104,19 +105,21 @@ std::vector<Case> SplitCases(const Drive& drive, const std::vector<Site>& sites)
       if (ci >= 0 && PointInSite(sites[s], *p)) add(cases[static_cast<size_t>(ci)]);
     }
   };
-  {
+  // Detections and head samples touch different members of the cases: two threads.
+  auto objects_pass = std::async(std::launch::async, [&] {
     SortedQueryCursor cursor(ego_t);
     for (size_t i = 0; i < drive.objects.size(); ++i) {
       assign(drive.objects[i].t, [i](Case& c) { c.detections.push_back(static_cast<uint32_t>(i)); },
              cursor);
     }
-  }
+  });
   {
     SortedQueryCursor cursor(ego_t);
     for (const HeadSample& h : drive.head) {
       assign(h.t, [](Case& c) { ++c.n_head_samples; }, cursor);
     }
   }
+  objects_pass.get();
   std::sort(cases.begin(), cases.end(), [](const Case& a, const Case& b) {
     return a.lap != b.lap ? a.lap < b.lap : a.site_index < b.site_index;
   });

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -10,15 +11,62 @@
 namespace heed::attention {
 namespace {
 
-// Median of v (modified in place), averaging the two middle values for even sizes (numpy).
-double Median(std::vector<double>& v) {
+// Number of elements < v (lower_bound's index) and <= v (upper_bound's), without branches.
+size_t CountBelow(const std::vector<double>& v, double x) {
+  const double* d = v.data();
   const size_t n = v.size();
-  const size_t mid = n / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(mid), v.end());
-  const double hi = v[mid];
-  if (n % 2 == 1) return hi;
-  const double lo = *std::max_element(v.begin(), v.begin() + static_cast<long>(mid));
-  return 0.5 * (lo + hi);
+  long long c = 0;  // a signed counter lets the compiler vectorise the compare-and-add
+  for (size_t i = 0; i < n; ++i) c += d[i] < x;
+  return static_cast<size_t>(c);
+}
+size_t CountAtMost(const std::vector<double>& v, double x) {
+  const double* d = v.data();
+  const size_t n = v.size();
+  long long c = 0;
+  for (size_t i = 0; i < n; ++i) c += d[i] <= x;
+  return static_cast<size_t>(c);
+}
+
+// Median of a sorted range (numpy's: the mean of the two middle values for even sizes).
+double SortedMedian(const std::vector<double>& v) {
+  const size_t n = v.size(), mid = n / 2;
+  return n % 2 == 1 ? v[mid] : 0.5 * (v[mid - 1] + v[mid]);
+}
+
+// Median of |v_j - m| over sorted v. Left of m the deviations m - v[p-1-j] and right of it
+// v[p+j] - m are each increasing, so the k-th smallest deviation is found by a binary search
+// over how many come from the left (selection in two sorted arrays), O(log n).
+double SortedMedianAbsDeviation(const std::vector<double>& v, double m) {
+  const size_t n = v.size();
+  const size_t p = static_cast<size_t>(std::lower_bound(v.begin(), v.end(), m) - v.begin());
+  const size_t na = p, nb = n - p;
+  constexpr double kNone = -std::numeric_limits<double>::infinity();
+  auto a = [&](size_t j) { return m - v[p - 1 - j]; };  // j-th smallest on the left
+  auto b = [&](size_t j) { return v[p + j] - m; };      // j-th smallest on the right
+  const size_t take = n / 2 + 1;  // elements up to and including rank n/2
+  size_t lo = take > nb ? take - nb : 0, hi = std::min(take, na);
+  while (lo < hi) {  // find the number `ka` taken from the left
+    const size_t ka = (lo + hi) / 2;
+    const size_t kb = take - ka;
+    // Too few from the left when the next left element is smaller than the last right one.
+    if (kb > 0 && ka < na && a(ka) < b(kb - 1)) {
+      lo = ka + 1;
+    } else {
+      hi = ka;
+    }
+  }
+  const size_t ka = lo, kb = take - lo;
+  const double la = ka > 0 ? a(ka - 1) : kNone, lb = kb > 0 ? b(kb - 1) : kNone;
+  const double kth = std::max(la, lb);
+  if (n % 2 == 1) return kth;
+  // The element of rank n/2 - 1: the second largest of the taken ones.
+  double second = kNone;
+  if (la >= lb) {
+    second = std::max(ka > 1 ? a(ka - 2) : kNone, lb);
+  } else {
+    second = std::max(la, kb > 1 ? b(kb - 2) : kNone);
+  }
+  return 0.5 * (second + kth);
 }
 
 }  // namespace
@@ -51,49 +99,55 @@ ConditionedHead ConditionHeadYaw(const std::vector<HeadSample>& head,
   }
   out.n_invalid = head.size() - t.size();
   const size_t n = t.size();
-  // Step 2: Hampel filter, every decision on the step-1 samples.
+  // Step 2: Hampel filter, every decision on the step-1 samples. The window [lo, hi) slides
+  // forward, so it is kept as a sorted array: O(window) per sample, no full re-sort.
   std::vector<char> keep(n, 1);
-  std::vector<double> window, dev;
-  size_t lo = 0, hi = 0;  // window [lo, hi)
+  std::vector<double> sorted;
+  size_t lo = 0, hi = 0;
   for (size_t i = 0; i < n; ++i) {
-    while (t[i] - t[lo] > o.hampel_half_window_s) ++lo;
-    if (hi < i + 1) hi = i + 1;
-    while (hi < n && t[hi] - t[i] <= o.hampel_half_window_s) ++hi;
-    const size_t count = hi - lo;
-    if (count < static_cast<size_t>(o.hampel_min_samples)) continue;
-    window.assign(y.begin() + static_cast<long>(lo), y.begin() + static_cast<long>(hi));
-    const double m = Median(window);
-    dev.resize(count);
-    for (size_t k = 0; k < count; ++k) dev[k] = std::abs(y[lo + k] - m);
-    const double s = 1.4826 * Median(dev);
-    if (std::abs(y[i] - m) > std::max(o.hampel_n_sigma * s, o.hampel_min_threshold_deg)) {
-      keep[i] = 0;
+    // Positions by branch-free counting: windows are small (~31 at 30 Hz), and a binary
+    // search's mispredicted branches cost more than a vectorised pass.
+    while (t[i] - t[lo] > o.hampel_half_window_s) {
+      sorted.erase(sorted.begin() + static_cast<long>(CountBelow(sorted, y[lo])));
+      ++lo;
     }
+    while (hi < n && (hi <= i || t[hi] - t[i] <= o.hampel_half_window_s)) {
+      sorted.insert(sorted.begin() + static_cast<long>(CountAtMost(sorted, y[hi])), y[hi]);
+      ++hi;
+    }
+    if (sorted.size() < static_cast<size_t>(o.hampel_min_samples)) continue;
+    const double m = SortedMedian(sorted);
+    const double dev = std::abs(y[i] - m);
+    // Most samples lie within the threshold floor of the median: no need for the MAD then.
+    if (!(dev > o.hampel_min_threshold_deg)) continue;
+    const double s = 1.4826 * SortedMedianAbsDeviation(sorted, m);
+    if (dev > std::max(o.hampel_n_sigma * s, o.hampel_min_threshold_deg)) keep[i] = 0;
   }
-  std::vector<double> t2, y2;
-  t2.reserve(n);
-  y2.reserve(n);
+  // Drop the outliers in place (no second copy of the series).
+  size_t m = 0;
   for (size_t i = 0; i < n; ++i) {
     if (keep[i] != 0) {
-      t2.push_back(t[i]);
-      y2.push_back(y[i]);
+      t[m] = t[i];
+      y[m] = y[i];
+      ++m;
     }
   }
-  out.n_outliers = n - t2.size();
+  t.resize(m);
+  y.resize(m);
+  out.n_outliers = n - m;
   // Step 3: centred moving average over the survivors.
-  const size_t m = t2.size();
-  out.t = t2;
   out.yaw_rad.resize(m);
   lo = 0;
   hi = 0;
   for (size_t i = 0; i < m; ++i) {
-    while (t2[i] - t2[lo] > o.smoothing_half_window_s) ++lo;
+    while (t[i] - t[lo] > o.smoothing_half_window_s) ++lo;
     if (hi < i + 1) hi = i + 1;
-    while (hi < m && t2[hi] - t2[i] <= o.smoothing_half_window_s) ++hi;
+    while (hi < m && t[hi] - t[i] <= o.smoothing_half_window_s) ++hi;
     double sum = 0.0;
-    for (size_t k = lo; k < hi; ++k) sum += y2[k];
+    for (size_t k = lo; k < hi; ++k) sum += y[k];
     out.yaw_rad[i] = DegToRad(sum / static_cast<double>(hi - lo));
   }
+  out.t = std::move(t);
   return out;
 }
 

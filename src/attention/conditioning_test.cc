@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <random>
+
 #include "heed/core/angles.h"
 
 namespace heed::attention {
@@ -97,6 +101,57 @@ TEST(ConditioningTest, OptionsValidate) {
   EXPECT_EQ(o.Validate(), "");
   o.min_confidence = 2;
   EXPECT_NE(o.Validate().find("min_confidence"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace heed::attention
+
+namespace heed::attention {
+namespace {
+
+double BruteMedian(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The sliding sorted-window Hampel filter must decide exactly as the textbook definition does.
+TEST(ConditioningTest, HampelMatchesBruteForceDefinition) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 2.0);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<HeadSample> h;
+    double t = 0.0;
+    for (int i = 0; i < 600; ++i) {
+      t += u(rng) < 0.02 ? 0.7 : (u(rng) < 0.5 ? 1.0 / 30.0 : 0.05);  // gaps and jitter
+      HeadSample s;
+      s.t = t;
+      s.yaw_deg = 15.0 * std::sin(t) + noise(rng) + (u(rng) < 0.05 ? 30.0 : 0.0);
+      if (u(rng) < 0.1) s.yaw_deg = std::round(s.yaw_deg);  // ties in the window
+      h.push_back(s);
+    }
+    HeadConditioningOptions o;
+    o.smoothing_half_window_s = 0.0;
+    const auto c = ConditionHeadYaw(h, o);
+    std::vector<double> kept;
+    for (size_t i = 0; i < h.size(); ++i) {
+      std::vector<double> w;
+      for (const auto& s : h) {
+        if (std::abs(s.t - h[i].t) <= 0.5) w.push_back(s.yaw_deg);
+      }
+      bool outlier = false;
+      if (w.size() >= 3) {
+        const double m = BruteMedian(w);
+        std::vector<double> dev;
+        for (double y : w) dev.push_back(std::abs(y - m));
+        const double sd = 1.4826 * BruteMedian(dev);
+        outlier = std::abs(h[i].yaw_deg - m) > std::max(3.0 * sd, 2.0);
+      }
+      if (!outlier) kept.push_back(h[i].t);
+    }
+    ASSERT_EQ(c.t, kept) << "trial " << trial;
+  }
 }
 
 }  // namespace

@@ -1,4 +1,6 @@
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <set>
 
@@ -16,6 +18,16 @@ int ExitCode(const Status& s) { return static_cast<int>(s.code()); }
 Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   auto log = [&](const std::string& msg) {
     if (!req.quiet) fmt::print(stderr, "{}\n", msg);
+  };
+  // HEED_TIMING=1 prints the wall time of each stage on stderr (for benchmarks).
+  const bool timing = std::getenv("HEED_TIMING") != nullptr;
+  const auto t_begin = std::chrono::steady_clock::now();
+  auto stage = [&](const char* what) {
+    if (!timing) return;
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                                t_begin)
+                          .count();
+    fmt::print(stderr, "timing: {:8.2f} ms  {}\n", ms, what);
   };
   if (req.drive_dirs.empty()) return InvalidInput("analyze: no drive folder given");
   if (req.out_dir.empty()) return InvalidInput("analyze: --out is required");
@@ -42,18 +54,23 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   const size_t n = req.drive_dirs.size();
   for (size_t i = 0; i < n; ++i) {
     log(fmt::format("[{}/{}] reading {}", i + 1, n, req.drive_dirs[i]));
-    auto drive = io::ReadDriveFolder(req.drive_dirs[i]);
+    attention::ConditionedHead head;
+    auto drive = io::ReadDriveFolder(req.drive_dirs[i], [&](const std::vector<HeadSample>& h) {
+      head = attention::ConditionHeadYaw(h, options.head);
+    });
     if (!drive) return drive.status();
+    stage("drive read, head conditioned");
     if (!drive_names.insert(drive->meta.drive).second) {
       return InvalidInput(fmt::format("{}: drive name '{}' is used by another drive folder (set "
                                       "'drive' in drive.yaml)",
                                       req.drive_dirs[i], drive->meta.drive));
     }
-    attention::DriveAnalysis a = attention::AnalyzeDrive(*drive, sites, options);
+    attention::DriveAnalysis a = attention::AnalyzeDrive(*drive, head, sites, options);
     if (a.summary.n_unknown_class_rows > 0) {
       report.warnings.push_back(fmt::format("{}: {} objects.csv row(s) of unknown class ignored",
                                             req.drive_dirs[i], a.summary.n_unknown_class_rows));
     }
+    stage("cases and metrics");
     log(fmt::format("[{}/{}] {}: {} head rows ({} invalid, {} outliers), {} detections, {} case(s)",
                     i + 1, n, a.summary.drive, a.summary.n_head_rows, a.summary.n_head_invalid,
                     a.summary.n_head_outliers, a.summary.n_object_rows, a.summary.n_cases));
@@ -82,6 +99,7 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   if (!cls) return cls.status().WithContext("analyze: cannot classify");
   report.classification = std::move(*cls);
   report.drivers = report::BuildDriverTable(report.cases, report.classification.labels);
+  stage("classified");
   size_t eligible = 0;
   for (const auto& l : report.classification.labels) eligible += l.eligible ? 1 : 0;
   io::OutputDir out(req.out_dir);
@@ -94,6 +112,7 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
     HEED_RETURN_IF_ERROR(out.Add("detections.csv", report::DetectionsCsv(report.cases)));
   }
   HEED_RETURN_IF_ERROR(out.Commit());
+  stage("outputs written");
   for (const auto& w : report.warnings) log("warning: " + w);
   return report;
 }

@@ -31,7 +31,10 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
   ctx.runs.emplace_back(sub, [args]() {
     sim::StudyOptions o;
     o.seed = args->seed;
-    if (args->hours > 0) o.drivers = sim::LongDrivePlan(args->hours, args->seed);
+    if (args->hours > 0) {
+      o.drivers = sim::LongDrivePlan(args->hours, args->seed);
+      o.max_drive_s = args->hours * 3600.0;
+    }
     const bool quiet = args->quiet;
     auto progress = [quiet](size_t done, size_t total) {
       if (!quiet && (done == total || done % 5 == 0)) {

@@ -1,7 +1,9 @@
 #include "heed/core/csv.h"
 
 #include <cerrno>
+#include <algorithm>
 #include <charconv>
+#include <cstdint>
 #include <cstring>
 
 #include <fmt/format.h>
@@ -21,6 +23,7 @@ std::string_view Trim(std::string_view s) {
 }  // namespace
 
 bool ParseDouble(std::string_view s, double* out) {
+  if (FastDecimal(s.data(), s.data() + s.size(), out)) return true;
   s = Trim(s);
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   if (s.empty()) return false;
@@ -39,6 +42,9 @@ Result<std::unique_ptr<CsvReader>> CsvReader::Open(const std::string& path) {
     return IoError(fmt::format("{}: cannot open ({})", path, std::strerror(errno)));
   }
   r->buf_.resize(kChunk);
+  std::fseek(r->file_, 0, SEEK_END);
+  r->file_size_ = static_cast<size_t>(std::max(0L, std::ftell(r->file_)));
+  std::fseek(r->file_, 0, SEEK_SET);
   std::string_view line;
   // The header is the first non-blank line.
   while (true) {
@@ -118,19 +124,26 @@ bool CsvReader::ReadLine(std::string_view* line) {
 bool CsvReader::SplitFields(std::string_view line) {
   fields_.clear();
   if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-  if (line.find('"') == std::string_view::npos) {
-    size_t pos = 0;
-    while (true) {
-      const size_t comma = line.find(',', pos);
-      if (comma == std::string_view::npos) {
-        fields_.push_back(line.substr(pos));
-        break;
-      }
-      fields_.push_back(line.substr(pos, comma - pos));
-      pos = comma + 1;
+  // Fast path: one pass over the bytes, fields as views; a quote sends the line to the slow path.
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  const char* start = p;
+  bool quoted = false;
+  for (; p < end; ++p) {
+    const char c = *p;
+    if (c == ',') {
+      fields_.emplace_back(start, static_cast<size_t>(p - start));
+      start = p + 1;
+    } else if (c == '"') {
+      quoted = true;
+      break;
     }
+  }
+  if (!quoted) {
+    fields_.emplace_back(start, static_cast<size_t>(end - start));
     return true;
   }
+  fields_.clear();
   // Slow path with RFC 4180 quotes: unescape into owned strings.
   unquoted_.clear();
   std::string cur;
@@ -173,6 +186,7 @@ bool CsvReader::Next() {
   std::string_view line;
   while (ReadLine(&line)) {
     if (Trim(line).empty()) continue;
+    row_bytes_ = line.size() + 1;
     if (!SplitFields(line)) return false;
     if (fields_.size() != header_.size()) {
       status_ = InvalidInput(fmt::format("{}:{}: row has {} fields, header has {} (truncated row?)",

@@ -54,10 +54,14 @@ bool PointInSite(const Site& site, Vec2 p) {
   // Even-odd over all rings (holes included); a point on any ring's boundary is inside.
   bool inside = false;
   for (const Polygon& ring : site.rings) {
-    if (OnPolygonBoundary(ring, p)) return true;
     if (EvenOddCrossing(ring, p)) inside = !inside;
   }
-  return inside;
+  if (inside) return true;
+  // Only points the crossing test puts outside need the (slower) boundary check.
+  for (const Polygon& ring : site.rings) {
+    if (OnPolygonBoundary(ring, p)) return true;
+  }
+  return false;
 }
 
 }  // namespace heed

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <future>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -37,6 +39,26 @@ Status CheckFinite(const CsvReader& r, int col, double v) {
   return Status::Ok();
 }
 
+// Field `col` as a double: the inline fast path, else the full parser (which words the error).
+// `empty` (optional) is the value of an empty field.
+inline bool GetDouble(const CsvReader& r, int col, double* out, Status* error,
+                      const double* empty = nullptr) {
+  if (r.TryDouble(col, out)) return true;
+  auto v = r.Double(col, empty);
+  if (!v) {
+    *error = v.status();
+    return false;
+  }
+  *out = *v;
+  return true;
+}
+
+// Reserves room for the rows of a file once the first row shows their typical length.
+template <typename T>
+void ReserveRows(const CsvReader& r, std::vector<T>* v) {
+  if (v->empty() && r.row_bytes() > 0) v->reserve(r.file_size() / r.row_bytes() * 11 / 10 + 16);
+}
+
 Status NoRows(const CsvReader& r) {
   return InvalidInput(fmt::format("{}: no data rows after the header", r.path()));
 }
@@ -54,32 +76,23 @@ Result<std::vector<HeadSample>> ReadHeadCsv(const std::string& path) {
   const int cp = r.Column("pitch_deg"), cr = r.Column("roll_deg"), cc = r.Column("confidence");
   const double nan = kNaN, one = 1.0;
   std::vector<HeadSample> out;
+  Status err;
   while (r.Next()) {
+    ReserveRows(r, &out);
     HeadSample h;
-    auto t = r.Double(*ct);
-    if (!t) return t.status();
-    HEED_RETURN_IF_ERROR(CheckTime(r, *ct, *t, out.empty() ? 0 : out.back().t, !out.empty(), true));
-    h.t = *t;
-    auto yaw = r.Double(*cy, &nan);  // empty = no estimate for this frame
-    if (!yaw) return yaw.status();
-    h.yaw_deg = *yaw;
-    if (cp >= 0) {
-      auto v = r.Double(cp, &nan);
-      if (!v) return v.status();
-      h.pitch_deg = *v;
+    if (!GetDouble(r, *ct, &h.t, &err)) return err;
+    if (!out.empty() && !(h.t > out.back().t && std::isfinite(h.t))) {
+      return CheckTime(r, *ct, h.t, out.back().t, true, true);
     }
-    if (cr >= 0) {
-      auto v = r.Double(cr, &nan);
-      if (!v) return v.status();
-      h.roll_deg = *v;
-    }
+    if (out.empty() && !std::isfinite(h.t)) return CheckTime(r, *ct, h.t, 0, false, true);
+    if (!GetDouble(r, *cy, &h.yaw_deg, &err, &nan)) return err;  // empty = no estimate
+    if (cp >= 0 && !GetDouble(r, cp, &h.pitch_deg, &err, &nan)) return err;
+    if (cr >= 0 && !GetDouble(r, cr, &h.roll_deg, &err, &nan)) return err;
     if (cc >= 0) {
-      auto v = r.Double(cc, &one);
-      if (!v) return v.status();
-      if (std::isnan(*v) || *v < 0.0 || *v > 1.0) {
-        return r.RowError(cc, fmt::format("confidence {} is outside [0, 1]", *v));
+      if (!GetDouble(r, cc, &h.confidence, &err, &one)) return err;
+      if (std::isnan(h.confidence) || h.confidence < 0.0 || h.confidence > 1.0) {
+        return r.RowError(cc, fmt::format("confidence {} is outside [0, 1]", h.confidence));
       }
-      h.confidence = *v;
     }
     out.push_back(h);
   }
@@ -107,13 +120,14 @@ Result<std::vector<Detection>> ReadObjectsCsv(const std::string& path, size_t* u
   // Class names repeat: remember the last one to skip the lookup.
   std::string last_name;
   ObjectClass last_class = ObjectClass::kUnknown;
+  Status err;
   while (r.Next()) {
+    ReserveRows(r, &out);
     Detection d;
-    auto t = r.Double(cols[0]);
-    if (!t) return t.status();
-    HEED_RETURN_IF_ERROR(
-        CheckTime(r, cols[0], *t, out.empty() ? 0 : out.back().t, !out.empty(), false));
-    d.t = *t;
+    if (!GetDouble(r, cols[0], &d.t, &err)) return err;
+    if (!std::isfinite(d.t) || (!out.empty() && d.t < out.back().t)) {
+      return CheckTime(r, cols[0], d.t, out.empty() ? 0 : out.back().t, !out.empty(), false);
+    }
     const std::string_view name = r.Field(cols[1]);
     if (name != last_name) {
       last_name.assign(name);
@@ -121,29 +135,17 @@ Result<std::vector<Detection>> ReadObjectsCsv(const std::string& path, size_t* u
     }
     d.cls = last_class;
     if (d.cls == ObjectClass::kUnknown) ++unknown;
-    auto x = r.Double(cols[2]);
-    if (!x) return x.status();
-    HEED_RETURN_IF_ERROR(CheckFinite(r, cols[2], *x));
-    auto y = r.Double(cols[3]);
-    if (!y) return y.status();
-    HEED_RETURN_IF_ERROR(CheckFinite(r, cols[3], *y));
-    d.x_m = *x;
-    d.y_m = *y;
+    if (!GetDouble(r, cols[2], &d.x_m, &err)) return err;
+    if (!std::isfinite(d.x_m)) return CheckFinite(r, cols[2], d.x_m);
+    if (!GetDouble(r, cols[3], &d.y_m, &err)) return err;
+    if (!std::isfinite(d.y_m)) return CheckFinite(r, cols[3], d.y_m);
     if (cid >= 0) {
       auto id = r.Int(cid, &no_id);
       if (!id) return id.status();
       d.id = *id;
     }
-    if (cw >= 0) {
-      auto v = r.Double(cw, &nan);
-      if (!v) return v.status();
-      d.width_m = *v;
-    }
-    if (cl >= 0) {
-      auto v = r.Double(cl, &nan);
-      if (!v) return v.status();
-      d.length_m = *v;
-    }
+    if (cw >= 0 && !GetDouble(r, cw, &d.width_m, &err, &nan)) return err;
+    if (cl >= 0 && !GetDouble(r, cl, &d.length_m, &err, &nan)) return err;
     out.push_back(d);
   }
   if (!r.status().ok()) return r.status();
@@ -165,25 +167,20 @@ Result<std::vector<EgoPose>> ReadEgoCsv(const std::string& path) {
   const int cs = r.Column("speed_mps");
   const double nan = kNaN;
   std::vector<EgoPose> out;
+  Status err;
   while (r.Next()) {
+    ReserveRows(r, &out);
     EgoPose e;
-    auto t = r.Double(cols[0]);
-    if (!t) return t.status();
-    HEED_RETURN_IF_ERROR(
-        CheckTime(r, cols[0], *t, out.empty() ? 0 : out.back().t, !out.empty(), true));
-    e.t = *t;
+    if (!GetDouble(r, cols[0], &e.t, &err)) return err;
+    if (!std::isfinite(e.t) || (!out.empty() && !(e.t > out.back().t))) {
+      return CheckTime(r, cols[0], e.t, out.empty() ? 0 : out.back().t, !out.empty(), true);
+    }
     double* dst[3] = {&e.x_m, &e.y_m, &e.heading_rad};
     for (int i = 1; i < 4; ++i) {
-      auto v = r.Double(cols[i]);
-      if (!v) return v.status();
-      HEED_RETURN_IF_ERROR(CheckFinite(r, cols[i], *v));
-      *dst[i - 1] = *v;
+      if (!GetDouble(r, cols[i], dst[i - 1], &err)) return err;
+      if (!std::isfinite(*dst[i - 1])) return CheckFinite(r, cols[i], *dst[i - 1]);
     }
-    if (cs >= 0) {
-      auto v = r.Double(cs, &nan);
-      if (!v) return v.status();
-      e.speed_mps = *v;
-    }
+    if (cs >= 0 && !GetDouble(r, cs, &e.speed_mps, &err, &nan)) return err;
     out.push_back(e);
   }
   if (!r.status().ok()) return r.status();
@@ -301,7 +298,7 @@ Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& fold
   return meta;
 }
 
-Result<Drive> ReadDriveFolder(const std::string& folder) {
+Result<Drive> ReadDriveFolder(const std::string& folder, const HeadHook& while_objects_parse) {
   Drive d;
   d.source = folder;
   std::error_code ec;
@@ -319,15 +316,25 @@ Result<Drive> ReadDriveFolder(const std::string& folder) {
   } else {
     d.meta.drive = name;
   }
+  // objects.csv is the largest file: parse it on a second core meanwhile.
+  size_t unknown = 0;
+  const std::string objects_path = (dir / "objects.csv").string();
+  auto objects_future = std::async(std::launch::async, [&objects_path, &unknown] {
+    return ReadObjectsCsv(objects_path, &unknown);
+  });
   auto head = ReadHeadCsv((dir / "head.csv").string());
+  std::optional<Result<std::vector<EgoPose>>> ego;
+  if (head) ego = ReadEgoCsv((dir / "ego.csv").string());
+  if (head && *ego && while_objects_parse) while_objects_parse(*head);
+  auto objects = objects_future.get();
+  // Report the first file in reading order that failed.
   if (!head) return head.status();
-  d.head = std::move(*head);
-  auto objects = ReadObjectsCsv((dir / "objects.csv").string(), &d.unknown_class_rows);
   if (!objects) return objects.status();
+  if (!*ego) return ego->status();
+  d.head = std::move(*head);
   d.objects = std::move(*objects);
-  auto ego = ReadEgoCsv((dir / "ego.csv").string());
-  if (!ego) return ego.status();
-  d.ego = std::move(*ego);
+  d.unknown_class_rows = unknown;
+  d.ego = std::move(**ego);
   return d;
 }
 

@@ -330,9 +330,8 @@ std::vector<DriverPlan> LongDrivePlan(double hours, uint64_t seed) {
   Rng rng(seed * 104729 + 3);
   DriverPlan p;
   p.driver = "L";
-  // A lap takes about 170 s (measured on the simulated route); the drive ends after the lap
-  // that crosses the duration.
-  const int laps = std::max(1, static_cast<int>(std::ceil(hours * 3600.0 / 170.0)));
+  // A lap takes about 140 s on the simulated route; plan for laps as short as 100 s.
+  const int laps = std::max(1, static_cast<int>(std::ceil(hours * 3600.0 / 100.0)));
   for (int i = 0; i < laps; ++i) p.laps.push_back({i + 1, !Bern(rng, 0.4), Bern(rng, 0.4)});
   return {p};
 }
@@ -568,8 +567,10 @@ Result<StudySummary> WriteStudy(const std::string& out_dir, const StudyOptions& 
     meta.eye_point_m = eye;
     double t = options.start_time_s + 86400.0 * static_cast<double>(di);
     double ego_next = t;
+    const double meta_start = t;
     double last_head_t = -1e300;
     for (const LapPlan& lap : dp.laps) {
+      if (options.max_drive_s > 0 && t - meta_start >= options.max_drive_s) break;
       Rng rng(options.seed * 1000003ULL + di * 1009ULL + static_cast<uint64_t>(lap.lap) * 13ULL);
       LapOutput out = SimulateLap(options, lap, t, static_cast<int64_t>(lap.lap) * 100000, eye, rng);
       const double t_end = out.ego.back().t + 0.01;

@@ -82,7 +82,19 @@ TEST(StudyTest, WritesReadableDeterministicDrives) {
 TEST(StudyTest, LongDrivePlanCoversTheDuration) {
   const auto plan = LongDrivePlan(1.0, 3);
   ASSERT_EQ(plan.size(), 1u);
-  EXPECT_GE(plan[0].laps.size(), 20u);
+  EXPECT_GE(plan[0].laps.size(), 36u);
+}
+
+TEST(StudyTest, MaxDriveDurationEndsTheDrive) {
+  ScratchDir dir;
+  StudyOptions o;
+  o.drivers = LongDrivePlan(0.2, 3);
+  o.max_drive_s = 0.2 * 3600.0;
+  auto s = WriteStudy(dir.path(), o);
+  ASSERT_TRUE(s) << s.status().message();
+  EXPECT_GE(s->driven_s, 720.0);
+  EXPECT_LT(s->driven_s, 720.0 + 200.0);  // ends with the lap that reaches 12 minutes
+  EXPECT_LT(s->laps, o.drivers[0].laps.size());
 }
 
 }  // namespace

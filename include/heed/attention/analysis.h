@@ -43,6 +43,9 @@ struct DriveAnalysis {
 // M3, M6, M7 for one drive.
 DriveAnalysis AnalyzeDrive(const Drive& drive, const std::vector<Site>& sites,
                            const AnalysisOptions& options);
+// The same with the head already conditioned (M3) by the caller.
+DriveAnalysis AnalyzeDrive(const Drive& drive, const ConditionedHead& head,
+                           const std::vector<Site>& sites, const AnalysisOptions& options);
 
 struct StudyClassification {
   CascadeModel model;

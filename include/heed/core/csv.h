@@ -12,6 +12,40 @@
 
 namespace heed {
 
+// Clinger's fast path: a plain decimal with at most 15 significant digits is an exact integer
+// over an exact power of ten, so one IEEE division gives the correctly rounded double, the same
+// bits as std::from_chars. Returns false for anything else (exponents, long mantissas, nan).
+inline bool FastDecimal(const char* p, const char* end, double* out) {
+  static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                      1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+  bool neg = false;
+  if (p < end && *p == '-') {
+    neg = true;
+    ++p;
+  }
+  unsigned long long mant = 0;
+  int digits = 0, frac = 0;
+  while (p < end && static_cast<unsigned>(*p - '0') < 10u) {
+    mant = mant * 10 + static_cast<unsigned>(*p - '0');
+    ++digits;
+    ++p;
+  }
+  if (p < end && *p == '.') {
+    ++p;
+    while (p < end && static_cast<unsigned>(*p - '0') < 10u) {
+      mant = mant * 10 + static_cast<unsigned>(*p - '0');
+      ++digits;
+      ++frac;
+      ++p;
+    }
+  }
+  if (p != end || digits == 0 || digits > 15) return false;
+  double v = static_cast<double>(mant);
+  if (frac > 0) v /= kPow10[frac];
+  *out = neg ? -v : v;
+  return true;
+}
+
 class CsvReader {
  public:
   // Opens `path` and reads the header. Errors: missing file, empty file, empty header.
@@ -37,6 +71,16 @@ class CsvReader {
   // Field `col` of the current row; valid until the next call to Next().
   std::string_view Field(int col) const { return fields_[static_cast<size_t>(col)]; }
 
+  // Fast path for the common plain decimal ("-12.345"): true with the value, false when the
+  // field needs the full parser (exponent, nan, spaces, empty, an error) -- call Double() then.
+  bool TryDouble(int col, double* out) const {
+    const std::string_view f = Field(col);
+    return FastDecimal(f.data(), f.data() + f.size(), out);
+  }
+  // File size in bytes and the length of the current row: a row count estimate for reserve().
+  size_t file_size() const { return file_size_; }
+  size_t row_bytes() const { return row_bytes_; }
+
   // Parses field `col` as a finite or non-finite double. Empty fields are an error unless
   // `empty_value` is given (pass a pointer to the value to use).
   Result<double> Double(int col, const double* empty_value = nullptr) const;
@@ -60,6 +104,8 @@ class CsvReader {
   std::vector<std::string> header_;
   std::vector<std::string_view> fields_;
   size_t line_ = 0;
+  size_t file_size_ = 0;
+  size_t row_bytes_ = 0;
   Status status_;
 };
 

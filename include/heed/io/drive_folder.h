@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdio>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -18,7 +19,11 @@ Result<std::vector<EgoPose>> ReadEgoCsv(const std::string& path);
 // `folder_name` is the default drive name.
 Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name);
 // Reads a whole drive folder; drive.yaml is optional, the three CSV files are required.
-Result<Drive> ReadDriveFolder(const std::string& folder);
+// objects.csv is parsed on a second thread; `while_objects_parse`, when given, runs on the
+// calling thread with the head samples as soon as head.csv is read (e.g. to condition them),
+// overlapping that work with the parse of objects.csv.
+using HeadHook = std::function<void(const std::vector<HeadSample>&)>;
+Result<Drive> ReadDriveFolder(const std::string& folder, const HeadHook& while_objects_parse = {});
 
 // Sites: a GeoJSON FeatureCollection of Polygon (or MultiPolygon) features with
 // properties.name, in the map frame.

@@ -25,7 +25,8 @@ struct DriverPlan {
 
 // The paper's Table II: A-G, 25 laps, 10 of them low; 10 Scenario II laps drawn by `seed`.
 std::vector<DriverPlan> PaperStudyPlan(uint64_t seed);
-// One driver ("L") with laps until `hours` of driving; ~40 % low laps, ~40 % Scenario II.
+// One driver ("L") with more laps than `hours` of driving need (set StudyOptions::max_drive_s
+// to end the drive at the duration); ~40 % low laps, ~40 % Scenario II.
 std::vector<DriverPlan> LongDrivePlan(double hours, uint64_t seed);
 
 // The T-junction site polygon (map frame) the simulated route passes once per lap.
@@ -38,6 +39,7 @@ struct StudyOptions {
   double perception_rate_hz = 10.0;
   double ego_rate_hz = 10.0;
   double start_time_s = 1600000000.0;
+  double max_drive_s = 0.0;  // > 0: a drive ends with the lap that reaches this duration
   // Perception.
   double sensor_range_m = 40.0;
   double sensor_half_fov_deg = 80.0;  // three front cameras
