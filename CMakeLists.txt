@@ -41,6 +41,7 @@ add_library(heed_lib
   src/io/drive_folder.cc
   src/io/model_json.cc
   src/io/output_dir.cc
+  src/pipeline/analyze_folder.cc
   src/report/tables.cc
   src/sim/study.cc
 )

@@ -1,6 +1,5 @@
 #include "heed/attention/analysis.h"
 
-#include <future>
 
 namespace heed::attention {
 
@@ -29,32 +28,23 @@ DriveAnalysis AnalyzeDrive(const Drive& drive, const ConditionedHead& head,
   s.n_head_rows = head.n_input;
   s.n_head_invalid = head.n_invalid;
   s.n_head_outliers = head.n_outliers;
-  std::vector<Case> cases = SplitCases(drive, sites);
-  s.n_cases = cases.size();
-  out.cases.resize(cases.size());
-  // Cases are independent: compute their metrics on two threads.
-  auto work = [&](size_t begin, size_t end) {
-    for (size_t i = begin; i < end; ++i) {
-      auto m = ComputeCaseMetrics(drive, cases[i], head, options.gaze, options.keep_detections);
-      CaseResult& r = out.cases[i];
-      r.metrics = m.metrics;
-      r.detections = std::move(m.detections);
-      cases[i].detections.clear();
-      cases[i].detections.shrink_to_fit();
-      r.c = std::move(cases[i]);
-    }
-  };
-  // Split by detection count so both halves carry about the same work.
-  size_t total = 0;
-  for (const Case& c : cases) total += c.detections.size();
-  size_t split = 0, acc = 0;
-  while (split < cases.size() && acc < total / 2) acc += cases[split++].detections.size();
-  if (cases.size() >= 2 && total >= 20000) {
-    auto other = std::async(std::launch::async, work, split, cases.size());
-    work(0, split);
-    other.get();
-  } else {
-    work(0, cases.size());
+  const CaseIndex index(drive.meta, drive.ego, sites);
+  CaseMetricsAccumulator acc(index, drive.meta.eye_point_m, head, options.gaze,
+                             options.keep_detections);
+  for (size_t i = 0; i < drive.objects.size(); ++i) {
+    acc.AddDetection(drive.objects[i], static_cast<uint32_t>(i));
+  }
+  for (const HeadSample& h : drive.head) acc.AddHeadSample(h.t);
+  const std::vector<size_t> head_samples = acc.head_samples();
+  std::vector<CaseMetricsResult> metrics = acc.Finish();
+  s.n_cases = index.cases().size();
+  for (size_t c = 0; c < index.cases().size(); ++c) {
+    CaseResult r;
+    r.c = index.cases()[c];
+    r.c.n_head_samples = head_samples[c];
+    r.metrics = metrics[c].metrics;
+    r.detections = std::move(metrics[c].detections);
+    out.cases.push_back(std::move(r));
   }
   return out;
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <limits>
 
 #include <fmt/format.h>
@@ -69,42 +70,16 @@ double SortedMedianAbsDeviation(const std::vector<double>& v, double m) {
   return 0.5 * (second + kth);
 }
 
-}  // namespace
-
-std::string HeadConditioningOptions::Validate() const {
-  if (!(min_confidence >= 0.0 && min_confidence <= 1.0)) return "min_confidence must be in [0, 1]";
-  if (!(hampel_half_window_s > 0.0)) return "hampel_half_window_s must be > 0";
-  if (hampel_min_samples < 1) return "hampel_min_samples must be >= 1";
-  if (!(hampel_n_sigma > 0.0)) return "hampel_n_sigma must be > 0";
-  if (!(hampel_min_threshold_deg >= 0.0)) return "hampel_min_threshold_deg must be >= 0";
-  if (!(smoothing_half_window_s >= 0.0)) return "smoothing_half_window_s must be >= 0";
-  if (!(max_gap_s >= 0.0)) return "max_gap_s must be >= 0";
-  return {};
-}
-
-ConditionedHead ConditionHeadYaw(const std::vector<HeadSample>& head,
-                                 const HeadConditioningOptions& o) {
-  ConditionedHead out;
-  out.n_input = head.size();
-  out.max_gap_s = o.max_gap_s;
-  // Step 1: finite yaw with enough confidence.
-  std::vector<double> t, y;
-  t.reserve(head.size());
-  y.reserve(head.size());
-  for (const HeadSample& h : head) {
-    if (std::isfinite(h.yaw_deg) && h.confidence >= o.min_confidence) {
-      t.push_back(h.t);
-      y.push_back(h.yaw_deg);
-    }
-  }
-  out.n_invalid = head.size() - t.size();
+// Hampel decisions for samples [begin, end) of the step-1 series (t, y). The window [lo, hi)
+// slides forward and is kept as a sorted array: O(window) per sample, no re-sort.
+void HampelRange(const std::vector<double>& t, const std::vector<double>& y, size_t begin,
+                 size_t end, const HeadConditioningOptions& o, std::vector<char>* keep) {
   const size_t n = t.size();
-  // Step 2: Hampel filter, every decision on the step-1 samples. The window [lo, hi) slides
-  // forward, so it is kept as a sorted array: O(window) per sample, no full re-sort.
-  std::vector<char> keep(n, 1);
-  std::vector<double> sorted;
-  size_t lo = 0, hi = 0;
-  for (size_t i = 0; i < n; ++i) {
+  size_t lo = begin, hi = begin;
+  while (lo > 0 && t[begin] - t[lo - 1] <= o.hampel_half_window_s) --lo;
+  std::vector<double> sorted(y.begin() + static_cast<long>(lo), y.begin() + static_cast<long>(hi));
+  std::sort(sorted.begin(), sorted.end());
+  for (size_t i = begin; i < end; ++i) {
     // Positions by branch-free counting: windows are small (~31 at 30 Hz), and a binary
     // search's mispredicted branches cost more than a vectorised pass.
     while (t[i] - t[lo] > o.hampel_half_window_s) {
@@ -121,9 +96,61 @@ ConditionedHead ConditionHeadYaw(const std::vector<HeadSample>& head,
     // Most samples lie within the threshold floor of the median: no need for the MAD then.
     if (!(dev > o.hampel_min_threshold_deg)) continue;
     const double s = 1.4826 * SortedMedianAbsDeviation(sorted, m);
-    if (dev > std::max(o.hampel_n_sigma * s, o.hampel_min_threshold_deg)) keep[i] = 0;
+    if (dev > std::max(o.hampel_n_sigma * s, o.hampel_min_threshold_deg)) (*keep)[i] = 0;
+  }
+}
+
+}  // namespace
+
+std::string HeadConditioningOptions::Validate() const {
+  if (!(min_confidence >= 0.0 && min_confidence <= 1.0)) return "min_confidence must be in [0, 1]";
+  if (!(hampel_half_window_s > 0.0)) return "hampel_half_window_s must be > 0";
+  if (hampel_min_samples < 1) return "hampel_min_samples must be >= 1";
+  if (!(hampel_n_sigma > 0.0)) return "hampel_n_sigma must be > 0";
+  if (!(hampel_min_threshold_deg >= 0.0)) return "hampel_min_threshold_deg must be >= 0";
+  if (!(smoothing_half_window_s >= 0.0)) return "smoothing_half_window_s must be >= 0";
+  if (!(max_gap_s >= 0.0)) return "max_gap_s must be >= 0";
+  return {};
+}
+
+bool KeptByStep1(const HeadSample& h, const HeadConditioningOptions& o) {
+  return std::isfinite(h.yaw_deg) && h.confidence >= o.min_confidence;
+}
+
+ConditionedHead ConditionHeadYaw(const std::vector<HeadSample>& head,
+                                 const HeadConditioningOptions& o) {
+  // Step 1: finite yaw with enough confidence.
+  std::vector<double> t, y;
+  t.reserve(head.size());
+  y.reserve(head.size());
+  for (const HeadSample& h : head) {
+    if (KeptByStep1(h, o)) {
+      t.push_back(h.t);
+      y.push_back(h.yaw_deg);
+    }
+  }
+  return ConditionStep1Samples(std::move(t), std::move(y), head.size(), o);
+}
+
+ConditionedHead ConditionStep1Samples(std::vector<double> t, std::vector<double> y,
+                                      size_t n_input, const HeadConditioningOptions& o) {
+  ConditionedHead out;
+  out.n_input = n_input;
+  out.max_gap_s = o.max_gap_s;
+  out.n_invalid = n_input - t.size();
+  const size_t n = t.size();
+  // Step 2: Hampel filter. Every decision depends on the step-1 samples only, so long series
+  // are split into two halves decided on two threads.
+  std::vector<char> keep(n, 1);
+  if (n >= 20000) {
+    auto second = std::async(std::launch::async, [&] { HampelRange(t, y, n / 2, n, o, &keep); });
+    HampelRange(t, y, 0, n / 2, o, &keep);
+    second.get();
+  } else {
+    HampelRange(t, y, 0, n, o, &keep);
   }
   // Drop the outliers in place (no second copy of the series).
+  size_t lo = 0, hi = 0;
   size_t m = 0;
   for (size_t i = 0; i < n; ++i) {
     if (keep[i] != 0) {

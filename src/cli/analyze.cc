@@ -10,6 +10,7 @@
 #include "heed/io/drive_folder.h"
 #include "heed/io/model_json.h"
 #include "heed/io/output_dir.h"
+#include "heed/pipeline/analyze_folder.h"
 
 namespace heed::cli {
 
@@ -54,23 +55,19 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   const size_t n = req.drive_dirs.size();
   for (size_t i = 0; i < n; ++i) {
     log(fmt::format("[{}/{}] reading {}", i + 1, n, req.drive_dirs[i]));
-    attention::ConditionedHead head;
-    auto drive = io::ReadDriveFolder(req.drive_dirs[i], [&](const std::vector<HeadSample>& h) {
-      head = attention::ConditionHeadYaw(h, options.head);
-    });
-    if (!drive) return drive.status();
-    stage("drive read, head conditioned");
-    if (!drive_names.insert(drive->meta.drive).second) {
+    auto analyzed = pipeline::AnalyzeDriveFolder(req.drive_dirs[i], sites, options);
+    if (!analyzed) return analyzed.status();
+    attention::DriveAnalysis a = std::move(*analyzed);
+    stage("drive read and analysed");
+    if (!drive_names.insert(a.summary.drive).second) {
       return InvalidInput(fmt::format("{}: drive name '{}' is used by another drive folder (set "
                                       "'drive' in drive.yaml)",
-                                      req.drive_dirs[i], drive->meta.drive));
+                                      req.drive_dirs[i], a.summary.drive));
     }
-    attention::DriveAnalysis a = attention::AnalyzeDrive(*drive, head, sites, options);
     if (a.summary.n_unknown_class_rows > 0) {
       report.warnings.push_back(fmt::format("{}: {} objects.csv row(s) of unknown class ignored",
                                             req.drive_dirs[i], a.summary.n_unknown_class_rows));
     }
-    stage("cases and metrics");
     log(fmt::format("[{}/{}] {}: {} head rows ({} invalid, {} outliers), {} detections, {} case(s)",
                     i + 1, n, a.summary.drive, a.summary.n_head_rows, a.summary.n_head_invalid,
                     a.summary.n_head_outliers, a.summary.n_object_rows, a.summary.n_cases));

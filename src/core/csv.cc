@@ -11,7 +11,8 @@
 namespace heed {
 namespace {
 
-constexpr size_t kChunk = 1 << 20;
+// Read buffer: small enough that a reader costs few page faults, large enough for few syscalls.
+constexpr size_t kChunk = 64 << 10;
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -64,6 +65,29 @@ Result<std::unique_ptr<CsvReader>> CsvReader::Open(const std::string& path) {
   return r;
 }
 
+Result<std::unique_ptr<CsvReader>> CsvReader::OpenRange(const std::string& path,
+                                                        std::vector<std::string> header,
+                                                        size_t begin, size_t end,
+                                                        size_t first_line) {
+  std::unique_ptr<CsvReader> r(new CsvReader());
+  r->path_ = path;
+  r->file_ = std::fopen(path.c_str(), "rb");
+  if (r->file_ == nullptr) {
+    return IoError(fmt::format("{}: cannot open ({})", path, std::strerror(errno)));
+  }
+  r->buf_.resize(kChunk);
+  std::fseek(r->file_, 0, SEEK_END);
+  r->file_size_ = static_cast<size_t>(std::max(0L, std::ftell(r->file_)));
+  if (std::fseek(r->file_, static_cast<long>(begin), SEEK_SET) != 0) {
+    return IoError(fmt::format("{}: cannot seek to byte {}", path, begin));
+  }
+  r->offset_ = begin;
+  r->range_end_ = end;
+  r->header_ = std::move(header);
+  r->line_ = first_line > 0 ? first_line - 1 : 0;
+  return r;
+}
+
 CsvReader::~CsvReader() {
   if (file_ != nullptr) std::fclose(file_);
 }
@@ -84,6 +108,7 @@ Result<int> CsvReader::RequireColumn(std::string_view name) const {
 }
 
 bool CsvReader::ReadLine(std::string_view* line) {
+  if (offset_ >= range_end_) return false;
   while (true) {
     const char* start = buf_.data() + begin_;
     const void* nl = std::memchr(start, '\n', end_ - begin_);
@@ -91,12 +116,14 @@ bool CsvReader::ReadLine(std::string_view* line) {
       const size_t len = static_cast<size_t>(static_cast<const char*>(nl) - start);
       *line = std::string_view(start, len);
       begin_ += len + 1;
+      offset_ += len + 1;
       ++line_;
       return true;
     }
     if (eof_) {
       if (begin_ == end_) return false;
       *line = std::string_view(start, end_ - begin_);  // last line without a newline
+      offset_ += end_ - begin_;
       begin_ = end_;
       ++line_;
       return true;

@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <cstring>
 #include <fstream>
+#include <thread>
 #include <future>
+#include <numeric>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -65,125 +68,383 @@ Status NoRows(const CsvReader& r) {
 
 }  // namespace
 
-Result<std::vector<HeadSample>> ReadHeadCsv(const std::string& path) {
-  auto opened = CsvReader::Open(path);
-  if (!opened) return opened.status();
-  CsvReader& r = **opened;
+namespace {
+
+// --- Reading a CSV in consecutive parts on several threads ------------------------------------
+
+struct Part {
+  size_t begin = 0, end = 0;  // byte range of whole rows
+};
+
+// What a part saw, for the checks across part boundaries.
+struct PartInfo {
+  size_t rows = 0;
+  size_t unknown = 0;
+  double first_t = kNaN, last_t = kNaN;
+};
+
+// Splits the data rows after the header into up to `n` parts of about equal size, each
+// starting at the beginning of a line. Small files stay one part.
+std::vector<Part> SplitRows(const CsvReader& header_reader, size_t n) {
+  const size_t begin = header_reader.offset(), end = header_reader.file_size();
+  std::vector<Part> parts;
+  constexpr size_t kMinPart = 256 << 10;
+  if (n <= 1 || end <= begin || end - begin < 2 * kMinPart) return {{begin, end}};
+  std::FILE* f = std::fopen(header_reader.path().c_str(), "rb");
+  if (f == nullptr) return {{begin, end}};
+  std::vector<size_t> cuts = {begin};
+  std::vector<char> buf(64 << 10);
+  for (size_t k = 1; k < n; ++k) {
+    size_t pos = begin + (end - begin) * k / n;
+    if (pos <= cuts.back()) continue;
+    std::fseek(f, static_cast<long>(pos), SEEK_SET);
+    size_t found = end;
+    while (pos < end) {
+      const size_t got = std::fread(buf.data(), 1, buf.size(), f);
+      if (got == 0) break;
+      const void* nl = std::memchr(buf.data(), '\n', got);
+      if (nl != nullptr) {
+        found = pos + static_cast<size_t>(static_cast<const char*>(nl) - buf.data()) + 1;
+        break;
+      }
+      pos += got;
+    }
+    if (found >= end) break;
+    cuts.push_back(found);
+  }
+  std::fclose(f);
+  cuts.push_back(end);
+  for (size_t k = 0; k + 1 < cuts.size(); ++k) parts.push_back({cuts[k], cuts[k + 1]});
+  return parts;
+}
+
+// Number of the line that starts at byte `offset` (1-based), counted on demand (error paths).
+size_t LineAt(const std::string& path, size_t offset) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return 0;
+  std::vector<char> buf(1 << 20);
+  size_t line = 1, pos = 0;
+  while (pos < offset) {
+    const size_t got = std::fread(buf.data(), 1, std::min(buf.size(), offset - pos), f);
+    if (got == 0) break;
+    line += static_cast<size_t>(std::count(buf.data(), buf.data() + got, '\n'));
+    pos += got;
+  }
+  std::fclose(f);
+  return line;
+}
+
+// Runs `parse(reader, part, info)` over every part, part 0 on the calling thread and the others
+// on threads of their own, and returns the first error in file order with correct line numbers
+// (a later part that failed is parsed again once its first line number is known).
+template <typename ParseFn>
+Status RunParts(const CsvReader& header_reader, const std::vector<Part>& parts,
+                std::vector<PartInfo>* infos, ParseFn&& parse) {
+  const size_t n = parts.size();
+  infos->assign(n, PartInfo{});
+  std::vector<Status> status(n);
+  auto run = [&](size_t k, size_t first_line) -> Status {
+    auto r = CsvReader::OpenRange(header_reader.path(), header_reader.header(), parts[k].begin,
+                                  parts[k].end, first_line);
+    if (!r) return r.status();
+    (*infos)[k] = PartInfo{};
+    HEED_RETURN_IF_ERROR(parse(**r, k, &(*infos)[k]));
+    return (*r)->status();
+  };
+  std::vector<std::thread> threads;
+  for (size_t k = 1; k < n; ++k) threads.emplace_back([&, k] { status[k] = run(k, 0); });
+  status[0] = run(0, header_reader.line() + 1);
+  for (auto& t : threads) t.join();
+  for (size_t k = 0; k < n; ++k) {
+    if (!status[k].ok()) {
+      return k == 0 ? status[0] : run(k, LineAt(header_reader.path(), parts[k].begin));
+    }
+  }
+  return Status::Ok();
+}
+
+// Time order across the boundary between part k-1 and part k.
+Status CheckPartOrder(const CsvReader& header_reader, const std::vector<Part>& parts,
+                      const std::vector<PartInfo>& infos, int time_col, bool strictly) {
+  double last = kNaN;
+  for (size_t k = 0; k < infos.size(); ++k) {
+    if (infos[k].rows == 0) continue;
+    if (!std::isnan(last) &&
+        (infos[k].first_t < last || (strictly && infos[k].first_t == last))) {
+      // Find the exact line: the first data row of part k.
+      size_t line = LineAt(header_reader.path(), parts[k].begin);
+      auto r = CsvReader::OpenRange(header_reader.path(), header_reader.header(), parts[k].begin,
+                                    parts[k].end, line);
+      if (r && (*r)->Next()) line = (*r)->line();
+      const std::string col = header_reader.header()[static_cast<size_t>(time_col)];
+      if (infos[k].first_t == last) {
+        return InvalidInput(fmt::format("{}:{}: column '{}': duplicate time {:.6f}",
+                                        header_reader.path(), line, col, last));
+      }
+      return InvalidInput(fmt::format("{}:{}: column '{}': time goes backwards ({:.6f} after "
+                                      "{:.6f}); rows must be sorted by time",
+                                      header_reader.path(), line, col, infos[k].first_t, last));
+    }
+    last = infos[k].last_t;
+  }
+  return Status::Ok();
+}
+
+size_t DefaultParts() {
+  const unsigned hc = std::thread::hardware_concurrency();
+  return hc == 0 ? 1 : std::min<size_t>(hc, 8);
+}
+
+// --- Row parsers ---------------------------------------------------------------------------------
+
+struct HeadColumns {
+  int t = -1, yaw = -1, pitch = -1, roll = -1, confidence = -1;
+};
+
+Result<HeadColumns> HeadColumnsOf(const CsvReader& r) {
+  HeadColumns c;
   auto ct = r.RequireColumn("t");
   if (!ct) return ct.status();
   auto cy = r.RequireColumn("yaw_deg");
   if (!cy) return cy.status();
-  const int cp = r.Column("pitch_deg"), cr = r.Column("roll_deg"), cc = r.Column("confidence");
-  const double nan = kNaN, one = 1.0;
-  std::vector<HeadSample> out;
-  Status err;
-  while (r.Next()) {
-    ReserveRows(r, &out);
-    HeadSample h;
-    if (!GetDouble(r, *ct, &h.t, &err)) return err;
-    if (!out.empty() && !(h.t > out.back().t && std::isfinite(h.t))) {
-      return CheckTime(r, *ct, h.t, out.back().t, true, true);
-    }
-    if (out.empty() && !std::isfinite(h.t)) return CheckTime(r, *ct, h.t, 0, false, true);
-    if (!GetDouble(r, *cy, &h.yaw_deg, &err, &nan)) return err;  // empty = no estimate
-    if (cp >= 0 && !GetDouble(r, cp, &h.pitch_deg, &err, &nan)) return err;
-    if (cr >= 0 && !GetDouble(r, cr, &h.roll_deg, &err, &nan)) return err;
-    if (cc >= 0) {
-      if (!GetDouble(r, cc, &h.confidence, &err, &one)) return err;
-      if (std::isnan(h.confidence) || h.confidence < 0.0 || h.confidence > 1.0) {
-        return r.RowError(cc, fmt::format("confidence {} is outside [0, 1]", h.confidence));
-      }
-    }
-    out.push_back(h);
-  }
-  if (!r.status().ok()) return r.status();
-  if (out.empty()) return NoRows(r);
-  return out;
+  c.t = *ct;
+  c.yaw = *cy;
+  c.pitch = r.Column("pitch_deg");
+  c.roll = r.Column("roll_deg");
+  c.confidence = r.Column("confidence");
+  return c;
 }
 
-Result<std::vector<Detection>> ReadObjectsCsv(const std::string& path, size_t* unknown_rows) {
-  auto opened = CsvReader::Open(path);
-  if (!opened) return opened.status();
-  CsvReader& r = **opened;
-  int cols[4];
+// Parses every row of `r`, calling sink(sample, row_in_part).
+template <typename Sink>
+Status ParseHeadRows(CsvReader& r, const HeadColumns& c, Sink&& sink, PartInfo* info) {
+  const double nan = kNaN, one = 1.0;
+  Status err;
+  double prev_t = kNaN;
+  uint32_t row = 0;
+  while (r.Next()) {
+    HeadSample h;
+    if (!GetDouble(r, c.t, &h.t, &err)) return err;
+    if (!std::isfinite(h.t) || (row > 0 && !(h.t > prev_t))) {
+      return CheckTime(r, c.t, h.t, prev_t, row > 0, true);
+    }
+    if (!GetDouble(r, c.yaw, &h.yaw_deg, &err, &nan)) return err;  // empty = no estimate
+    if (c.pitch >= 0 && !GetDouble(r, c.pitch, &h.pitch_deg, &err, &nan)) return err;
+    if (c.roll >= 0 && !GetDouble(r, c.roll, &h.roll_deg, &err, &nan)) return err;
+    if (c.confidence >= 0) {
+      if (!GetDouble(r, c.confidence, &h.confidence, &err, &one)) return err;
+      if (std::isnan(h.confidence) || h.confidence < 0.0 || h.confidence > 1.0) {
+        return r.RowError(c.confidence,
+                          fmt::format("confidence {} is outside [0, 1]", h.confidence));
+      }
+    }
+    if (row == 0) info->first_t = h.t;
+    prev_t = h.t;
+    sink(h, row++);
+  }
+  info->rows = row;
+  info->last_t = prev_t;
+  return Status::Ok();
+}
+
+struct EgoColumns {
+  int t = -1, x = -1, y = -1, heading = -1, speed = -1;
+};
+
+Result<EgoColumns> EgoColumnsOf(const CsvReader& r) {
+  EgoColumns c;
+  int* dst[4] = {&c.t, &c.x, &c.y, &c.heading};
+  const char* names[4] = {"t", "x_m", "y_m", "heading_rad"};
+  for (int i = 0; i < 4; ++i) {
+    auto col = r.RequireColumn(names[i]);
+    if (!col) return col.status();
+    *dst[i] = *col;
+  }
+  c.speed = r.Column("speed_mps");
+  return c;
+}
+
+Status ParseEgoRows(CsvReader& r, const EgoColumns& c, std::vector<EgoPose>* out,
+                    PartInfo* info) {
+  const double nan = kNaN;
+  Status err;
+  while (r.Next()) {
+    ReserveRows(r, out);
+    EgoPose e;
+    if (!GetDouble(r, c.t, &e.t, &err)) return err;
+    if (!std::isfinite(e.t) || (!out->empty() && !(e.t > out->back().t))) {
+      return CheckTime(r, c.t, e.t, out->empty() ? 0 : out->back().t, !out->empty(), true);
+    }
+    const int cols[3] = {c.x, c.y, c.heading};
+    double* dst[3] = {&e.x_m, &e.y_m, &e.heading_rad};
+    for (int i = 0; i < 3; ++i) {
+      if (!GetDouble(r, cols[i], dst[i], &err)) return err;
+      if (!std::isfinite(*dst[i])) return CheckFinite(r, cols[i], *dst[i]);
+    }
+    if (c.speed >= 0 && !GetDouble(r, c.speed, &e.speed_mps, &err, &nan)) return err;
+    out->push_back(e);
+  }
+  info->rows = out->size();
+  if (!out->empty()) {
+    info->first_t = out->front().t;
+    info->last_t = out->back().t;
+  }
+  return Status::Ok();
+}
+
+struct ObjectColumns {
+  int t = -1, cls = -1, x = -1, y = -1, id = -1, width = -1, length = -1;
+};
+
+Result<ObjectColumns> ObjectColumnsOf(const CsvReader& r) {
+  ObjectColumns c;
+  int* dst[4] = {&c.t, &c.cls, &c.x, &c.y};
   const char* names[4] = {"t", "class", "x_m", "y_m"};
   for (int i = 0; i < 4; ++i) {
-    auto c = r.RequireColumn(names[i]);
-    if (!c) return c.status();
-    cols[i] = *c;
+    auto col = r.RequireColumn(names[i]);
+    if (!col) return col.status();
+    *dst[i] = *col;
   }
-  const int cid = r.Column("id"), cw = r.Column("width_m"), cl = r.Column("length_m");
+  c.id = r.Column("id");
+  c.width = r.Column("width_m");
+  c.length = r.Column("length_m");
+  return c;
+}
+
+// Parses every row of `r`, calling sink(detection, row_in_part).
+template <typename Sink>
+Status ParseObjectRows(CsvReader& r, const ObjectColumns& c, Sink&& sink, PartInfo* info) {
   const double nan = kNaN;
   const long long no_id = -1;
-  std::vector<Detection> out;
-  size_t unknown = 0;
   // Class names repeat: remember the last one to skip the lookup.
   std::string last_name;
   ObjectClass last_class = ObjectClass::kUnknown;
   Status err;
+  double prev_t = kNaN;
+  uint32_t row = 0;
   while (r.Next()) {
-    ReserveRows(r, &out);
     Detection d;
-    if (!GetDouble(r, cols[0], &d.t, &err)) return err;
-    if (!std::isfinite(d.t) || (!out.empty() && d.t < out.back().t)) {
-      return CheckTime(r, cols[0], d.t, out.empty() ? 0 : out.back().t, !out.empty(), false);
+    if (!GetDouble(r, c.t, &d.t, &err)) return err;
+    if (!std::isfinite(d.t) || d.t < prev_t) {
+      return CheckTime(r, c.t, d.t, prev_t, !std::isnan(prev_t), false);
     }
-    const std::string_view name = r.Field(cols[1]);
+    const std::string_view name = r.Field(c.cls);
     if (name != last_name) {
       last_name.assign(name);
       last_class = ParseObjectClass(name);
     }
     d.cls = last_class;
-    if (d.cls == ObjectClass::kUnknown) ++unknown;
-    if (!GetDouble(r, cols[2], &d.x_m, &err)) return err;
-    if (!std::isfinite(d.x_m)) return CheckFinite(r, cols[2], d.x_m);
-    if (!GetDouble(r, cols[3], &d.y_m, &err)) return err;
-    if (!std::isfinite(d.y_m)) return CheckFinite(r, cols[3], d.y_m);
-    if (cid >= 0) {
-      auto id = r.Int(cid, &no_id);
+    if (d.cls == ObjectClass::kUnknown) ++info->unknown;
+    if (!GetDouble(r, c.x, &d.x_m, &err)) return err;
+    if (!std::isfinite(d.x_m)) return CheckFinite(r, c.x, d.x_m);
+    if (!GetDouble(r, c.y, &d.y_m, &err)) return err;
+    if (!std::isfinite(d.y_m)) return CheckFinite(r, c.y, d.y_m);
+    if (c.id >= 0) {
+      auto id = r.Int(c.id, &no_id);
       if (!id) return id.status();
       d.id = *id;
     }
-    if (cw >= 0 && !GetDouble(r, cw, &d.width_m, &err, &nan)) return err;
-    if (cl >= 0 && !GetDouble(r, cl, &d.length_m, &err, &nan)) return err;
-    out.push_back(d);
+    if (c.width >= 0 && !GetDouble(r, c.width, &d.width_m, &err, &nan)) return err;
+    if (c.length >= 0 && !GetDouble(r, c.length, &d.length_m, &err, &nan)) return err;
+    if (std::isnan(info->first_t)) info->first_t = d.t;
+    prev_t = d.t;
+    sink(d, row++);
   }
-  if (!r.status().ok()) return r.status();
-  if (unknown_rows != nullptr) *unknown_rows = unknown;
+  info->rows = row;
+  info->last_t = prev_t;
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts_wanted,
+                                    const HeadSink& sink) {
+  auto opened = CsvReader::Open(path);
+  if (!opened) return opened.status();
+  const CsvReader& r = **opened;
+  auto cols = HeadColumnsOf(r);
+  if (!cols) return cols.status();
+  const std::vector<Part> parts = SplitRows(r, parts_wanted == 0 ? DefaultParts() : parts_wanted);
+  std::vector<PartInfo> infos;
+  HEED_RETURN_IF_ERROR(RunParts(r, parts, &infos, [&](CsvReader& pr, size_t k, PartInfo* info) {
+    return ParseHeadRows(
+        pr, *cols, [&](const HeadSample& h, uint32_t row) { sink(k, h, row); }, info);
+  }));
+  HEED_RETURN_IF_ERROR(CheckPartOrder(r, parts, infos, cols->t, true));
+  StreamSummary s;
+  size_t total = 0;
+  for (const PartInfo& info : infos) {
+    s.rows_per_part.push_back(info.rows);
+    total += info.rows;
+  }
+  if (total == 0) return NoRows(r);
+  return s;
+}
+
+Result<std::vector<HeadSample>> ReadHeadCsv(const std::string& path) {
+  std::vector<std::vector<HeadSample>> chunks(DefaultParts());
+  auto s = StreamHeadCsv(path, chunks.size(), [&](size_t part, const HeadSample& h, uint32_t) {
+    chunks[part].push_back(h);
+  });
+  if (!s) return s.status();
+  std::vector<HeadSample> out;
+  out.reserve(std::accumulate(s->rows_per_part.begin(), s->rows_per_part.end(), size_t{0}));
+  for (const auto& c : chunks) out.insert(out.end(), c.begin(), c.end());
+  return out;
+}
+
+Result<StreamSummary> StreamObjectsCsv(const std::string& path, size_t parts_wanted,
+                                              const ObjectSink& sink) {
+  auto opened = CsvReader::Open(path);
+  if (!opened) return opened.status();
+  const CsvReader& r = **opened;
+  auto cols = ObjectColumnsOf(r);
+  if (!cols) return cols.status();
+  const std::vector<Part> parts = SplitRows(r, parts_wanted == 0 ? DefaultParts() : parts_wanted);
+  std::vector<PartInfo> infos;
+  HEED_RETURN_IF_ERROR(RunParts(r, parts, &infos, [&](CsvReader& pr, size_t k, PartInfo* info) {
+    return ParseObjectRows(
+        pr, *cols, [&](const Detection& d, uint32_t row) { sink(k, d, row); }, info);
+  }));
+  HEED_RETURN_IF_ERROR(CheckPartOrder(r, parts, infos, cols->t, false));
+  StreamSummary s;
+  for (const PartInfo& info : infos) {
+    s.rows_per_part.push_back(info.rows);
+    s.unknown_rows += info.unknown;
+  }
+  return s;
+}
+
+Result<std::vector<Detection>> ReadObjectsCsv(const std::string& path, size_t* unknown_rows) {
+  std::vector<std::vector<Detection>> chunks(DefaultParts());
+  auto s = StreamObjectsCsv(path, chunks.size(), [&](size_t part, const Detection& d, uint32_t) {
+    chunks[part].push_back(d);
+  });
+  if (!s) return s.status();
+  std::vector<Detection> out;
+  out.reserve(std::accumulate(s->rows_per_part.begin(), s->rows_per_part.end(), size_t{0}));
+  for (const auto& c : chunks) out.insert(out.end(), c.begin(), c.end());
+  if (unknown_rows != nullptr) *unknown_rows = s->unknown_rows;
   return out;
 }
 
 Result<std::vector<EgoPose>> ReadEgoCsv(const std::string& path) {
   auto opened = CsvReader::Open(path);
   if (!opened) return opened.status();
-  CsvReader& r = **opened;
-  int cols[4];
-  const char* names[4] = {"t", "x_m", "y_m", "heading_rad"};
-  for (int i = 0; i < 4; ++i) {
-    auto c = r.RequireColumn(names[i]);
-    if (!c) return c.status();
-    cols[i] = *c;
+  const CsvReader& r = **opened;
+  auto cols = EgoColumnsOf(r);
+  if (!cols) return cols.status();
+  const std::vector<Part> parts = SplitRows(r, DefaultParts());
+  std::vector<std::vector<EgoPose>> chunks(parts.size());
+  std::vector<PartInfo> infos;
+  HEED_RETURN_IF_ERROR(RunParts(r, parts, &infos, [&](CsvReader& pr, size_t k, PartInfo* info) {
+    return ParseEgoRows(pr, *cols, &chunks[k], info);
+  }));
+  HEED_RETURN_IF_ERROR(CheckPartOrder(r, parts, infos, cols->t, true));
+  std::vector<EgoPose> out = std::move(chunks[0]);
+  for (size_t k = 1; k < chunks.size(); ++k) {
+    out.insert(out.end(), chunks[k].begin(), chunks[k].end());
   }
-  const int cs = r.Column("speed_mps");
-  const double nan = kNaN;
-  std::vector<EgoPose> out;
-  Status err;
-  while (r.Next()) {
-    ReserveRows(r, &out);
-    EgoPose e;
-    if (!GetDouble(r, cols[0], &e.t, &err)) return err;
-    if (!std::isfinite(e.t) || (!out.empty() && !(e.t > out.back().t))) {
-      return CheckTime(r, cols[0], e.t, out.empty() ? 0 : out.back().t, !out.empty(), true);
-    }
-    double* dst[3] = {&e.x_m, &e.y_m, &e.heading_rad};
-    for (int i = 1; i < 4; ++i) {
-      if (!GetDouble(r, cols[i], dst[i - 1], &err)) return err;
-      if (!std::isfinite(*dst[i - 1])) return CheckFinite(r, cols[i], *dst[i - 1]);
-    }
-    if (cs >= 0 && !GetDouble(r, cs, &e.speed_mps, &err, &nan)) return err;
-    out.push_back(e);
-  }
-  if (!r.status().ok()) return r.status();
   if (out.empty()) return NoRows(r);
   return out;
 }
@@ -298,9 +559,7 @@ Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& fold
   return meta;
 }
 
-Result<Drive> ReadDriveFolder(const std::string& folder, const HeadHook& while_objects_parse) {
-  Drive d;
-  d.source = folder;
+Result<DriveMeta> ReadDriveMeta(const std::string& folder) {
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) {
     return IoError(fmt::format("{}: not a drive folder (no such directory)", folder));
@@ -309,13 +568,19 @@ Result<Drive> ReadDriveFolder(const std::string& folder, const HeadHook& while_o
   std::string name = dir.filename().string();
   if (name.empty()) name = dir.parent_path().filename().string();
   const fs::path yaml = dir / "drive.yaml";
-  if (fs::exists(yaml, ec)) {
-    auto meta = ReadDriveYaml(yaml.string(), name);
-    if (!meta) return meta.status();
-    d.meta = std::move(*meta);
-  } else {
-    d.meta.drive = name;
-  }
+  if (fs::exists(yaml, ec)) return ReadDriveYaml(yaml.string(), name);
+  DriveMeta meta;
+  meta.drive = name;
+  return meta;
+}
+
+Result<Drive> ReadDriveFolder(const std::string& folder, const HeadHook& while_objects_parse) {
+  Drive d;
+  d.source = folder;
+  auto meta = ReadDriveMeta(folder);
+  if (!meta) return meta.status();
+  d.meta = std::move(*meta);
+  const fs::path dir(folder);
   // objects.csv is the largest file: parse it on a second core meanwhile.
   size_t unknown = 0;
   const std::string objects_path = (dir / "objects.csv").string();

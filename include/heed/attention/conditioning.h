@@ -37,6 +37,12 @@ struct ConditionedHead {
 
 ConditionedHead ConditionHeadYaw(const std::vector<HeadSample>& head,
                                  const HeadConditioningOptions& options);
+// Step 1 alone: whether a head.csv row takes part in conditioning.
+bool KeptByStep1(const HeadSample& h, const HeadConditioningOptions& options);
+// Steps 2-3 on the samples that passed step 1 (times strictly increasing, yaw in degrees), for
+// callers that filter while they read; `n_input` is the number of rows before step 1.
+ConditionedHead ConditionStep1Samples(std::vector<double> t, std::vector<double> y,
+                                      size_t n_input, const HeadConditioningOptions& options);
 
 // Samples a ConditionedHead at non-decreasing query times in amortised O(1).
 class HeadSampler {

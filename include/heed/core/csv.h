@@ -50,6 +50,13 @@ class CsvReader {
  public:
   // Opens `path` and reads the header. Errors: missing file, empty file, empty header.
   static Result<std::unique_ptr<CsvReader>> Open(const std::string& path);
+  // Opens the byte range [begin, end) of `path`, which holds whole data rows of a CSV whose
+  // header is `header`; the first line of the range is numbered `first_line`.
+  static Result<std::unique_ptr<CsvReader>> OpenRange(const std::string& path,
+                                                      std::vector<std::string> header,
+                                                      size_t begin, size_t end, size_t first_line);
+  // Byte offset just after the last line read (after the header once Open() returns).
+  size_t offset() const { return offset_; }
   ~CsvReader();
   CsvReader(const CsvReader&) = delete;
   CsvReader& operator=(const CsvReader&) = delete;
@@ -106,6 +113,8 @@ class CsvReader {
   size_t line_ = 0;
   size_t file_size_ = 0;
   size_t row_bytes_ = 0;
+  size_t offset_ = 0;  // absolute file offset of the next unread byte
+  size_t range_end_ = static_cast<size_t>(-1);
   Status status_;
 };
 

@@ -16,8 +16,25 @@ Result<std::vector<HeadSample>> ReadHeadCsv(const std::string& path);
 // `unknown_rows` receives the number of rows whose class is not a known name or alias.
 Result<std::vector<Detection>> ReadObjectsCsv(const std::string& path, size_t* unknown_rows);
 Result<std::vector<EgoPose>> ReadEgoCsv(const std::string& path);
+
+// Streams objects.csv without keeping it: the rows are split into up to `parts` consecutive
+// parts (0 = one per core), each parsed on its own thread; sink(part, detection, row) gets the
+// rows of a part in file order (row counts from 0 within the part). Errors name the file and
+// the line, as the first error in file order.
+struct StreamSummary {
+  std::vector<size_t> rows_per_part;
+  size_t unknown_rows = 0;  // objects.csv: rows of unknown class
+};
+using ObjectSink = std::function<void(size_t part, const Detection& d, uint32_t row)>;
+Result<StreamSummary> StreamObjectsCsv(const std::string& path, size_t parts,
+                                       const ObjectSink& sink);
+// The same for head.csv (an error when it has no data rows).
+using HeadSink = std::function<void(size_t part, const HeadSample& h, uint32_t row)>;
+Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts, const HeadSink& sink);
 // `folder_name` is the default drive name.
 Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name);
+// drive.yaml of a folder, or the defaults when it has none (the folder must exist).
+Result<DriveMeta> ReadDriveMeta(const std::string& folder);
 // Reads a whole drive folder; drive.yaml is optional, the three CSV files are required.
 // objects.csv is parsed on a second thread; `while_objects_parse`, when given, runs on the
 // calling thread with the head samples as soon as head.csv is read (e.g. to condition them),

@@ -1,0 +1,90 @@
+#include "heed/pipeline/analyze_folder.h"
+
+#include <filesystem>
+#include <thread>
+
+#include "heed/io/drive_folder.h"
+
+namespace heed::pipeline {
+namespace fs = std::filesystem;
+
+Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
+                                                    const std::vector<Site>& sites,
+                                                    const attention::AnalysisOptions& options) {
+  auto meta = io::ReadDriveMeta(folder);
+  if (!meta) return meta.status();
+  const fs::path dir(folder);
+  auto ego = io::ReadEgoCsv((dir / "ego.csv").string());
+  if (!ego) return ego.status();
+  const attention::CaseIndex index(*meta, *ego, sites);
+  const unsigned hc = std::thread::hardware_concurrency();
+  const size_t parts = hc == 0 ? 1 : std::min<size_t>(hc, 8);
+  // head.csv streamed: step 1 of the conditioning and the head samples per case on the fly.
+  attention::ConditionedHead no_head;
+  std::vector<attention::CaseMetricsAccumulator> head_acc;
+  head_acc.reserve(parts);
+  for (size_t k = 0; k < parts; ++k) {
+    head_acc.emplace_back(index, meta->eye_point_m, no_head, options.gaze, false);
+  }
+  std::vector<std::vector<double>> head_t(parts), head_y(parts);
+  auto head_rows = io::StreamHeadCsv(
+      (dir / "head.csv").string(), parts, [&](size_t part, const HeadSample& h, uint32_t) {
+        head_acc[part].AddHeadSample(h.t);
+        if (attention::KeptByStep1(h, options.head)) {
+          head_t[part].push_back(h.t);
+          head_y[part].push_back(h.yaw_deg);
+        }
+      });
+  if (!head_rows) return head_rows.status();
+  size_t n_head = 0;
+  for (size_t n : head_rows->rows_per_part) n_head += n;
+  for (size_t k = 1; k < parts; ++k) {
+    head_t[0].insert(head_t[0].end(), head_t[k].begin(), head_t[k].end());
+    head_y[0].insert(head_y[0].end(), head_y[k].begin(), head_y[k].end());
+    head_acc[0].Merge(std::move(head_acc[k]), 0);
+  }
+  const attention::ConditionedHead conditioned = attention::ConditionStep1Samples(
+      std::move(head_t[0]), std::move(head_y[0]), n_head, options.head);
+  // objects.csv streamed into one accumulator per part of the file.
+  std::vector<attention::CaseMetricsAccumulator> acc;
+  acc.reserve(parts);
+  for (size_t k = 0; k < parts; ++k) {
+    acc.emplace_back(index, meta->eye_point_m, conditioned, options.gaze,
+                     options.keep_detections);
+  }
+  auto streamed = io::StreamObjectsCsv(
+      (dir / "objects.csv").string(), parts,
+      [&acc](size_t part, const Detection& d, uint32_t row) { acc[part].AddDetection(d, row); });
+  if (!streamed) return streamed.status();
+  acc[0].Merge(std::move(head_acc[0]), 0);
+  uint32_t offset = 0;
+  for (size_t k = 1; k < streamed->rows_per_part.size(); ++k) {
+    offset += static_cast<uint32_t>(streamed->rows_per_part[k - 1]);
+    acc[0].Merge(std::move(acc[k]), offset);
+  }
+  const std::vector<size_t> head_samples = acc[0].head_samples();
+  std::vector<attention::CaseMetricsResult> metrics = acc[0].Finish();
+
+  attention::DriveAnalysis out;
+  attention::DriveSummary& s = out.summary;
+  s.drive = meta->drive;
+  s.driver = meta->driver;
+  s.source = folder;
+  s.n_head_rows = conditioned.n_input;
+  s.n_head_invalid = conditioned.n_invalid;
+  s.n_head_outliers = conditioned.n_outliers;
+  for (size_t n : streamed->rows_per_part) s.n_object_rows += n;
+  s.n_unknown_class_rows = streamed->unknown_rows;
+  s.n_cases = index.cases().size();
+  for (size_t c = 0; c < index.cases().size(); ++c) {
+    attention::CaseResult r;
+    r.c = index.cases()[c];
+    r.c.n_head_samples = head_samples[c];
+    r.metrics = metrics[c].metrics;
+    r.detections = std::move(metrics[c].detections);
+    out.cases.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace heed::pipeline
