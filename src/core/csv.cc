@@ -151,26 +151,20 @@ bool CsvReader::ReadLine(std::string_view* line) {
 bool CsvReader::SplitFields(std::string_view line) {
   fields_.clear();
   if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-  // Fast path: one pass over the bytes, fields as views; a quote sends the line to the slow path.
+  // Fast path (no quote in the line, checked with one vectorised scan): fields as views.
   const char* p = line.data();
   const char* const end = p + line.size();
-  const char* start = p;
-  bool quoted = false;
-  for (; p < end; ++p) {
-    const char c = *p;
-    if (c == ',') {
-      fields_.emplace_back(start, static_cast<size_t>(p - start));
-      start = p + 1;
-    } else if (c == '"') {
-      quoted = true;
-      break;
+  if (std::memchr(p, '"', line.size()) == nullptr) {
+    while (true) {
+      const char* comma = static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(end - p)));
+      if (comma == nullptr) {
+        fields_.emplace_back(p, static_cast<size_t>(end - p));
+        return true;
+      }
+      fields_.emplace_back(p, static_cast<size_t>(comma - p));
+      p = comma + 1;
     }
   }
-  if (!quoted) {
-    fields_.emplace_back(start, static_cast<size_t>(end - start));
-    return true;
-  }
-  fields_.clear();
   // Slow path with RFC 4180 quotes: unescape into owned strings.
   unquoted_.clear();
   std::string cur;

@@ -3,6 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <random>
+
+#include <fmt/format.h>
 
 #include "src/testing/test_util.h"
 
@@ -94,6 +98,38 @@ TEST(CsvTest, Badarg) {
   auto h = CsvReader::Open(dir.Write("hdr.csv", "a,,b\n"));
   ASSERT_FALSE(h);
   EXPECT_NE(h.status().message().find("header column 2 has no name"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace heed
+
+namespace heed {
+namespace {
+
+// The fast path must give the same bits as std::from_chars wherever it answers.
+TEST(CsvTest, FastDecimalMatchesFromChars) {
+  std::mt19937_64 rng(3);
+  std::vector<std::string> inputs = {"0",         "-0",      "1600000000.0333", "12345678",
+                                     "123456789", "0.1",     "-24.054",         "999999999999999",
+                                     "1.",        ".5",      "00000000.25",     "1234567812345678"};
+  for (int i = 0; i < 20000; ++i) {
+    const double v = std::uniform_real_distribution<double>(-1e9, 2e9)(rng);
+    inputs.push_back(fmt::format("{:.{}f}", v, static_cast<int>(rng() % 7)));
+  }
+  size_t fast = 0;
+  for (const std::string& s : inputs) {
+    double a = 0, b = 0;
+    const bool ok = FastDecimal(s.data(), s.data() + s.size(), &a);
+    ASSERT_TRUE(ParseDouble(s, &b) || !ok) << s;
+    if (ok) {
+      ++fast;
+      EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0) << s << " " << a << " " << b;
+    }
+  }
+  EXPECT_GT(fast, inputs.size() * 9 / 10);
+  double x = 0;
+  EXPECT_FALSE(FastDecimal("1e5", "1e5" + 3, &x));          // exponents: slow path
+  EXPECT_FALSE(FastDecimal("1234567812345678", "1234567812345678" + 16, &x));  // 16 digits
 }
 
 }  // namespace

@@ -316,9 +316,12 @@ template <typename Sink>
 Status ParseObjectRows(CsvReader& r, const ObjectColumns& c, Sink&& sink, PartInfo* info) {
   const double nan = kNaN;
   const long long no_id = -1;
-  // Class names repeat: remember the last one to skip the lookup.
-  std::string last_name;
-  ObjectClass last_class = ObjectClass::kUnknown;
+  // Class names repeat: remember the last few to skip the lookup.
+  struct Seen {
+    std::string name;
+    ObjectClass cls;
+  };
+  std::vector<Seen> seen;
   Status err;
   double prev_t = kNaN;
   uint32_t row = 0;
@@ -329,11 +332,14 @@ Status ParseObjectRows(CsvReader& r, const ObjectColumns& c, Sink&& sink, PartIn
       return CheckTime(r, c.t, d.t, prev_t, !std::isnan(prev_t), false);
     }
     const std::string_view name = r.Field(c.cls);
-    if (name != last_name) {
-      last_name.assign(name);
-      last_class = ParseObjectClass(name);
+    const auto hit = std::find_if(seen.begin(), seen.end(),
+                                  [&](const Seen& e) { return e.name == name; });
+    if (hit != seen.end()) {
+      d.cls = hit->cls;
+    } else {
+      d.cls = ParseObjectClass(name);
+      if (seen.size() < 16) seen.push_back({std::string(name), d.cls});
     }
-    d.cls = last_class;
     if (d.cls == ObjectClass::kUnknown) ++info->unknown;
     if (!GetDouble(r, c.x, &d.x_m, &err)) return err;
     if (!std::isfinite(d.x_m)) return CheckFinite(r, c.x, d.x_m);

@@ -29,7 +29,8 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   std::vector<std::vector<double>> head_t(parts), head_y(parts);
   auto head_rows = io::StreamHeadCsv(
       (dir / "head.csv").string(), parts, [&](size_t part, const HeadSample& h, uint32_t) {
-        head_acc[part].AddHeadSample(h.t);
+        // Head samples per case are for audits (detections.csv) only: skip the cost otherwise.
+        if (options.keep_detections) head_acc[part].AddHeadSample(h.t);
         if (attention::KeptByStep1(h, options.head)) {
           head_t[part].push_back(h.t);
           head_y[part].push_back(h.yaw_deg);

@@ -46,13 +46,19 @@ class CaseIndex {
    private:
     friend class CaseIndex;
     SortedQueryCursor ego_;
+    int lap_ = -1;  // lap of the previous query, tried first
   };
   Cursor NewCursor() const { return Cursor(ego_t_); }
 
   // Calls fn(case_index) for each case that contains a row at time t.
   template <typename Fn>
   void ForEachCase(double t, Cursor& cursor, Fn&& fn) const {
-    const int lap = FindLap(t);
+    int lap = cursor.lap_;
+    if (lap < 0 || !(t >= laps_[static_cast<size_t>(lap)].start &&
+                     t < laps_[static_cast<size_t>(lap)].end)) {
+      lap = FindLap(t);
+      cursor.lap_ = lap;
+    }
     if (lap < 0) return;
     const size_t base = static_cast<size_t>(lap) * n_sites_;
     if (whole_lap_) {

@@ -2,7 +2,9 @@
 // Columns are found by name in the header row (METHOD.md M2).
 #pragma once
 
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -15,6 +17,22 @@ namespace heed {
 // Clinger's fast path: a plain decimal with at most 15 significant digits is an exact integer
 // over an exact power of ten, so one IEEE division gives the correctly rounded double, the same
 // bits as std::from_chars. Returns false for anything else (exponents, long mantissas, nan).
+namespace csv_internal {
+// Eight ASCII digits at p (which must have 8 readable bytes): SWAR check and value.
+inline bool EightDigits(const char* p, uint64_t* value) {
+  uint64_t v;
+  std::memcpy(&v, p, 8);
+  if ((((v & 0xF0F0F0F0F0F0F0F0ull) | (((v + 0x0606060606060606ull) & 0xF0F0F0F0F0F0F0F0ull) >> 4)) !=
+       0x3333333333333333ull)) {
+    return false;
+  }
+  v = (v & 0x0F0F0F0F0F0F0F0Full) * 2561 >> 8;
+  v = (v & 0x00FF00FF00FF00FFull) * 6553601 >> 16;
+  *value = static_cast<uint32_t>((v & 0x0000FFFF0000FFFFull) * 42949672960001ull >> 32);
+  return true;
+}
+}  // namespace csv_internal
+
 inline bool FastDecimal(const char* p, const char* end, double* out) {
   static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                       1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
@@ -23,8 +41,14 @@ inline bool FastDecimal(const char* p, const char* end, double* out) {
     neg = true;
     ++p;
   }
-  unsigned long long mant = 0;
+  uint64_t mant = 0;
   int digits = 0, frac = 0;
+  uint64_t eight = 0;
+  if (end - p >= 8 && csv_internal::EightDigits(p, &eight)) {  // long integer parts (times)
+    mant = eight;
+    digits = 8;
+    p += 8;
+  }
   while (p < end && static_cast<unsigned>(*p - '0') < 10u) {
     mant = mant * 10 + static_cast<unsigned>(*p - '0');
     ++digits;
