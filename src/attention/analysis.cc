@@ -38,13 +38,22 @@ DriveAnalysis AnalyzeDrive(const Drive& drive, const ConditionedHead& head,
   const std::vector<size_t> head_samples = acc.head_samples();
   std::vector<CaseMetricsResult> metrics = acc.Finish();
   s.n_cases = index.cases().size();
+  out.cases = AssembleCaseResults(index, head_samples, std::move(metrics));
+  return out;
+}
+
+std::vector<CaseResult> AssembleCaseResults(const CaseIndex& index,
+                                            const std::vector<size_t>& head_samples,
+                                            std::vector<CaseMetricsResult> metrics) {
+  std::vector<CaseResult> out;
+  out.reserve(index.cases().size());
   for (size_t c = 0; c < index.cases().size(); ++c) {
     CaseResult r;
     r.c = index.cases()[c];
     r.c.n_head_samples = head_samples[c];
     r.metrics = metrics[c].metrics;
     r.detections = std::move(metrics[c].detections);
-    out.cases.push_back(std::move(r));
+    out.push_back(std::move(r));
   }
   return out;
 }

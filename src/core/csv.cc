@@ -35,17 +35,22 @@ bool ParseDouble(std::string_view s, double* out) {
   return ec == std::errc() && ptr == last;
 }
 
-Result<std::unique_ptr<CsvReader>> CsvReader::Open(const std::string& path) {
-  std::unique_ptr<CsvReader> r(new CsvReader());
-  r->path_ = path;
-  r->file_ = std::fopen(path.c_str(), "rb");
-  if (r->file_ == nullptr) {
+Status CsvReader::OpenFile(const std::string& path) {
+  path_ = path;
+  file_ = std::fopen(path.c_str(), "rb");
+  if (file_ == nullptr) {
     return IoError(fmt::format("{}: cannot open ({})", path, std::strerror(errno)));
   }
-  r->buf_.resize(kChunk);
-  std::fseek(r->file_, 0, SEEK_END);
-  r->file_size_ = static_cast<size_t>(std::max(0L, std::ftell(r->file_)));
-  std::fseek(r->file_, 0, SEEK_SET);
+  buf_.resize(kChunk);
+  std::fseek(file_, 0, SEEK_END);
+  file_size_ = static_cast<size_t>(std::max(0L, std::ftell(file_)));
+  std::fseek(file_, 0, SEEK_SET);
+  return Status::Ok();
+}
+
+Result<std::unique_ptr<CsvReader>> CsvReader::Open(const std::string& path) {
+  std::unique_ptr<CsvReader> r(new CsvReader());
+  HEED_RETURN_IF_ERROR(r->OpenFile(path));
   std::string_view line;
   // The header is the first non-blank line.
   while (true) {
@@ -70,14 +75,7 @@ Result<std::unique_ptr<CsvReader>> CsvReader::OpenRange(const std::string& path,
                                                         size_t begin, size_t end,
                                                         size_t first_line) {
   std::unique_ptr<CsvReader> r(new CsvReader());
-  r->path_ = path;
-  r->file_ = std::fopen(path.c_str(), "rb");
-  if (r->file_ == nullptr) {
-    return IoError(fmt::format("{}: cannot open ({})", path, std::strerror(errno)));
-  }
-  r->buf_.resize(kChunk);
-  std::fseek(r->file_, 0, SEEK_END);
-  r->file_size_ = static_cast<size_t>(std::max(0L, std::ftell(r->file_)));
+  HEED_RETURN_IF_ERROR(r->OpenFile(path));
   if (std::fseek(r->file_, static_cast<long>(begin), SEEK_SET) != 0) {
     return IoError(fmt::format("{}: cannot seek to byte {}", path, begin));
   }

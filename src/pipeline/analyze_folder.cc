@@ -77,14 +77,7 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   for (size_t n : streamed->rows_per_part) s.n_object_rows += n;
   s.n_unknown_class_rows = streamed->unknown_rows;
   s.n_cases = index.cases().size();
-  for (size_t c = 0; c < index.cases().size(); ++c) {
-    attention::CaseResult r;
-    r.c = index.cases()[c];
-    r.c.n_head_samples = head_samples[c];
-    r.metrics = metrics[c].metrics;
-    r.detections = std::move(metrics[c].detections);
-    out.cases.push_back(std::move(r));
-  }
+  out.cases = attention::AssembleCaseResults(index, head_samples, std::move(metrics));
   return out;
 }
 

@@ -40,6 +40,11 @@ struct DriveAnalysis {
   std::vector<CaseResult> cases;
 };
 
+// The case results of a drive from its index and accumulated metrics (in the index's order).
+std::vector<CaseResult> AssembleCaseResults(const CaseIndex& index,
+                                            const std::vector<size_t>& head_samples,
+                                            std::vector<CaseMetricsResult> metrics);
+
 // M3, M6, M7 for one drive.
 DriveAnalysis AnalyzeDrive(const Drive& drive, const std::vector<Site>& sites,
                            const AnalysisOptions& options);

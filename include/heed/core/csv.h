@@ -123,6 +123,7 @@ class CsvReader {
 
  private:
   CsvReader() = default;
+  Status OpenFile(const std::string& path);  // opens, sizes, allocates the buffer
   bool ReadLine(std::string_view* line);  // next physical line without the newline
   bool SplitFields(std::string_view line);
 
