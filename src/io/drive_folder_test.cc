@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "src/testing/test_util.h"
 
 namespace heed::io {
@@ -182,6 +184,98 @@ TEST(SitesTest, Badarg) {
             "s.geojson: features[0] ('p'): geometry type 'Point' is not Polygon");
   EXPECT_EQ(err(R"({"type": "FeatureCollection", "features": []})"),
             "s.geojson: the FeatureCollection has no features");
+}
+
+}  // namespace
+}  // namespace heed::io
+
+namespace heed::io {
+namespace {
+
+// Large files are read in parts on several threads: errors must still name the right line.
+std::string BigObjects(size_t rows, size_t bad_line, const std::string& bad_row) {
+  std::string s = "t,class,x_m,y_m,id\n";
+  for (size_t i = 0; i < rows; ++i) {
+    const size_t line = i + 2;
+    if (line == bad_line) {
+      s += bad_row + "\n";
+      continue;
+    }
+    s += std::to_string(1000.0 + static_cast<double>(i) * 0.01) + ",car,12.5,-3.25,17\n";
+  }
+  return s;
+}
+
+TEST(DriveFolderTest, PartsKeepLineNumbers) {
+  ScratchDir dir;
+  const size_t rows = 40000;  // ~1.3 MB: split into parts
+  size_t unknown = 0;
+  auto ok = ReadObjectsCsv(dir.Write("ok.csv", BigObjects(rows, 0, "")), &unknown);
+  ASSERT_TRUE(ok) << ok.status().message();
+  ASSERT_EQ(ok->size(), rows);
+  for (size_t i = 1; i < ok->size(); ++i) ASSERT_LT((*ok)[i - 1].t, (*ok)[i].t);
+  // A bad number late in the file (in a later part).
+  const std::string p1 = dir.Write("bad1.csv", BigObjects(rows, 35001, "1350.0,car,abc,1,2"));
+  auto bad = ReadObjectsCsv(p1, &unknown);
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.status().message(), p1 + ":35001: column 'x_m': 'abc' is not a number");
+  // Time going backwards anywhere, also right at a part boundary: every line is tried.
+  for (size_t line : {2u, 19999u, 20000u, 20001u, 20002u, 20003u, 39999u, 40001u}) {
+    const std::string p = dir.Write("back.csv", BigObjects(rows, line, "10.0,car,1,1,2"));
+    auto back = ReadObjectsCsv(p, &unknown);
+    if (line == 2) {
+      EXPECT_TRUE(back) << "a small first time is fine";
+      continue;
+    }
+    ASSERT_FALSE(back) << line;
+    EXPECT_NE(back.status().message().find(p + ":" + std::to_string(line) + ": column 't': time "
+                                           "goes backwards"),
+              std::string::npos)
+        << back.status().message();
+  }
+  // The part boundary falls near the middle of the bytes; find it and break the order there.
+  std::vector<size_t> starts;
+  const std::string text = BigObjects(rows, 0, "");
+  size_t mid_line = 0, line = 1;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      if (i >= text.size() / 2 && mid_line == 0) mid_line = line;
+    }
+  }
+  for (size_t l = mid_line - 2; l <= mid_line + 2; ++l) {
+    const std::string p = dir.Write("mid.csv", BigObjects(rows, l, "10.0,car,1,1,2"));
+    auto r = ReadObjectsCsv(p, &unknown);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.status().message().find(p + ":" + std::to_string(l) + ":"), std::string::npos)
+        << r.status().message();
+  }
+}
+
+TEST(DriveFolderTest, HeadInPartsDetectsDuplicatesAcrossTheBoundary) {
+  ScratchDir dir;
+  std::string s = "t,yaw_deg\n";
+  const size_t rows = 60000;
+  std::vector<double> t(rows);
+  for (size_t i = 0; i < rows; ++i) t[i] = 1000.0 + static_cast<double>(i) * 0.03;
+  auto write = [&](const std::vector<double>& ts) {
+    std::string out = "t,yaw_deg\n";
+    for (double v : ts) out += fmt::format("{:.4f},1.5\n", v);
+    return dir.Write("head.csv", out);
+  };
+  auto ok = ReadHeadCsv(write(t));
+  ASSERT_TRUE(ok) << ok.status().message();
+  EXPECT_EQ(ok->size(), rows);
+  // Duplicate every row pair in turn around the middle: one of them straddles the boundary.
+  for (size_t i = rows / 2 - 3; i < rows / 2 + 3; ++i) {
+    std::vector<double> d = t;
+    d[i + 1] = d[i];
+    auto r = ReadHeadCsv(write(d));
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.status().message().find(":" + std::to_string(i + 3) + ": column 't': duplicate time"),
+              std::string::npos)
+        << r.status().message();
+  }
 }
 
 }  // namespace
