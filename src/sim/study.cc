@@ -278,7 +278,7 @@ std::vector<Agent> MakeAgents(const LapPlan& plan, double t_lap0, double t_lap1,
 
 // --- The driver's head ----------------------------------------------------------------------
 struct Fixation {
-  enum Kind { kRoad, kObject, kAway, kScan } kind = kRoad;
+  enum Kind { kRoad, kObject, kAway, kScan, kPhone } kind = kRoad;
   double until = 0;
   double yaw_offset = 0;  // for kRoad/kAway/kScan (rad)
   size_t agent = 0;       // for kObject
@@ -301,7 +301,23 @@ Vec2 ToVehicle(const EgoState& e, Vec2 p) {
 
 }  // namespace
 
-std::vector<DriverPlan> PaperStudyPlan(uint64_t seed) {
+const char* BehaviourName(Behaviour b) {
+  switch (b) {
+    case Behaviour::kAttentive:
+      return "attentive";
+    case Behaviour::kLookAway:
+      return "look_away";
+    case Behaviour::kDaydream:
+      return "daydream";
+    case Behaviour::kPhone:
+      return "phone";
+    case Behaviour::kOneSide:
+      return "one_side";
+  }
+  return "attentive";
+}
+
+std::vector<DriverPlan> PaperStudyPlan(uint64_t seed, bool hard) {
   // Table II of the paper; G's laps 4-7 ("Low/Regular") as low, regular, low, low so that
   // 10 of the 25 laps are low, as the paper reports.
   const std::vector<std::pair<std::string, std::string>> table = {
@@ -323,6 +339,16 @@ std::vector<DriverPlan> PaperStudyPlan(uint64_t seed) {
   Rng rng(seed * 7919 + 17);
   std::shuffle(all.begin(), all.end(), rng);
   for (size_t i = 0; i < 10 && i < all.size(); ++i) all[i]->scenario_ii = true;
+  Rng brng(seed * 31337 + 5);
+  const Behaviour hard_kinds[] = {Behaviour::kLookAway, Behaviour::kDaydream, Behaviour::kPhone,
+                                  Behaviour::kOneSide};
+  size_t k = static_cast<size_t>(brng() % 4);
+  for (auto& p : plan) {
+    for (auto& l : p.laps) {
+      if (l.regular) continue;
+      l.behaviour = hard ? hard_kinds[k++ % 4] : Behaviour::kLookAway;
+    }
+  }
   return plan;
 }
 
@@ -332,7 +358,12 @@ std::vector<DriverPlan> LongDrivePlan(double hours, uint64_t seed) {
   p.driver = "L";
   // A lap takes about 140 s on the simulated route; plan for laps as short as 100 s.
   const int laps = std::max(1, static_cast<int>(std::ceil(hours * 3600.0 / 100.0)));
-  for (int i = 0; i < laps; ++i) p.laps.push_back({i + 1, !Bern(rng, 0.4), Bern(rng, 0.4)});
+  for (int i = 0; i < laps; ++i) {
+    const bool regular = !Bern(rng, 0.4);
+    const bool scenario_ii = Bern(rng, 0.4);
+    p.laps.push_back({i + 1, regular, scenario_ii,
+                      regular ? Behaviour::kAttentive : Behaviour::kLookAway});
+  }
   return {p};
 }
 
@@ -424,9 +455,31 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
     }
   }
   // The driver's head at head_rate_hz: fixations with dwell times.
-  const double p_object = plan.regular ? 0.55 : 0.10;
-  const double p_away = plan.regular ? 0.05 : 0.25;
-  const double p_scan = plan.regular ? 0.15 : 0.03;
+  // Fixation mix of the lap's behaviour.
+  struct HeadModel {
+    double p_object, p_away, p_scan, p_phone;
+    double object_median_s, road_sd_deg, road_min_s, road_max_s;
+  };
+  HeadModel hm{0.55, 0.05, 0.15, 0.0, 0.8, 3.0, 0.4, 1.5};
+  switch (plan.behaviour) {
+    case Behaviour::kAttentive:
+      break;
+    case Behaviour::kLookAway:
+      hm = {0.10, 0.25, 0.03, 0.0, 0.4, 1.5, 1.0, 4.0};
+      break;
+    case Behaviour::kDaydream:
+      hm = {0.03, 0.02, 0.0, 0.0, 0.4, 1.0, 2.0, 6.0};
+      break;
+    case Behaviour::kPhone:
+      hm = {0.08, 0.0, 0.02, 0.35, 0.4, 1.5, 1.0, 3.0};
+      break;
+    case Behaviour::kOneSide:
+      hm = {0.55, 0.02, 0.15, 0.0, 0.8, 3.0, 0.4, 1.5};
+      break;
+  }
+  // One-side checkers look at one side only (left: +1, right: -1).
+  const double side = plan.behaviour == Behaviour::kOneSide ? (Bern(rng, 0.5) ? 1.0 : -1.0) : 0.0;
+  const double p_object = hm.p_object, p_away = hm.p_away, p_scan = hm.p_scan;
   Fixation fix;
   double yaw = 0.0, yaw_from = 0.0, saccade_t0 = -1.0;
   bool in_gap = false;
@@ -440,6 +493,7 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
       }
       case Fixation::kAway:
       case Fixation::kScan:
+      case Fixation::kPhone:
         return f.yaw_offset;
       case Fixation::kRoad:
         break;
@@ -463,6 +517,7 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
           const Vec2 p = ToVehicle(e, a.At(t));
           const double d = std::hypot(p.x, p.y);
           if (p.x < 1.0 || d > 30.0 || std::abs(std::atan2(p.y, p.x)) > DegToRad(50)) continue;
+          if (side != 0.0 && p.y * side < 0.5) continue;  // the ignored side
           double wi = 1.0 / (d + 4.0);
           if (a.cls == ObjectClass::kPedestrian) wi *= 3.0;
           if (a.moving) wi *= 2.0;
@@ -480,7 +535,7 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
               break;
             }
           }
-          const double median = plan.regular ? 0.8 : 0.4;
+          const double median = hm.object_median_s;
           next.until = t + std::clamp(median * std::exp(N(rng, 0.45)), 0.2, 3.0);
         }
       } else if (u < p_object + p_away) {
@@ -491,13 +546,20 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
       } else if (u < p_object + p_away + p_scan) {
         next.kind = Fixation::kScan;
         next.yaw_offset = DegToRad(U(rng, 15, 55)) * (Bern(rng, 0.5) ? 1 : -1);
+        if (side != 0.0) next.yaw_offset = std::abs(next.yaw_offset) * side;
         next.until = t + U(rng, 0.3, 0.8);
+        chosen = true;
+      } else if (u < p_object + p_away + p_scan + hm.p_phone) {
+        // Head down at a phone on the lap or the console: yaw near 0, pitch well down.
+        next.kind = Fixation::kPhone;
+        next.yaw_offset = DegToRad(N(rng, 3.0));
+        next.until = t + U(rng, 1.5, 4.0);
         chosen = true;
       }
       if (!chosen) {
         next.kind = Fixation::kRoad;
-        next.yaw_offset = DegToRad(N(rng, plan.regular ? 3.0 : 1.5));
-        next.until = t + (plan.regular ? U(rng, 0.4, 1.5) : U(rng, 1.0, 4.0));
+        next.yaw_offset = DegToRad(N(rng, hm.road_sd_deg));
+        next.until = t + U(rng, hm.road_min_s, hm.road_max_s);
       }
       fix = next;
       yaw_from = yaw;
@@ -523,7 +585,7 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
       h.confidence = 0.0;  // no face found: empty yaw
     } else {
       h.yaw_deg = true_deg + N(rng, o.head_noise_deg);
-      h.pitch_deg = -5.0 + N(rng, 2.0);
+      h.pitch_deg = (fix.kind == Fixation::kPhone ? -38.0 : -5.0) + N(rng, 2.0);
       h.roll_deg = N(rng, 2.0);
       h.confidence = U(rng, 0.7, 1.0);
       if (Bern(rng, o.head_outlier_rate)) {
@@ -553,7 +615,7 @@ Result<StudySummary> WriteStudy(const std::string& out_dir, const StudyOptions& 
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) return IoError(fmt::format("{}: cannot create folder ({})", out_dir, ec.message()));
-  std::string truth = "driver,lap,attention,scenario\n";
+  std::string truth = "driver,lap,attention,scenario,behaviour\n";
   const Vec2 eye{1.2, -0.35};  // right-hand drive: the driver sits right of the centre line
   size_t laps_done = 0;
   for (size_t di = 0; di < plan.size(); ++di) {
@@ -590,8 +652,8 @@ Result<StudySummary> WriteStudy(const std::string& out_dir, const StudyOptions& 
       for (const auto& [d, name] : out.objects) writer->Write(d, name);
       summary.object_rows += out.objects.size();
       meta.laps.push_back({lap.lap, t, t_end});
-      truth += fmt::format("{},{},{},{}\n", dp.driver, lap.lap, lap.regular ? "regular" : "low",
-                           lap.scenario_ii ? "II" : "I");
+      truth += fmt::format("{},{},{},{},{}\n", dp.driver, lap.lap, lap.regular ? "regular" : "low",
+                           lap.scenario_ii ? "II" : "I", BehaviourName(lap.behaviour));
       summary.driven_s += t_end - t;
       t = t_end;
       ++summary.laps;

@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 
 #include "heed/io/drive_folder.h"
 #include "src/testing/test_util.h"
@@ -76,7 +78,49 @@ TEST(StudyTest, WritesReadableDeterministicDrives) {
   ASSERT_TRUE(sites);
   EXPECT_EQ((*sites)[0].name, "junction");
   const std::string truth = ReadFile(sa->truth_path);
-  EXPECT_EQ(truth.rfind("driver,lap,attention,scenario\nA,1,regular,", 0), 0u) << truth;
+  EXPECT_EQ(truth.rfind("driver,lap,attention,scenario,behaviour\nA,1,regular,", 0), 0u) << truth;
+}
+
+TEST(StudyPlanTest, HardBehaviours) {
+  const auto plan = PaperStudyPlan(4, true);
+  std::map<Behaviour, int> count;
+  for (const auto& d : plan) {
+    for (const auto& l : d.laps) {
+      ++count[l.behaviour];
+      EXPECT_EQ(l.regular, l.behaviour == Behaviour::kAttentive);
+    }
+  }
+  EXPECT_EQ(count[Behaviour::kAttentive], 15);
+  for (Behaviour b : {Behaviour::kLookAway, Behaviour::kDaydream, Behaviour::kPhone,
+                      Behaviour::kOneSide}) {
+    EXPECT_GE(count[b], 2) << BehaviourName(b);  // 10 low laps spread over the four kinds
+  }
+  for (const auto& d : PaperStudyPlan(4, false)) {
+    for (const auto& l : d.laps) {
+      EXPECT_TRUE(l.regular || l.behaviour == Behaviour::kLookAway);
+    }
+  }
+}
+
+TEST(StudyTest, PhoneGlancesPitchDown) {
+  ScratchDir dir;
+  StudyOptions o;
+  o.drivers = {DriverPlan{"P", {LapPlan{1, false, false, Behaviour::kPhone}}}};
+  auto s = WriteStudy(dir.path(), o);
+  ASSERT_TRUE(s) << s.status().message();
+  auto d = io::ReadDriveFolder(dir.Sub("drive_P"));
+  ASSERT_TRUE(d);
+  size_t valid = 0;
+  std::vector<double> down_yaw;
+  for (const auto& h : d->head) {
+    if (std::isnan(h.pitch_deg)) continue;
+    ++valid;
+    if (h.pitch_deg < -25.0) down_yaw.push_back(std::abs(h.yaw_deg));
+  }
+  EXPECT_GT(down_yaw.size(), valid / 10);
+  // Yaw near 0 while looking down (outliers and saccades aside).
+  std::nth_element(down_yaw.begin(), down_yaw.begin() + down_yaw.size() / 2, down_yaw.end());
+  EXPECT_LT(down_yaw[down_yaw.size() / 2], 8.0);
 }
 
 TEST(StudyTest, LongDrivePlanCoversTheDuration) {

@@ -12,10 +12,21 @@
 
 namespace heed::sim {
 
+// How the simulated driver uses their head in a lap.
+enum class Behaviour {
+  kAttentive,  // looks at road users (and follows them), scans, checks the road ahead
+  kLookAway,   // holds the road ahead for long dwells, looks away to the sides
+  kDaydream,   // faces forward almost all the time: the head points at the road ahead only
+  kPhone,      // glances down at a phone (pitch down, yaw near 0) for seconds at a time
+  kOneSide,    // attentive, but to one side only (left or right)
+};
+const char* BehaviourName(Behaviour b);
+
 struct LapPlan {
   int lap = 1;
   bool regular = true;      // truth: regular (true) or low (false) attention
   bool scenario_ii = false; // pedestrians at the site (Scenario II) or vehicles only (I)
+  Behaviour behaviour = Behaviour::kAttentive;  // kAttentive for regular laps
 };
 
 struct DriverPlan {
@@ -24,7 +35,9 @@ struct DriverPlan {
 };
 
 // The paper's Table II: A-G, 25 laps, 10 of them low; 10 Scenario II laps drawn by `seed`.
-std::vector<DriverPlan> PaperStudyPlan(uint64_t seed);
+// Low laps look away (the paper's inattention); with `hard`, each low lap instead draws one of
+// look-away, daydreaming forward, phone glances and one-side checks.
+std::vector<DriverPlan> PaperStudyPlan(uint64_t seed, bool hard = false);
 // One driver ("L") with more laps than `hours` of driving need (set StudyOptions::max_drive_s
 // to end the drive at the duration); ~40 % low laps, ~40 % Scenario II.
 std::vector<DriverPlan> LongDrivePlan(double hours, uint64_t seed);
