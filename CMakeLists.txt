@@ -35,6 +35,7 @@ add_library(heed_lib
   src/attention/cascade.cc
   src/attention/cases.cc
   src/attention/conditioning.cc
+  src/attention/evidence.cc
   src/attention/gaze.cc
   src/attention/kmeans.cc
   src/attention/metrics.cc

@@ -1,5 +1,7 @@
 #include "heed/attention/analysis.h"
 
+#include <cmath>
+
 
 namespace heed::attention {
 
@@ -8,6 +10,7 @@ std::string AnalysisOptions::Validate() const {
   if (auto e = gaze.Validate(); !e.empty()) return "gaze: " + e;
   if (auto e = eligibility.Validate(); !e.empty()) return "eligibility: " + e;
   if (auto e = kmeans.Validate(); !e.empty()) return "kmeans: " + e;
+  if (auto e = evidence.Validate(); !e.empty()) return "evidence: " + e;
   return {};
 }
 
@@ -30,7 +33,7 @@ DriveAnalysis AnalyzeDrive(const Drive& drive, const ConditionedHead& head,
   s.n_head_outliers = head.n_outliers;
   const CaseIndex index(drive.meta, drive.ego, sites);
   CaseMetricsAccumulator acc(index, drive.meta.eye_point_m, head, options.gaze,
-                             options.keep_detections);
+                             options.NeedsDetections());
   for (size_t i = 0; i < drive.objects.size(); ++i) {
     acc.AddDetection(drive.objects[i], static_cast<uint32_t>(i));
   }
@@ -39,7 +42,30 @@ DriveAnalysis AnalyzeDrive(const Drive& drive, const ConditionedHead& head,
   std::vector<CaseMetricsResult> metrics = acc.Finish();
   s.n_cases = index.cases().size();
   out.cases = AssembleCaseResults(index, head_samples, std::move(metrics));
+  if (options.method == Method::kHeed) {
+    std::vector<double> down, pitched;
+    for (const HeadSample& h : drive.head) {
+      if (std::isnan(h.pitch_deg)) continue;
+      pitched.push_back(h.t);
+      if (h.pitch_deg < options.evidence.head_down_pitch_deg) down.push_back(h.t);
+    }
+    const HeadContext ctx(std::move(down), std::move(pitched), head, drive.ego,
+                          options.evidence);
+    AddEvidence(drive.ego, ctx, options, &out.cases);
+  }
   return out;
+}
+
+void AddEvidence(const std::vector<EgoPose>& ego, const HeadContext& head,
+                 const AnalysisOptions& options, std::vector<CaseResult>* cases) {
+  for (CaseResult& r : *cases) {
+    r.evidence = ComputeCaseEvidence(r.detections, ego, head, r.c.t_start, r.c.t_end,
+                                     options.evidence);
+    if (!options.keep_detections) {
+      r.detections.clear();
+      r.detections.shrink_to_fit();
+    }
+  }
 }
 
 std::vector<CaseResult> AssembleCaseResults(const CaseIndex& index,
@@ -65,15 +91,68 @@ Result<StudyClassification> ClassifyCases(const std::vector<CaseResult>& cases,
   features.reserve(cases.size());
   for (const auto& c : cases) features.push_back(FeaturesOf(c.metrics));
   StudyClassification out;
+  if (options.method == Method::kPaper) {
+    if (model != nullptr) {
+      if (model->method != "paper") {
+        return InvalidInput("the model was fitted with --method " + model->method +
+                            "; analyse with the same method");
+      }
+      out.model = *model;
+    } else {
+      auto fitted = FitCascade(features, options.eligibility, options.kmeans);
+      if (!fitted) return fitted.status();
+      out.model = std::move(*fitted);
+      out.fitted = true;
+    }
+    out.labels = ApplyCascade(out.model, features, options.eligibility);
+    return out;
+  }
+  // Method::kHeed: the evidence decides attention with an absolute threshold; the scenario
+  // comes from the M8 scenario classifier.
   if (model != nullptr) {
+    if (model->method != "heed") {
+      return InvalidInput("the model was fitted with --method " + model->method +
+                          "; analyse with the same method");
+    }
     out.model = *model;
   } else {
-    auto fitted = FitCascade(features, options.eligibility, options.kmeans);
-    if (!fitted) return fitted.status();
-    out.model = std::move(*fitted);
+    std::vector<std::vector<double>> shares;
+    for (const auto& f : features) {
+      if (IsEligible(f, options.eligibility)) shares.push_back({*f.vehicle_share});
+    }
+    KMeansOptions ko = options.kmeans;
+    ko.k = 2;
+    auto km = KMeans(shares, ko);
+    if (!km) return km.status().WithContext("scenario classifier");
+    out.model.method = "heed";
+    out.model.evidence_threshold = options.evidence.regular_threshold;
+    BinaryClassifier& sc = out.model.scenario;
+    sc.name = "scenario";
+    sc.features = {"vehicle_share"};
+    sc.centroids = {km->centroids[0], km->centroids[1]};
+    sc.sizes = {km->sizes[0], km->sizes[1]};
+    sc.positive = km->centroids[1][0] > km->centroids[0][0] ? 1 : 0;
+    sc.labels[static_cast<size_t>(sc.positive)] = "I";
+    sc.labels[static_cast<size_t>(1 - sc.positive)] = "II";
     out.fitted = true;
   }
-  out.labels = ApplyCascade(out.model, features, options.eligibility);
+  out.labels.resize(cases.size());
+  for (size_t i = 0; i < cases.size(); ++i) {
+    CaseLabels& l = out.labels[i];
+    const CaseFeatures& f = features[i];
+    const auto& ev = cases[i].evidence;
+    l.eligible = IsEligible(f, options.eligibility) && ev.has_value() && ev->n_objects > 0;
+    if (!l.eligible) {
+      l.attention = "insufficient";
+      continue;
+    }
+    auto score = [](double e) { return std::isnan(e) ? 0.0 : 2.0 * e - 1.0; };
+    l.s_vehicle = score(ev->evidence_vehicle);
+    l.s_pedestrian = score(ev->evidence_pedestrian);
+    l.attention = ev->attention_score >= out.model.evidence_threshold ? "regular" : "low";
+    l.scenario = out.model.scenario.labels[static_cast<size_t>(
+        out.model.scenario.Nearest({*f.vehicle_share}))];
+  }
   return out;
 }
 

@@ -36,6 +36,8 @@ DetectionGaze EvaluateDetection(const Detection& d, uint32_t index, Vec2 eye, He
   g.t = d.t;
   g.cls = d.cls;
   g.id = d.id;
+  g.x_m = d.x_m;
+  g.y_m = d.y_m;
   g.in_roi = counts != nullptr && InRoi(d, eye, o);
   if (!g.in_roi) return g;
   g.angles = ComputeAngles(d, eye, o);

@@ -108,6 +108,11 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   if (req.write_detections) {
     HEED_RETURN_IF_ERROR(out.Add("detections.csv", report::DetectionsCsv(report.cases)));
   }
+  if (options.method == attention::Method::kHeed) {
+    HEED_RETURN_IF_ERROR(out.Add("cases_evidence.csv", report::CasesEvidenceCsv(report.cases)));
+    HEED_RETURN_IF_ERROR(
+        out.Add("objects_attention.csv", report::ObjectsAttentionCsv(report.cases)));
+  }
   HEED_RETURN_IF_ERROR(out.Commit());
   stage("outputs written");
   for (const auto& w : report.warnings) log("warning: " + w);
@@ -157,6 +162,18 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--model", req->model_path,
                   "Classify with a saved model.json instead of fitting a new one");
   sub->add_option("--seed", req->seed, "K-Means seed")->capture_default_str();
+  sub->add_option_function<std::string>(
+         "--method",
+         [req](const std::string& m) {
+           req->options.method = m == "heed" ? attention::Method::kHeed : attention::Method::kPaper;
+         },
+         "paper (default): METHOD.md exactly; heed: per-road-user evidence (directed looks, "
+         "pursuit, relevance, both sides) with an absolute threshold; adds cases_evidence.csv "
+         "and objects_attention.csv")
+      ->check(CLI::IsMember({"paper", "heed"}));
+  sub->add_option("--evidence-threshold", req->options.evidence.regular_threshold,
+                  "--method heed: regular when the attention score reaches this")
+      ->capture_default_str();
   auto& g = req->options.gaze;
   sub->add_option("--fv-half-deg", g.fv_half_deg, "Focus-vision half-width (M5)")
       ->capture_default_str();

@@ -13,6 +13,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
     std::string out;
     uint64_t seed = 1;
     double hours = 0.0;
+    bool hard = false;
     bool quiet = false;
   };
   auto args = std::make_shared<Args>();
@@ -27,10 +28,14 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--hours", args->hours,
                   "Instead of the study: one driver ('L') driving laps for this many hours")
       ->check(CLI::PositiveNumber);
+  sub->add_flag("--hard", args->hard,
+                "Low laps draw hard behaviours: daydreaming forward, phone glances, one-side "
+                "checks, looking away");
   sub->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   ctx.runs.emplace_back(sub, [args]() {
     sim::StudyOptions o;
     o.seed = args->seed;
+    o.hard = args->hard;
     if (args->hours > 0) {
       o.drivers = sim::LongDrivePlan(args->hours, args->seed);
       o.max_drive_s = args->hours * 3600.0;

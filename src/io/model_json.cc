@@ -61,12 +61,17 @@ std::string ModelToJson(const attention::CascadeModel& m, const attention::Analy
   json j;
   j["format"] = kFormat;
   j["version"] = kVersion;
-  j["method"] = "paper";
+  j["method"] = m.method;
   j["n_cases_fitted"] = n_cases_fitted;
-  j["classifiers"] = {{"vehicle", ClassifierToJson(m.vehicle)},
-                      {"pedestrian", ClassifierToJson(m.pedestrian)},
-                      {"attention", ClassifierToJson(m.attention)},
-                      {"scenario", ClassifierToJson(m.scenario)}};
+  if (m.method == "heed") {
+    j["evidence_threshold"] = m.evidence_threshold;
+    j["classifiers"] = {{"scenario", ClassifierToJson(m.scenario)}};
+  } else {
+    j["classifiers"] = {{"vehicle", ClassifierToJson(m.vehicle)},
+                        {"pedestrian", ClassifierToJson(m.pedestrian)},
+                        {"attention", ClassifierToJson(m.attention)},
+                        {"scenario", ClassifierToJson(m.scenario)}};
+  }
   j["options"] = {
       {"head",
        {{"min_confidence", o.head.min_confidence},
@@ -93,7 +98,17 @@ std::string ModelToJson(const attention::CascadeModel& m, const attention::Analy
        {{"k", o.kmeans.k},
         {"n_init", o.kmeans.n_init},
         {"max_iter", o.kmeans.max_iter},
-        {"seed", o.kmeans.seed}}}};
+        {"seed", o.kmeans.seed}}},
+      {"evidence",
+       {{"min_dwell_s", o.evidence.min_dwell_s},
+        {"pv_weight", o.evidence.pv_weight},
+        {"min_track_detections", o.evidence.min_track_detections},
+        {"head_down_pitch_deg", o.evidence.head_down_pitch_deg},
+        {"hold_range_deg", o.evidence.hold_range_deg},
+        {"hold_s", o.evidence.hold_s},
+        {"hold_forward_deg", o.evidence.hold_forward_deg},
+        {"incidental_weight", o.evidence.incidental_weight},
+        {"regular_threshold", o.evidence.regular_threshold}}}};
   return j.dump(2) + "\n";
 }
 
@@ -115,6 +130,24 @@ Result<attention::CascadeModel> ModelFromJson(const std::string& text, const std
   }
   const auto& cs = j["classifiers"];
   attention::CascadeModel m;
+  m.method = j.value("method", "paper");
+  if (m.method != "paper" && m.method != "heed") {
+    return InvalidInput(fmt::format("{}: key 'method': '{}' is neither 'paper' nor 'heed'", path,
+                                    m.method));
+  }
+  if (m.method == "heed") {
+    if (!j.contains("evidence_threshold") || !j["evidence_threshold"].is_number()) {
+      return InvalidInput(fmt::format("{}: missing key 'evidence_threshold'", path));
+    }
+    m.evidence_threshold = j["evidence_threshold"].get<double>();
+    if (!cs.contains("scenario")) {
+      return InvalidInput(fmt::format("{}: missing key 'classifiers.scenario'", path));
+    }
+    auto c = ClassifierFromJson(cs["scenario"], "scenario", 1, path);
+    if (!c) return c.status();
+    m.scenario = std::move(*c);
+    return m;
+  }
   struct Part {
     const char* name;
     size_t dim;

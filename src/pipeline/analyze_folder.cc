@@ -1,5 +1,6 @@
 #include "heed/pipeline/analyze_folder.h"
 
+#include <cmath>
 #include <filesystem>
 #include <thread>
 
@@ -27,10 +28,17 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
     head_acc.emplace_back(index, meta->eye_point_m, no_head, options.gaze, false);
   }
   std::vector<std::vector<double>> head_t(parts), head_y(parts);
+  // For Method::kHeed: the times of samples with a pitch, and of those looking down.
+  const bool heed_method = options.method == attention::Method::kHeed;
+  std::vector<std::vector<double>> pitched(parts), down(parts);
   auto head_rows = io::StreamHeadCsv(
       (dir / "head.csv").string(), parts, [&](size_t part, const HeadSample& h, uint32_t) {
         // Head samples per case are for audits (detections.csv) only: skip the cost otherwise.
         if (options.keep_detections) head_acc[part].AddHeadSample(h.t);
+        if (heed_method && !std::isnan(h.pitch_deg)) {
+          pitched[part].push_back(h.t);
+          if (h.pitch_deg < options.evidence.head_down_pitch_deg) down[part].push_back(h.t);
+        }
         if (attention::KeptByStep1(h, options.head)) {
           head_t[part].push_back(h.t);
           head_y[part].push_back(h.yaw_deg);
@@ -43,6 +51,8 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
     head_t[0].insert(head_t[0].end(), head_t[k].begin(), head_t[k].end());
     head_y[0].insert(head_y[0].end(), head_y[k].begin(), head_y[k].end());
     head_acc[0].Merge(std::move(head_acc[k]), 0);
+    pitched[0].insert(pitched[0].end(), pitched[k].begin(), pitched[k].end());
+    down[0].insert(down[0].end(), down[k].begin(), down[k].end());
   }
   const attention::ConditionedHead conditioned = attention::ConditionStep1Samples(
       std::move(head_t[0]), std::move(head_y[0]), n_head, options.head);
@@ -51,7 +61,7 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   acc.reserve(parts);
   for (size_t k = 0; k < parts; ++k) {
     acc.emplace_back(index, meta->eye_point_m, conditioned, options.gaze,
-                     options.keep_detections);
+                     options.NeedsDetections());
   }
   auto streamed = io::StreamObjectsCsv(
       (dir / "objects.csv").string(), parts,
@@ -78,6 +88,11 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   s.n_unknown_class_rows = streamed->unknown_rows;
   s.n_cases = index.cases().size();
   out.cases = attention::AssembleCaseResults(index, head_samples, std::move(metrics));
+  if (heed_method) {
+    const attention::HeadContext ctx(std::move(down[0]), std::move(pitched[0]), conditioned,
+                                     *ego, options.evidence);
+    attention::AddEvidence(*ego, ctx, options, &out.cases);
+  }
   return out;
 }
 

@@ -1,6 +1,7 @@
 #include "heed/report/tables.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 
 #include <fmt/format.h>
@@ -55,6 +56,51 @@ std::string DetectionsCsv(const std::vector<attention::CaseResult>& cases) {
       } else {
         out += ",,,,,\n";
       }
+    }
+  }
+  return out;
+}
+
+namespace {
+std::string Nan(double v) { return std::isnan(v) ? std::string() : Num(v); }
+}  // namespace
+
+std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
+  std::string out =
+      "case_id,evidence,evidence_left,evidence_right,evidence_vehicle,evidence_pedestrian,"
+      "n_objects,mean_time_to_first_glance_s,pursuit_share,head_down_share,forward_hold_share,"
+      "look_left_share,look_right_share,side_balance,attention_score,limiting\n";
+  for (const auto& c : cases) {
+    if (!c.evidence) continue;
+    const auto& e = *c.evidence;
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", c.c.id, Num(e.evidence),
+                       Nan(e.evidence_left), Nan(e.evidence_right), Nan(e.evidence_vehicle),
+                       Nan(e.evidence_pedestrian), e.n_objects,
+                       Nan(e.mean_time_to_first_glance_s), Num(e.pursuit_share),
+                       Num(e.head_down_share), Num(e.forward_hold_share), Num(e.look_left_share),
+                       Num(e.look_right_share), Num(e.side_balance), Num(e.attention_score),
+                       e.limiting);
+  }
+  return out;
+}
+
+std::string ObjectsAttentionCsv(const std::vector<attention::CaseResult>& cases) {
+  std::string out =
+      "case_id,id,class,n_detections,first_seen_t,last_seen_t,fv_s,pv_s,directed_s,looked_at,"
+      "first_glance_t,time_to_first_glance_s,unobserved_s,pursuit_s,min_distance_m,speed_mps,"
+      "near_path,side,relevance\n";
+  for (const auto& c : cases) {
+    if (!c.evidence) continue;
+    for (const auto& o : c.evidence->objects) {
+      out += fmt::format("{},{},{},{},{:.6f},{:.6f},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                         c.c.id, o.id, ObjectClassName(o.cls), o.n_detections, o.first_seen_t,
+                         o.last_seen_t, Num(o.fv_s), Num(o.pv_s), Num(o.directed_s),
+                         o.looked_at ? 1 : 0,
+                         std::isnan(o.first_glance_t) ? std::string()
+                                                      : fmt::format("{:.6f}", o.first_glance_t),
+                         Nan(o.time_to_first_glance_s), Num(o.unobserved_s), Num(o.pursuit_s),
+                         Num(o.min_distance_m), Num(o.speed_mps), o.near_path ? 1 : 0,
+                         o.side > 0 ? "left" : "right", Num(o.relevance));
     }
   }
   return out;

@@ -481,6 +481,7 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
   const double side = plan.behaviour == Behaviour::kOneSide ? (Bern(rng, 0.5) ? 1.0 : -1.0) : 0.0;
   const double p_object = hm.p_object, p_away = hm.p_away, p_scan = hm.p_scan;
   Fixation fix;
+  double check_side = 1.0;  // side of the last junction check
   double yaw = 0.0, yaw_from = 0.0, saccade_t0 = -1.0;
   bool in_gap = false;
   double gap_until = 0.0;
@@ -505,8 +506,20 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
     if (t >= fix.until) {
       // Choose the next fixation.
       Fixation next;
-      const double u = U(rng, 0, 1);
       bool chosen = false;
+      // Attentive drivers check both ways along the busy street while they approach and wait
+      // at the give-way line (one-side checkers only their side).
+      const bool junction_checks =
+          plan.behaviour == Behaviour::kAttentive || plan.behaviour == Behaviour::kOneSide;
+      if (junction_checks && e.s > route.junction_s() - 35.0 && e.s < route.junction_s() + 3.0 &&
+          Bern(rng, 0.35)) {
+        check_side = side != 0.0 ? side : -check_side;
+        next.kind = Fixation::kScan;
+        next.yaw_offset = DegToRad(U(rng, 45, 58)) * check_side;
+        next.until = t + U(rng, 0.4, 0.9);
+        chosen = true;
+      }
+      const double u = chosen ? 2.0 : U(rng, 0, 1);
       if (u < p_object) {
         // A road user in view, weighted by relevance.
         std::vector<double> w(agents.size(), 0.0);
@@ -608,7 +621,7 @@ Result<StudySummary> WriteStudy(const std::string& out_dir, const StudyOptions& 
     return InvalidInput("simulate: " + e);
   }
   const std::vector<DriverPlan> plan =
-      options.drivers.empty() ? PaperStudyPlan(options.seed) : options.drivers;
+      options.drivers.empty() ? PaperStudyPlan(options.seed, options.hard) : options.drivers;
   size_t laps_total = 0;
   for (const auto& d : plan) laps_total += d.laps.size();
   StudySummary summary;

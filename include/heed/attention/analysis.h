@@ -7,19 +7,29 @@
 #include "heed/attention/cascade.h"
 #include "heed/attention/cases.h"
 #include "heed/attention/conditioning.h"
+#include "heed/attention/evidence.h"
 #include "heed/attention/gaze.h"
 #include "heed/attention/kmeans.h"
 #include "heed/attention/metrics.h"
 
 namespace heed::attention {
 
+enum class Method {
+  kPaper,  // METHOD.md M3-M8 exactly (the default)
+  kHeed,   // per-road-user evidence (evidence.h), label-free threshold; scenario as M8
+};
+
 struct AnalysisOptions {
+  Method method = Method::kPaper;
   HeadConditioningOptions head;
   GazeOptions gaze;
   EligibilityOptions eligibility;
   KMeansOptions kmeans;
+  EvidenceOptions evidence;       // Method::kHeed
   bool keep_detections = false;  // keep the per-detection gaze of every case (detections.csv)
   std::string Validate() const;
+  // Whether the per-detection gaze is needed internally or asked for.
+  bool NeedsDetections() const { return keep_detections || method == Method::kHeed; }
 };
 
 struct DriveSummary {
@@ -33,6 +43,7 @@ struct CaseResult {
   Case c;  // `c.detections` is emptied after the metrics to bound memory
   CaseMetrics metrics;
   std::vector<DetectionGaze> detections;  // only with AnalysisOptions::keep_detections
+  std::optional<CaseEvidence> evidence;   // only with Method::kHeed
 };
 
 struct DriveAnalysis {
@@ -44,6 +55,11 @@ struct DriveAnalysis {
 std::vector<CaseResult> AssembleCaseResults(const CaseIndex& index,
                                             const std::vector<size_t>& head_samples,
                                             std::vector<CaseMetricsResult> metrics);
+
+// Per-case evidence (Method::kHeed) for the cases of one drive; drops the per-detection gaze
+// afterwards unless options.keep_detections.
+void AddEvidence(const std::vector<EgoPose>& ego, const HeadContext& head,
+                 const AnalysisOptions& options, std::vector<CaseResult>* cases);
 
 // M3, M6, M7 for one drive.
 DriveAnalysis AnalyzeDrive(const Drive& drive, const std::vector<Site>& sites,

@@ -34,7 +34,9 @@ struct BinaryClassifier {
 };
 
 struct CascadeModel {
-  BinaryClassifier vehicle, pedestrian, attention, scenario;
+  std::string method = "paper";  // "paper": the cascade; "heed": evidence threshold + scenario
+  BinaryClassifier vehicle, pedestrian, attention, scenario;  // "heed" uses `scenario` only
+  double evidence_threshold = 0.5;  // "heed": regular when the case evidence reaches this
 };
 
 // The features the cascade needs from one case.

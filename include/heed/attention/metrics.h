@@ -44,6 +44,7 @@ struct DetectionGaze {
   double t = 0.0;
   ObjectClass cls = ObjectClass::kUnknown;
   int64_t id = -1;
+  double x_m = 0.0, y_m = 0.0;  // vehicle frame
   bool in_roi = false;
   bool has_head = false;
   double head_yaw_rad = 0.0;

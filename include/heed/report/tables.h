@@ -15,6 +15,11 @@ std::string CasesCsv(const std::vector<attention::CaseResult>& cases,
 // detections.csv: one row per detection of every case, with its gaze zone (M4/M5), for audits.
 std::string DetectionsCsv(const std::vector<attention::CaseResult>& cases);
 
+// Method::kHeed: cases_evidence.csv (one row per case) and objects_attention.csv (one row per
+// road user of each case).
+std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases);
+std::string ObjectsAttentionCsv(const std::vector<attention::CaseResult>& cases);
+
 struct DriverTable {
   int max_lap = 0;
   std::vector<std::string> drivers;             // sorted

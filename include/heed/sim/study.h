@@ -47,7 +47,8 @@ Site JunctionSite();
 
 struct StudyOptions {
   uint64_t seed = 1;
-  std::vector<DriverPlan> drivers;  // empty: PaperStudyPlan(seed)
+  std::vector<DriverPlan> drivers;  // empty: PaperStudyPlan(seed, hard)
+  bool hard = false;                // the hard low-attention behaviours (see PaperStudyPlan)
   double head_rate_hz = 30.0;
   double perception_rate_hz = 10.0;
   double ego_rate_hz = 10.0;

@@ -1,0 +1,123 @@
+// Attention evidence beyond the paper (`heed analyze --method heed`): per road user, whether
+// and when the driver looked at it, with the head directed at it rather than merely facing
+// forward, weighted by how much the road user matters; per case, the relevance-weighted share
+// of road users looked at on each side, and a label-free decision on it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "heed/attention/conditioning.h"
+#include "heed/attention/metrics.h"
+#include "heed/core/drive.h"
+
+namespace heed::attention {
+
+struct EvidenceOptions {
+  // Looking at a road user.
+  double min_dwell_s = 0.3;         // looked at: directed FV time + pv_weight * PV time >= this
+  double pv_weight = 0.5;
+  int min_track_detections = 3;     // fewer ROI detections: not a confirmed road user
+  // What does not count as looking.
+  double head_down_pitch_deg = -25.0;  // head pitched further down: eyes off the road
+  double head_down_window_s = 0.2;     // a head-down sample this close marks a detection
+  double hold_range_deg = 6.0;         // head yaw moving less than this ...
+  double hold_s = 2.0;                 // ... for this long, ...
+  double hold_forward_deg = 12.0;      // ... near straight ahead, is a forward hold
+  double incidental_weight = 0.25;     // an alignment during a forward hold counts this much
+  double side_look_deg = 12.0;         // head yaw beyond this from the path ahead: a side look
+  double path_ahead_m = 12.0;          // the path ahead: where the ego is this far further on
+  // Following a road user with the head (smooth pursuit).
+  double pursuit_min_s = 0.5;
+  double pursuit_min_sweep_deg = 3.0;
+  // Relevance of a road user.
+  double vulnerable_weight = 2.0;      // pedestrians and cyclists
+  double moving_weight = 1.5;          // moving in the map frame
+  double moving_speed_mps = 1.0;
+  double near_path_weight = 2.0;       // vulnerable road user within the ego's path corridor
+  double near_path_half_width_m = 2.5;
+  double proximity_scale_m = 10.0;     // weight * scale / (scale + closest distance)
+  // Decision. Four components, each scaled so that 0.5 is its pass mark:
+  //   looked    = evidence / evidence_scale                  (>= 25 % of road users looked at)
+  //   forward   = 1 - forward_hold_share / hold_share_scale  (<= 20 % of the time in holds)
+  //   eyes_up   = 1 - head_down_share / head_down_scale      (<= 10 % of the time head down)
+  //   both_ways = min(look_left, look_right) / both_sides_scale (>= 10 % of the time each way)
+  // attention_score = the smallest (clipped to [0, 1]); regular when it reaches
+  // regular_threshold. None of this is fitted to labels.
+  double evidence_scale = 0.5;
+  double hold_share_scale = 0.4;
+  double head_down_scale = 0.2;
+  double both_sides_scale = 0.2;
+  double regular_threshold = 0.5;
+  std::string Validate() const;
+};
+
+// One road user (a track id) inside one case.
+struct ObjectEvidence {
+  int64_t id = -1;
+  ObjectClass cls = ObjectClass::kUnknown;
+  size_t n_detections = 0;           // ROI detections
+  double first_seen_t = 0.0, last_seen_t = 0.0;
+  double fv_s = 0.0, pv_s = 0.0;     // time in FV / PV with head data (any alignment)
+  double directed_s = 0.0;           // FV + pv_weight * PV, weighted by how directed the head was
+  bool looked_at = false;
+  double first_glance_t = kNaN;      // first directed FV/PV detection
+  double time_to_first_glance_s = kNaN;
+  double unobserved_s = 0.0;         // time in the ROI before the first glance (all if never)
+  double pursuit_s = 0.0;
+  double min_distance_m = 0.0;
+  double speed_mps = 0.0;            // in the map frame
+  bool near_path = false;
+  int side = 0;                      // +1 left, -1 right (mean lateral position)
+  double relevance = 0.0;
+};
+
+struct CaseEvidence {
+  double evidence = 0.0;             // mean of the two sides' weighted shares (one side if alone)
+  double evidence_left = kNaN, evidence_right = kNaN;
+  double evidence_vehicle = kNaN, evidence_pedestrian = kNaN;
+  size_t n_objects = 0;
+  double mean_time_to_first_glance_s = kNaN;
+  double pursuit_share = 0.0;        // relevance share of road users followed by the head
+  double head_down_share = 0.0;      // share of head samples looking down
+  double forward_hold_share = 0.0;   // share of time in forward holds
+  double look_left_share = 0.0;      // share of head samples looking left / right
+  double look_right_share = 0.0;
+  double side_balance = 0.0;         // min / max of the two: 0 = one side only
+  double attention_score = 0.0;      // see EvidenceOptions
+  std::string limiting;              // the component that sets the score
+  std::vector<ObjectEvidence> objects;
+};
+
+// Head context of a drive: head-down samples, and the head yaw relative to the path ahead
+// (the bearing of where the ego is path_ahead_m further on, from ego.csv): forward holds and
+// side looks. Keeps a reference to `head`.
+class HeadContext {
+ public:
+  HeadContext(std::vector<double> down_t, std::vector<double> pitch_t,
+              const ConditionedHead& head, const std::vector<EgoPose>& ego,
+              const EvidenceOptions& options);
+  bool HeadDownAt(double t) const;
+  bool InForwardHold(double t) const;
+  // Shares over [t0, t1].
+  double HeadDownShare(double t0, double t1) const;
+  double ForwardHoldShare(double t0, double t1) const;
+  // Shares of conditioned samples in [t0, t1] looking left (> deg) and right (< -deg).
+  std::pair<double, double> SideShares(double t0, double t1, double deg) const;
+
+ private:
+  std::vector<double> down_t_;   // times of head-down samples
+  std::vector<double> pitch_t_;  // times of samples with a pitch
+  std::vector<std::pair<double, double>> holds_;
+  const ConditionedHead* head_;
+  std::vector<double> rel_yaw_;  // conditioned yaw minus the path-ahead bearing, per sample
+  double window_s_;
+};
+
+// Evidence of one case from its detections (DetectionGaze with positions) and the ego poses.
+CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
+                                 const std::vector<EgoPose>& ego, const HeadContext& head,
+                                 double t_start, double t_end, const EvidenceOptions& options);
+
+}  // namespace heed::attention
