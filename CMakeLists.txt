@@ -75,6 +75,7 @@ if(HEED_BUILD_TESTS)
     src/attention/cascade_test.cc
     src/attention/cases_test.cc
     src/attention/conditioning_test.cc
+    src/attention/evidence_test.cc
     src/attention/gaze_test.cc
     src/attention/kmeans_test.cc
     src/attention/metrics_test.cc
@@ -100,7 +101,8 @@ if(HEED_BUILD_TESTS)
             --heed-kmeans $<TARGET_FILE:heed_kmeans>)
   add_test(NAME analyze_matches_numpy_reference
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_reference.py
-            --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/reference_check)
+            --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/reference_check
+            --seeds 1,2,3,4)
 endif()
 
 if(HEED_BUILD_BENCH)

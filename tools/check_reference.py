@@ -26,8 +26,11 @@ SCORE_COLS = ["s_vehicle", "s_pedestrian"]
 TEXT_COLS = ["case_id", "drive", "driver", "site", "scenario", "attention"]
 
 
-def compare(heed, ref):
-    """Differences beyond what the detections lying on a threshold (n_boundary) explain."""
+def compare(heed, ref, ambiguous=()):
+    """Differences beyond what the detections lying on a threshold (n_boundary) explain.
+
+    `ambiguous` names classifiers whose partition scikit-learn itself gives differently for
+    different random states: the scores and labels that depend on them are not compared."""
     problems = []
     nb = ref["n_boundary"].to_numpy()
     any_boundary = nb.sum() > 0
@@ -36,7 +39,14 @@ def compare(heed, ref):
         return problems
     if len(heed) != len(ref):
         return [f"{len(heed)} cases in heed, {len(ref)} in the reference"]
-    for c in TEXT_COLS:
+    text_cols = list(TEXT_COLS)
+    score_cols = list(SCORE_COLS)
+    if ambiguous:
+        score_cols = []
+        if "scenario" in ambiguous:
+            text_cols.remove("scenario")
+        text_cols.remove("attention")
+    for c in text_cols:
         a = heed[c].fillna("").astype(str).to_numpy()
         b = ref[c].fillna("").astype(str).to_numpy()
         for i in np.nonzero(a != b)[0]:
@@ -47,7 +57,7 @@ def compare(heed, ref):
             problems.append(f"{heed.case_id[i]}: {c} heed={heed[c][i]} reference={ref[c][i]}")
     n = np.maximum(1, ref["n_vehicle"].to_numpy() + ref["n_pedestrian"].to_numpy() - nb)
     for cols, tol in ((FRACTION_COLS, 1e-9 + 2 * nb / n),
-                      (SCORE_COLS, 1e-2 if any_boundary else 1e-6)):
+                      (score_cols, 1e-2 if any_boundary else 1e-6)):
         for c in cols:
             a = heed[c].to_numpy(float)
             b = ref[c].to_numpy(float)
@@ -86,8 +96,12 @@ def main():
             heed = pd.read_csv(os.path.join(out, "cases.csv"), keep_default_na=False,
                                na_values={c: [""] for c in FRACTION_COLS + SCORE_COLS})
             ref = reference_numpy.analyze(drives, sites, with_boundary=True)
-            problems = compare(heed, ref.reset_index(drop=True))
+            ambiguous = list(reference_numpy.AMBIGUOUS)
+            problems = compare(heed, ref.reset_index(drop=True), ambiguous)
             label = f"seed {seed}, {'sites' if sites else 'whole laps'}"
+            if ambiguous:
+                label += (f" (scikit-learn's {', '.join(ambiguous)} partition depends on its "
+                          "random state: scores and labels not compared)")
             if problems:
                 failed += 1
                 print(f"FAIL {label}: {len(problems)} difference(s)")

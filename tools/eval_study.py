@@ -87,6 +87,17 @@ def main():
     print(f"| all | {t['laps']} | {t['agree']}/{t['laps']} ({100 * t['agree'] / t['laps']:.1f} %) | "
           f"{t['low_hit']}/{t['low_truth']} | {t['false_low']} | "
           f"{t['scen']}/{t['laps']} ({100 * t['scen'] / t['laps']:.1f} %) |")
+    by = {}
+    for row in lap_rows:
+        b = row[4] or row[3]
+        n, ok = by.get(b, (0, 0))
+        by[b] = (n + 1, ok + (row[6] == row[3]))
+    if len(by) > 1:
+        print()
+        print("| truth behaviour | laps | agrees |")
+        print("|---|---:|---:|")
+        for b, (n, ok) in sorted(by.items()):
+            print(f"| {b} | {n} | {ok}/{n} ({100 * ok / n:.0f} %) |")
     if args.laps_csv:
         with open(args.laps_csv, "w", newline="") as f:
             w = csv.writer(f)

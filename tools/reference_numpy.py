@@ -183,8 +183,16 @@ def analyze_drive(folder, sites):
     return rows
 
 
-def fit_binary(x, rank):
-    km = KMeans(n_clusters=2, n_init=10, random_state=0).fit(x)
+AMBIGUOUS = []  # names of classifiers whose partition depends on the random state
+
+
+def fit_binary(x, rank, name=""):
+    """KMeans(2, n_init=10); also notes when scikit-learn's own partition depends on its seed."""
+    runs = [KMeans(n_clusters=2, n_init=10, random_state=r).fit(x) for r in range(10)]
+    first = runs[0].labels_
+    if not all(np.all(r.labels_ == first) or np.all(r.labels_ == 1 - first) for r in runs):
+        AMBIGUOUS.append(name)
+    km = runs[0]
     c = km.cluster_centers_
     pos = 1 if rank(c[1]) > rank(c[0]) else 0
     return c, pos
@@ -207,15 +215,15 @@ def classify(df):
     e = df[elig]
     xv = e.loc[e.n_vehicle > 0, ["fv_vehicle", "pv_vehicle"]].to_numpy()
     xp = e.loc[e.n_pedestrian > 0, ["fv_pedestrian", "pv_pedestrian"]].to_numpy()
-    cv, pv_ = fit_binary(xv, lambda c: c[0] + 0.5 * c[1])
-    cp, pp = fit_binary(xp, lambda c: c[0] + 0.5 * c[1])
+    cv, pv_ = fit_binary(xv, lambda c: c[0] + 0.5 * c[1], "vehicle")
+    cp, pp = fit_binary(xp, lambda c: c[0] + 0.5 * c[1], "pedestrian")
     sv = np.where(df.n_vehicle > 0, score(cv, pv_, df[["fv_vehicle", "pv_vehicle"]].to_numpy()), 0)
     sp = np.where(df.n_pedestrian > 0,
                   score(cp, pp, df[["fv_pedestrian", "pv_pedestrian"]].to_numpy()), 0)
     xa = np.column_stack([sv, sp])[elig.to_numpy()]
-    ca, pa = fit_binary(xa, lambda c: c[0] + c[1])
+    ca, pa = fit_binary(xa, lambda c: c[0] + c[1], "attention")
     xs = e[["vehicle_share"]].to_numpy()
-    cs, ps = fit_binary(xs, lambda c: c[0])
+    cs, ps = fit_binary(xs, lambda c: c[0], "scenario")
     xa_all = np.column_stack([sv, sp])
     near_a = (np.linalg.norm(xa_all - ca[1], axis=1) < np.linalg.norm(xa_all - ca[0], axis=1)).astype(int)
     vs = df["vehicle_share"].fillna(0).to_numpy()[:, None]
@@ -234,6 +242,7 @@ COLUMNS = ["case_id", "drive", "driver", "lap", "site", "t_start", "t_end", "n_v
 
 
 def analyze(drive_dirs, sites_path=None, with_boundary=False):
+    AMBIGUOUS.clear()
     sites = []
     if sites_path:
         fc = json.load(open(sites_path))

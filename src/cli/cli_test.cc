@@ -189,3 +189,50 @@ TEST_F(CliTest, ClassifierThatCannotSplit) {
 
 }  // namespace
 }  // namespace heed::cli
+
+namespace heed::cli {
+namespace {
+
+TEST(CliHeedMethodTest, EvidenceOutputsModelAndNoLabelLeak) {
+  ScratchDir dir;
+  const std::string study = dir.Sub("hard");
+  ASSERT_EQ(RunHeed("simulate -q --hard --seed 3 --out " + study).exit_code, 0);
+  std::string drives;
+  for (const char* d : {"A", "B", "C", "D", "E", "F", "G"}) drives += study + "/drive_" + d + " ";
+  const std::string sites = study + "/sites.geojson";
+  const std::string out = dir.Sub("out");
+  const RunResult r = RunHeed("analyze -q " + drives + "--sites " + sites + " --method heed --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string ev = ReadFile(out + "/cases_evidence.csv");
+  EXPECT_EQ(Lines(ev), 26u);
+  EXPECT_EQ(ev.rfind("case_id,evidence,evidence_left,", 0), 0u);
+  const std::string objects = ReadFile(out + "/objects_attention.csv");
+  EXPECT_GT(Lines(objects), 100u);
+  EXPECT_NE(objects.find(",time_to_first_glance_s,"), std::string::npos);
+  const std::string model = ReadFile(out + "/model.json");
+  EXPECT_NE(model.find("\"method\": \"heed\""), std::string::npos);
+  // The analysis never reads the simulator's truth: without it, the same bytes come out.
+  fs::remove(study + "/truth.csv");
+  const std::string out2 = dir.Sub("out2");
+  ASSERT_EQ(RunHeed("analyze -q " + drives + "--sites " + sites + " --method heed --out " + out2)
+                .exit_code,
+            0);
+  EXPECT_EQ(ReadFile(out + "/cases.csv"), ReadFile(out2 + "/cases.csv"));
+  EXPECT_EQ(objects, ReadFile(out2 + "/objects_attention.csv"));
+  // The saved model applies; a model of the other method is refused.
+  const std::string out3 = dir.Sub("out3");
+  ASSERT_EQ(RunHeed("analyze -q " + drives + "--sites " + sites + " --method heed --model " + out +
+                    "/model.json --out " + out3)
+                .exit_code,
+            0);
+  EXPECT_EQ(ReadFile(out + "/cases.csv"), ReadFile(out3 + "/cases.csv"));
+  const RunResult wrong = RunHeed("analyze -q " + drives + "--sites " + sites + " --model " + out +
+                                  "/model.json --out " + dir.Sub("out4"));
+  EXPECT_EQ(wrong.exit_code, 2) << wrong.output;
+  EXPECT_NE(wrong.output.find("fitted with --method heed"), std::string::npos) << wrong.output;
+  EXPECT_NE(RunHeed("analyze -q " + drives + "--method nonsense --out " + dir.Sub("o5")).exit_code,
+            0);
+}
+
+}  // namespace
+}  // namespace heed::cli

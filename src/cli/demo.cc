@@ -17,6 +17,8 @@ void RegisterDemo(CLI::App& app, CommandContext& ctx) {
   struct Args {
     std::string out = "heed-demo";
     uint64_t seed = 1;
+    bool hard = false;
+    std::string method = "paper";
     bool quiet = false;
   };
   auto args = std::make_shared<Args>();
@@ -27,12 +29,19 @@ void RegisterDemo(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--out", args->out, "Folder for the simulated drives and the analysis")
       ->capture_default_str();
   sub->add_option("--seed", args->seed, "Random seed of the simulation")->capture_default_str();
+  sub->add_option("--method", args->method, "paper (METHOD.md) or heed (attention evidence)")
+      ->check(CLI::IsMember({"paper", "heed"}))
+      ->capture_default_str();
+  sub->add_flag("--hard", args->hard,
+                "Simulate the hard low-attention behaviours (daydreaming forward, phone glances, "
+                "one-side checks)");
   sub->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   ctx.runs.emplace_back(sub, [args]() {
     const std::string study_dir = (fs::path(args->out) / "study").string();
     const std::string analysis_dir = (fs::path(args->out) / "analysis").string();
     sim::StudyOptions so;
     so.seed = args->seed;
+    so.hard = args->hard;
     const bool quiet = args->quiet;
     if (!quiet) fmt::print(stderr, "simulating the study into {}\n", study_dir);
     auto study = sim::WriteStudy(study_dir, so, [quiet](size_t d, size_t t) {
@@ -44,6 +53,7 @@ void RegisterDemo(CLI::App& app, CommandContext& ctx) {
     req.sites_path = study->sites_path;
     req.out_dir = analysis_dir;
     req.quiet = quiet;
+    if (args->method == "heed") req.options.method = attention::Method::kHeed;
     auto r = RunAnalysis(req);
     if (!r) return ReportError(r.status());
     fmt::print("Attention per driver and lap (the paper's Table II):\n\n{}\n",

@@ -1,0 +1,165 @@
+#include "heed/attention/evidence.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+
+#include "heed/core/angles.h"
+
+namespace heed::attention {
+namespace {
+
+// A hand-built scene: the ego drives along the map x axis at `speed` m/s (heading 0), the head
+// yaw follows yaw_deg(t) at 30 Hz, road users are at world positions pos(t) seen at 10 Hz.
+struct Scene {
+  double speed = 0.0;
+  double duration = 10.0;
+  std::function<double(double)> yaw_deg = [](double) { return 0.0; };
+  std::function<double(double)> pitch_deg = [](double) { return -5.0; };
+  struct Object {
+    int64_t id;
+    ObjectClass cls;
+    std::function<Vec2(double)> pos;  // map frame
+  };
+  std::vector<Object> objects;
+
+  std::vector<EgoPose> ego;
+  ConditionedHead head;
+  std::vector<DetectionGaze> detections;
+  std::vector<double> down, pitched;
+
+  void Build() {
+    for (double t = 0; t <= duration + 1e-9; t += 0.1) ego.push_back({t, speed * t, 0.0, 0.0, speed});
+    for (double t = 0; t <= duration + 1e-9; t += 1.0 / 30.0) {
+      head.t.push_back(t);
+      head.yaw_rad.push_back(DegToRad(yaw_deg(t)));
+      pitched.push_back(t);
+      if (pitch_deg(t) < -25.0) down.push_back(t);
+    }
+    const GazeOptions g;
+    HeadSampler sampler(head);
+    for (double t = 0; t <= duration + 1e-9; t += 0.1) {
+      for (const Object& o : objects) {
+        const Vec2 p = o.pos(t);
+        Detection d;
+        d.t = t;
+        d.cls = o.cls;
+        d.id = o.id;
+        d.x_m = p.x - speed * t;  // vehicle frame: heading 0
+        d.y_m = p.y;
+        CaseMetrics m;
+        detections.push_back(EvaluateDetection(d, 0, {0, 0}, sampler, g, &m));
+      }
+    }
+  }
+  CaseEvidence Evidence(const EvidenceOptions& o = {}) {
+    Build();
+    const HeadContext ctx(down, pitched, head, ego, o);
+    return ComputeCaseEvidence(detections, ego, ctx, 0.0, duration, o);
+  }
+};
+
+TEST(EvidenceTest, PedestrianLookedAtAfterOneAndAHalfSeconds) {
+  Scene s;
+  s.duration = 4.0;
+  // A pedestrian standing 10 m ahead, 3.6 m to the left (bearing 19.8 deg); the driver looks
+  // ahead, then turns to the pedestrian at t = 1.5 s.
+  s.objects.push_back({7, ObjectClass::kPedestrian, [](double) { return Vec2{10.0, 3.6}; }});
+  s.yaw_deg = [](double t) { return t < 1.5 ? 0.0 : 19.8; };
+  const CaseEvidence ev = s.Evidence();
+  ASSERT_EQ(ev.objects.size(), 1u);
+  const ObjectEvidence& o = ev.objects[0];
+  EXPECT_TRUE(o.looked_at);
+  EXPECT_NEAR(o.time_to_first_glance_s, 1.5, 0.11);
+  EXPECT_NEAR(o.unobserved_s, 1.5, 0.11);
+  EXPECT_NEAR(o.fv_s, 2.5, 0.15);  // in FV from 1.5 s to 4 s
+  EXPECT_EQ(o.side, 1);
+  // A standing pedestrian off the path: twice a vehicle, scaled by proximity.
+  EXPECT_NEAR(o.relevance, 2.0 * 10.0 / (10.0 + std::hypot(10.0, 3.6)), 1e-6);
+}
+
+TEST(EvidenceTest, FacingForwardPastParkedCarsIsNotLooking) {
+  Scene s;
+  s.speed = 5.0;
+  s.duration = 12.0;
+  for (int k = 0; k < 6; ++k) {
+    const double x = 20.0 + 10.0 * k;
+    s.objects.push_back({100 + k, ObjectClass::kVehicle, [x](double) { return Vec2{x, 3.0}; }});
+  }
+  s.yaw_deg = [](double) { return 0.3; };  // the head stays on the road ahead
+  const CaseEvidence ev = s.Evidence();
+  ASSERT_GE(ev.objects.size(), 4u);
+  EXPECT_GT(ev.forward_hold_share, 0.9);
+  size_t seen_in_zones = 0;
+  for (const auto& o : ev.objects) {
+    seen_in_zones += (o.fv_s + o.pv_s) > 0 ? 1 : 0;
+    EXPECT_FALSE(o.looked_at) << o.id;  // aligned by chance, not looked at
+    EXPECT_EQ(o.pursuit_s, 0.0);
+    EXPECT_NEAR(o.speed_mps, 0.0, 0.05);  // parked
+  }
+  EXPECT_GT(seen_in_zones, 0u);  // the paper's metric would count these as observed
+  EXPECT_LT(ev.evidence, 0.1);
+  EXPECT_LT(ev.attention_score, 0.5);
+  EXPECT_TRUE(ev.limiting == "forward" || ev.limiting == "looked") << ev.limiting;
+}
+
+TEST(EvidenceTest, PursuitOfACrossingCar) {
+  Scene s;
+  s.duration = 4.0;
+  // A car crossing 10 m ahead from right to left at 4 m/s; the head follows its bearing.
+  auto pos = [](double t) { return Vec2{10.0, -8.0 + 4.0 * t}; };
+  s.objects.push_back({5, ObjectClass::kVehicle, pos});
+  s.yaw_deg = [pos](double t) {
+    const Vec2 p = pos(t);
+    return RadToDeg(std::atan2(p.y, p.x));
+  };
+  const CaseEvidence ev = s.Evidence();
+  ASSERT_EQ(ev.objects.size(), 1u);
+  const ObjectEvidence& o = ev.objects[0];
+  EXPECT_GT(o.pursuit_s, 3.0);
+  EXPECT_TRUE(o.looked_at);
+  EXPECT_NEAR(o.time_to_first_glance_s, 0.0, 1e-9);
+  EXPECT_NEAR(o.speed_mps, 4.0, 0.1);  // moving in the map frame
+  EXPECT_NEAR(ev.pursuit_share, 1.0, 1e-9);
+  EXPECT_EQ(ev.forward_hold_share, 0.0);  // the head never holds still
+}
+
+TEST(EvidenceTest, HeadDownIsNotLooking) {
+  Scene s;
+  s.duration = 4.0;
+  s.objects.push_back({9, ObjectClass::kVehicle, [](double) { return Vec2{12.0, 0.5}; }});
+  s.pitch_deg = [](double) { return -40.0; };  // looking at a phone, yaw near 0
+  const CaseEvidence ev = s.Evidence();
+  ASSERT_EQ(ev.objects.size(), 1u);
+  EXPECT_GT(ev.objects[0].fv_s, 3.0);  // the head points at it ...
+  EXPECT_FALSE(ev.objects[0].looked_at);  // ... but the eyes are down
+  EXPECT_NEAR(ev.head_down_share, 1.0, 1e-9);
+  EXPECT_EQ(ev.limiting, "eyes_up");
+}
+
+TEST(EvidenceTest, OneSideOnlyFailsBothWays) {
+  Scene s;
+  s.duration = 8.0;
+  s.objects.push_back({1, ObjectClass::kPedestrian, [](double) { return Vec2{8.0, 5.0}; }});
+  s.objects.push_back({2, ObjectClass::kPedestrian, [](double) { return Vec2{8.0, -5.0}; }});
+  const double left = RadToDeg(std::atan2(5.0, 8.0));
+  s.yaw_deg = [left](double t) { return std::fmod(t, 2.0) < 1.0 ? left : 0.0; };
+  const CaseEvidence ev = s.Evidence();
+  EXPECT_GT(ev.look_left_share, 0.3);
+  EXPECT_EQ(ev.look_right_share, 0.0);
+  EXPECT_EQ(ev.limiting, "both_ways");
+  EXPECT_LT(ev.attention_score, 0.5);
+  EXPECT_NEAR(ev.evidence_right, 0.0, 1e-9);
+  EXPECT_NEAR(ev.evidence_left, 1.0, 1e-9);
+}
+
+TEST(EvidenceTest, OptionsValidate) {
+  EvidenceOptions o;
+  EXPECT_EQ(o.Validate(), "");
+  o.incidental_weight = 2;
+  EXPECT_NE(o.Validate().find("incidental_weight"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace heed::attention
