@@ -14,6 +14,8 @@ option(HEED_BUILD_BENCH "Build the benchmarks" ON)
 option(HEED_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 add_compile_options(-Wall -Wextra)
+# GCC 12 reports a false -Wrestrict inside std::string concatenation at -O3 (GCC bug 105329).
+add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 if(HEED_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
@@ -43,6 +45,8 @@ add_library(heed_lib
   src/io/model_json.cc
   src/io/output_dir.cc
   src/pipeline/analyze_folder.cc
+  src/report/html_report.cc
+  src/report/svg.cc
   src/report/tables.cc
   src/sim/study.cc
 )
@@ -54,6 +58,7 @@ add_library(heed_cli
   src/cli/analyze.cc
   src/cli/cli.cc
   src/cli/demo.cc
+  src/cli/report.cc
   src/cli/simulate.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11)
@@ -86,8 +91,6 @@ if(HEED_BUILD_TESTS)
   )
   target_link_libraries(heed_tests PRIVATE heed_cli GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  # GCC 12 reports a false -Wrestrict inside std::string at -O3 (GCC bug 105329).
-  target_compile_options(heed_tests PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
   target_compile_definitions(heed_tests PRIVATE
     HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     HEED_BINARY="$<TARGET_FILE:heed>")
@@ -99,6 +102,9 @@ if(HEED_BUILD_TESTS)
   add_test(NAME kmeans_matches_sklearn
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_kmeans_sklearn.py
             --heed-kmeans $<TARGET_FILE:heed_kmeans>)
+  add_test(NAME report_in_browser
+    COMMAND sh -c "rm -rf report_check && $<TARGET_FILE:heed> demo -q --out report_check >/dev/null && node ${CMAKE_CURRENT_SOURCE_DIR}/tools/browser/check_report.mjs report_check/report.html --drivers 7 --screenshot ${CMAKE_CURRENT_BINARY_DIR}/report-first-screen.png"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   add_test(NAME analyze_matches_numpy_reference
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_reference.py
             --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/reference_check

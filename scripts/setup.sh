@@ -8,6 +8,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-numpy python3-pandas python3-sklearn python3-yaml
   clang-format clang-tidy
+  chromium
 )
 missing=()
 for p in "${PKGS[@]}"; do
@@ -21,4 +22,18 @@ if [ "${#missing[@]}" -gt 0 ]; then
   if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# The report's browser test drives Debian's Chromium with playwright-core from npm (no browser
+# download: it uses /usr/bin/chromium).
+here="$(cd "$(dirname "$0")/.." && pwd)"
+if ! command -v npm >/dev/null 2>&1; then
+  echo "setup: installing nodejs npm" >&2
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null
+fi
+if [ ! -d "$here/tools/browser/node_modules/playwright-core" ]; then
+  echo "setup: npm ci in tools/browser" >&2
+  (cd "$here/tools/browser" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
 fi

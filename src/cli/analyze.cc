@@ -4,7 +4,10 @@
 #include <map>
 #include <set>
 
+#include <filesystem>
+
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "heed/cli/cli.h"
 #include "heed/io/drive_folder.h"
@@ -113,6 +116,19 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
     HEED_RETURN_IF_ERROR(
         out.Add("objects_attention.csv", report::ObjectsAttentionCsv(report.cases)));
   }
+  // What was analysed, so that `heed report` can find the drives and sites again.
+  nlohmann::json inputs = {{"format", "heed-analysis"},
+                           {"version", 1},
+                           {"method", options.method == attention::Method::kHeed ? "heed" : "paper"},
+                           {"sites", req.sites_path.empty()
+                                         ? std::string()
+                                         : std::filesystem::absolute(req.sites_path).string()},
+                           {"drives", nlohmann::json::array()},
+                           {"model", req.model_path}};
+  for (const auto& d : req.drive_dirs) {
+    inputs["drives"].push_back(std::filesystem::absolute(d).string());
+  }
+  HEED_RETURN_IF_ERROR(out.Add("analysis.json", inputs.dump(2) + "\n"));
   HEED_RETURN_IF_ERROR(out.Commit());
   stage("outputs written");
   for (const auto& w : report.warnings) log("warning: " + w);

@@ -17,6 +17,7 @@ int RunCli(int argc, char** argv) {
   RegisterAnalyze(app, ctx);
   RegisterSimulate(app, ctx);
   RegisterDemo(app, ctx);
+  RegisterReport(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

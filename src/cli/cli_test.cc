@@ -236,3 +236,60 @@ TEST(CliHeedMethodTest, EvidenceOutputsModelAndNoLabelLeak) {
 
 }  // namespace
 }  // namespace heed::cli
+
+namespace heed::cli {
+namespace {
+
+TEST_F(CliTest, ReportBadInputWritesNothing) {
+  ScratchDir dir;
+  const std::string html = dir.Sub("r.html");
+  RunResult r = RunHeed("report " + dir.Sub("nothing") + " --out " + html);
+  EXPECT_EQ(r.exit_code, 4) << r.output;
+  EXPECT_NE(r.output.find("not an analysis folder"), std::string::npos) << r.output;
+  // A half-written analysis: only a temporary file is there.
+  dir.Write("half/.cases.csv.tmp-123", "case_id\n");
+  r = RunHeed("report " + dir.Sub("half") + " --out " + html);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("cases.csv is missing (a half-written analysis was interrupted)"),
+            std::string::npos)
+      << r.output;
+  // cases.csv without the M9 columns.
+  dir.Write("bad/cases.csv", "case_id,drive\nx,y\n");
+  dir.Write("bad/drivers.csv", "driver,lap_1\nA,low\n");
+  dir.Write("bad/model.json", "{}");
+  r = RunHeed("report " + dir.Sub("bad") + " --out " + html);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("cases.csv:1: missing required column 'driver'"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(html));
+  EXPECT_FALSE(fs::exists(dir.Sub("r_figures")));
+}
+
+TEST_F(CliTest, ReportOfTheStudy) {
+  const std::string out = dir_->Sub("rep_analysis");
+  ASSERT_EQ(RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --out " + out).exit_code, 0);
+  const std::string html = dir_->Sub("rep.html");
+  const RunResult r = RunHeed("report " + out + " --out " + html);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string page = ReadFile(html);
+  EXPECT_EQ(page.rfind("<!DOCTYPE html>", 0), 0u);
+  for (const char* out_link : {"href=\"http", "src=\"http", "url(http", "src=\"//"}) {
+    EXPECT_EQ(page.find(out_link), std::string::npos) << out_link;  // opens offline
+  }
+  EXPECT_EQ(page.find("<script"), std::string::npos);
+  for (const char* kind : {"fig-breakdown", "fig-route", "fig-head", "fig-topdown", "fig-angles"}) {
+    EXPECT_NE(page.find(kind), std::string::npos) << kind;
+  }
+  EXPECT_NE(page.find("id=\"case-25\""), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir_->Sub("rep_figures/case-breakdown.svg")));
+  EXPECT_TRUE(fs::exists(dir_->Sub("rep_figures/case-25-angles.svg")));
+  // Only the analysis folder and --drives: fewer drives, fewer figures.
+  const RunResult r2 = RunHeed("report " + out + " --drives " + dir_->Sub("study/drive_A") +
+                               " --out " + dir_->Sub("repA.html"));
+  ASSERT_EQ(r2.exit_code, 0) << r2.output;
+  EXPECT_NE(ReadFile(dir_->Sub("repA.html")).find("id=\"fig-head-1\""), std::string::npos);
+  EXPECT_EQ(ReadFile(dir_->Sub("repA.html")).find("id=\"fig-head-2\""), std::string::npos);
+}
+
+}  // namespace
+}  // namespace heed::cli

@@ -8,6 +8,7 @@
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
 #include "heed/core/csv.h"
+#include "heed/report/html_report.h"
 #include "heed/sim/study.h"
 
 namespace heed::cli {
@@ -81,11 +82,14 @@ void RegisterDemo(CLI::App& app, CommandContext& ctx) {
     }
     fmt::print("Agreement with the simulator's truth: {}/{} laps ({:.0f} %)\n", agree, total,
                total ? 100.0 * agree / total : 0.0);
+    const std::string html = (fs::path(args->out) / "report.html").string();
+    auto rep = report::WriteHtmlReport(analysis_dir, {}, html, report::ReportOptions{});
+    if (!rep) return ReportError(rep.status());
     fmt::print("\nFiles:\n  drives      {}/drive_*/\n  sites       {}\n  truth       {}\n"
                "  cases       {}/cases.csv\n  table       {}/drivers.csv\n  model       "
-               "{}/model.json\n",
+               "{}/model.json\n  report      {} (figures as SVG in {})\n",
                study_dir, study->sites_path, study->truth_path, analysis_dir, analysis_dir,
-               analysis_dir);
+               analysis_dir, html, rep->figures_dir);
     return 0;
   });
 }
