@@ -26,6 +26,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # The core library: no ROS, no CLI.
 add_library(heed_lib
@@ -49,15 +50,20 @@ add_library(heed_lib
   src/report/svg.cc
   src/report/tables.cc
   src/sim/study.cc
+  src/tracking/gmphd.cc
+  src/tracking/metrics.cc
+  src/tracking/vo_ma.cc
 )
 target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(heed_lib PUBLIC fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(heed_lib PUBLIC fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
+  Eigen3::Eigen)
 
 # The command-line front end.
 add_library(heed_cli
   src/cli/analyze.cc
   src/cli/cli.cc
   src/cli/demo.cc
+  src/cli/eval.cc
   src/cli/report.cc
   src/cli/simulate.cc
 )
@@ -87,6 +93,8 @@ if(HEED_BUILD_TESTS)
     src/io/drive_folder_test.cc
     src/io/model_json_test.cc
     src/sim/study_test.cc
+    src/tracking/gmphd_test.cc
+    src/tracking/metrics_test.cc
     src/cli/cli_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli GTest::gtest GTest::gtest_main)

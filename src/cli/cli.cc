@@ -18,13 +18,14 @@ int RunCli(int argc, char** argv) {
   RegisterSimulate(app, ctx);
   RegisterDemo(app, ctx);
   RegisterReport(app, ctx);
+  RegisterEval(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
   for (const auto& run : ctx.runs) {
-    if (run.first->parsed()) return run.second();
+    if (run.first->parsed() && run.first->get_subcommands().empty()) return run.second();
   }
   return 1;
 }

@@ -293,3 +293,24 @@ TEST_F(CliTest, ReportOfTheStudy) {
 
 }  // namespace
 }  // namespace heed::cli
+
+namespace heed::cli {
+namespace {
+
+TEST(CliEvalTest, VoMaWritesTheFigures) {
+  ScratchDir dir;
+  const std::string json = dir.Sub("voma.json");
+  const RunResult r = RunHeed("eval vo-ma --runs 3 --seed 2 --json " + json);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("mean OSPA"), std::string::npos);
+  const std::string j = ReadFile(json);
+  for (const char* key : {"\"mean_ospa_m\"", "\"mean_abs_cardinality_error\"",
+                          "\"seconds_per_scan\"", "\"mean_cardinality\""}) {
+    EXPECT_NE(j.find(key), std::string::npos) << key;
+  }
+  EXPECT_NE(RunHeed("eval vo-ma --runs 0").exit_code, 0);
+  EXPECT_NE(RunHeed("eval").exit_code, 0);
+}
+
+}  // namespace
+}  // namespace heed::cli

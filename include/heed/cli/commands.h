@@ -19,6 +19,7 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx);
 void RegisterSimulate(CLI::App& app, CommandContext& ctx);
 void RegisterDemo(CLI::App& app, CommandContext& ctx);
 void RegisterReport(CLI::App& app, CommandContext& ctx);
+void RegisterEval(CLI::App& app, CommandContext& ctx);
 
 // Prints "heed: error: MESSAGE" on stderr and returns the exit code.
 int ReportError(const Status& s);
