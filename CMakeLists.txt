@@ -51,6 +51,7 @@ add_library(heed_lib
   src/report/tables.cc
   src/sim/study.cc
   src/tracking/gmphd.cc
+  src/tracking/kitti.cc
   src/tracking/metrics.cc
   src/tracking/vo_ma.cc
 )
@@ -94,6 +95,7 @@ if(HEED_BUILD_TESTS)
     src/io/model_json_test.cc
     src/sim/study_test.cc
     src/tracking/gmphd_test.cc
+    src/tracking/kitti_test.cc
     src/tracking/metrics_test.cc
     src/cli/cli_test.cc
   )

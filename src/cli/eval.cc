@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -7,6 +8,7 @@
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/tracking/kitti.h"
 #include "heed/tracking/vo_ma.h"
 
 namespace heed::cli {
@@ -23,6 +25,75 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
   vo->add_option("--runs", args->runs, "Monte Carlo runs")->capture_default_str();
   vo->add_option("--seed", args->seed, "Random seed")->capture_default_str();
   vo->add_option("--json", *json_path, "Write the figures (and per-scan curves) as JSON");
+  struct KittiArgs {
+    std::string dir;
+    std::vector<std::string> seqs;
+    std::string json;
+    tracking::KittiOptions options;
+  };
+  auto ka = std::make_shared<KittiArgs>();
+  CLI::App* kt = eval->add_subcommand(
+      "kitti-tracking",
+      "The GM-PHD tracker on KITTI tracking sequences with simulated detections (0.9 kept, 0.2 m\n"
+      "noise, 2 false per frame) in the vehicle-frame region 0 < x <= 40 m, |y| <= 20 m: OSPA\n"
+      "(c = 5 m, p = 1), cardinality error and identity switches per class and overall.");
+  kt->add_option("--kitti", ka->dir, "KITTI tracking folder (label_02/, poses/)")->required();
+  kt->add_option("--seq", ka->seqs, "Sequences (e.g. 0000 0001); default: every label_02 file");
+  kt->add_option("--seed", ka->options.seed, "Random seed")->capture_default_str();
+  kt->add_option("--json", ka->json, "Write the figures as JSON");
+  ctx.runs.emplace_back(kt, [ka]() {
+    std::vector<std::string> seqs = ka->seqs;
+    if (seqs.empty()) {
+      std::error_code ec;
+      for (const auto& e : std::filesystem::directory_iterator(
+               std::filesystem::path(ka->dir) / "label_02", ec)) {
+        if (e.path().extension() == ".txt") seqs.push_back(e.path().stem().string());
+      }
+      std::sort(seqs.begin(), seqs.end());
+      if (seqs.empty()) {
+        return ReportError(IoError(ka->dir + "/label_02: no sequences found"));
+      }
+    }
+    nlohmann::json j = {{"seed", ka->options.seed}, {"ospa_c_m", ka->options.ospa_c_m},
+                        {"ospa_p", ka->options.ospa_p}, {"sequences", nlohmann::json::object()}};
+    fmt::print("{:>5} {:>7} {:>9} {:>7} {:>6} {:>9} {:>9} {:>9}\n", "seq", "frames", "OSPA (m)",
+               "|card|", "idsw", "vehicle", "pedestr.", "cyclist");
+    double sum = 0;
+    for (const std::string& seq : seqs) {
+      auto r = tracking::EvalKittiSequence(ka->dir, seq, ka->options);
+      if (!r) return ReportError(r.status());
+      auto cls = [&](const char* c) {
+        const auto it = r->per_class.find(c);
+        return it == r->per_class.end() || it->second.frames == 0
+                   ? std::string("-")
+                   : fmt::format("{:.2f}", it->second.mean_ospa_m);
+      };
+      fmt::print("{:>5} {:>7} {:>9.3f} {:>7.3f} {:>6} {:>9} {:>9} {:>9}\n", seq,
+                 r->overall.frames, r->overall.mean_ospa_m, r->overall.mean_abs_cardinality_error,
+                 r->overall.id_switches, cls("vehicle"), cls("pedestrian"), cls("cyclist"));
+      sum += r->overall.mean_ospa_m;
+      auto score = [](const tracking::TrackingScore& s) {
+        return nlohmann::json{{"mean_ospa_m", s.mean_ospa_m},
+                              {"mean_abs_cardinality_error", s.mean_abs_cardinality_error},
+                              {"id_switches", s.id_switches},
+                              {"frames", s.frames},
+                              {"truth_objects", s.truth_objects}};
+      };
+      nlohmann::json js = {{"overall", score(r->overall)},
+                           {"seconds_per_frame", r->seconds_per_frame}};
+      for (const auto& [c, sc] : r->per_class) js["per_class"][c] = score(sc);
+      j["sequences"][seq] = js;
+    }
+    const double mean = sum / static_cast<double>(seqs.size());
+    j["mean_ospa_m"] = mean;
+    fmt::print("mean OSPA over {} sequence(s): {:.3f} m\n", seqs.size(), mean);
+    if (!ka->json.empty()) {
+      std::ofstream out(ka->json);
+      out << j.dump(2) << "\n";
+      if (!out) return ReportError(IoError(ka->json + ": write failed"));
+    }
+    return 0;
+  });
   ctx.runs.emplace_back(vo, [args, json_path]() {
     if (const std::string e = args->Validate(); !e.empty()) {
       return ReportError(InvalidInput("eval vo-ma: " + e));

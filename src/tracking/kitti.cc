@@ -1,0 +1,228 @@
+#include "heed/tracking/kitti.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "heed/tracking/gmphd.h"
+#include "heed/tracking/metrics.h"
+
+namespace heed::tracking {
+namespace fs = std::filesystem;
+namespace {
+
+struct LabelRow {
+  int frame;
+  int64_t track;
+  int cls;  // 0 vehicle, 1 pedestrian, 2 cyclist
+  double X, Y, Z;
+};
+
+const char* kClassNames[3] = {"vehicle", "pedestrian", "cyclist"};
+
+int ClassOf(const std::string& type) {
+  if (type == "Pedestrian" || type.rfind("Person", 0) == 0) return 1;
+  if (type == "Cyclist") return 2;
+  return 0;  // Car, Van, Truck, Tram, Misc
+}
+
+Result<std::vector<LabelRow>> ReadLabels(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return IoError(path + ": cannot open");
+  std::vector<LabelRow> rows;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    LabelRow r{};
+    std::string type;
+    double skip = 0;
+    ss >> r.frame >> r.track >> type;
+    for (int k = 0; k < 10; ++k) ss >> skip;  // truncated .. l
+    ss >> r.X >> r.Y >> r.Z;
+    if (!ss) return InvalidInput(fmt::format("{}:{}: not a KITTI label row", path, n));
+    if (type == "DontCare") continue;
+    r.cls = ClassOf(type);
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+struct Pose {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+};
+
+Result<std::vector<Pose>> ReadPoses(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return IoError(path + ": cannot open");
+  std::vector<Pose> poses;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    double v[12];
+    for (double& x : v) ss >> x;
+    if (!ss) return InvalidInput(fmt::format("{}:{}: expected 12 numbers", path, n));
+    Pose p;
+    p.R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
+    p.t << v[3], v[7], v[11];
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+// Camera-k point to the world plane (frame-0 camera: forward Z, left -X).
+Vec2 ToWorld(const Pose& p, double X, double Y, double Z) {
+  const Eigen::Vector3d w = p.R * Eigen::Vector3d(X, Y, Z) + p.t;
+  return {w.z(), -w.x()};
+}
+// Vehicle-frame (x forward, y left) point at frame k to the world plane.
+Vec2 VehicleToWorld(const Pose& p, double x, double y) { return ToWorld(p, -y, 0.0, x); }
+Vec2 WorldToVehicle(const Pose& p, const Vec2& w) {
+  // Invert on the camera's ground plane: camera point c with c = R^T (w3 - t), w3 = (-w.y, ?, w.x);
+  // the height is irrelevant for the plane, so use the pose's own height.
+  const Eigen::Vector3d w3(-w.y(), p.t.y(), w.x());
+  const Eigen::Vector3d c = p.R.transpose() * (w3 - p.t);
+  return {c.z(), -c.x()};
+}
+
+GmPhdOptions ClassOptions(int cls, double clutter_per_m2) {
+  GmPhdOptions o;
+  o.p_survival = 0.99;
+  o.update.p_detect = 0.9;
+  o.update.R = Mat2::Identity() * 0.04;
+  o.update.clutter_intensity = clutter_per_m2;
+  o.update.gate_sigma = 6.0;
+  o.reduce.prune_threshold = 1e-4;
+  o.reduce.merge_threshold = 4.0;
+  o.reduce.max_components = 300;
+  (void)cls;
+  return o;
+}
+
+}  // namespace
+
+std::string KittiOptions::Validate() const {
+  if (!(x_max_m > 0 && y_max_m > 0)) return "the region must be positive";
+  if (!(p_keep > 0 && p_keep < 1)) return "p_keep must be in (0, 1)";
+  if (!(ospa_c_m > 0 && ospa_p >= 1)) return "ospa cut-off > 0, order >= 1";
+  return {};
+}
+
+Result<KittiSummary> EvalKittiSequence(const std::string& kitti_dir, const std::string& seq,
+                                       const KittiOptions& o) {
+  if (auto e = o.Validate(); !e.empty()) return InvalidInput("kitti: " + e);
+  const fs::path root(kitti_dir);
+  auto labels = ReadLabels((root / "label_02" / (seq + ".txt")).string());
+  if (!labels) return labels.status();
+  auto poses = ReadPoses((root / "poses" / (seq + ".txt")).string());
+  if (!poses) return poses.status();
+  int n_frames = static_cast<int>(poses->size());
+  for (const auto& r : *labels) n_frames = std::max(n_frames, r.frame + 1);
+  if (static_cast<int>(poses->size()) < n_frames) {
+    return InvalidInput(fmt::format("{}: {} poses for {} frames",
+                                    (root / "poses" / (seq + ".txt")).string(), poses->size(),
+                                    n_frames));
+  }
+  std::vector<std::vector<const LabelRow*>> by_frame(static_cast<size_t>(n_frames));
+  for (const auto& r : *labels) by_frame[static_cast<size_t>(r.frame)].push_back(&r);
+  const double area = o.x_max_m * 2 * o.y_max_m;
+  const double class_share[3] = {0.7, 0.2, 0.1};
+  const double sigma_a[3] = {2.0, 1.0, 2.0}, vel_sd[3] = {8.0, 1.5, 5.0};
+  std::vector<GmPhdFilter> filters;
+  for (int c = 0; c < 3; ++c) {
+    filters.emplace_back(ClassOptions(c, o.clutter_mean * class_share[c] / area),
+                         std::make_shared<ConstantVelocity>(sigma_a[c]),
+                         std::make_shared<AdaptiveBirth>(0.03, 0.3, vel_sd[c]));
+  }
+  std::mt19937_64 rng(o.seed * 1000003ULL + std::hash<std::string>{}(seq));
+  std::normal_distribution<double> noise(0.0, o.noise_sd_m);
+  std::uniform_real_distribution<double> u01(0, 1), ux(0, o.x_max_m), uy(-o.y_max_m, o.y_max_m);
+  std::poisson_distribution<int> clutter(o.clutter_mean);
+  KittiSummary s;
+  s.sequence = seq;
+  std::vector<IdSwitchCounter> switches(4, IdSwitchCounter(o.id_gate_m));
+  std::vector<TrackingScore> score(4);  // 3 classes + overall
+  double filter_s = 0;
+  auto in_region = [&](const Vec2& v) {
+    return v.x() > 0 && v.x() <= o.x_max_m && std::abs(v.y()) <= o.y_max_m;
+  };
+  for (int k = 0; k < n_frames; ++k) {
+    const Pose& pose = (*poses)[static_cast<size_t>(k)];
+    std::vector<Eigen::Vector2d> truth[4];
+    std::vector<int64_t> truth_ids[4];
+    std::vector<Vec2> z[3];
+    for (const LabelRow* r : by_frame[static_cast<size_t>(k)]) {
+      const Vec2 v(r->Z, -r->X);
+      if (!in_region(v)) continue;
+      const Vec2 w = ToWorld(pose, r->X, r->Y, r->Z);
+      truth[r->cls].push_back(w);
+      truth_ids[r->cls].push_back(r->track);
+      truth[3].push_back(w);
+      truth_ids[3].push_back(r->track * 4 + r->cls);
+      if (u01(rng) < o.p_keep) {
+        z[r->cls].push_back(VehicleToWorld(pose, v.x() + noise(rng), v.y() + noise(rng)));
+      }
+    }
+    for (int c = clutter(rng); c > 0; --c) {
+      const double u = u01(rng);
+      const int cls = u < class_share[0] ? 0 : u < class_share[0] + class_share[1] ? 1 : 2;
+      const double x = ux(rng), y = uy(rng);
+      z[cls].push_back(VehicleToWorld(pose, x, y));
+    }
+    std::vector<Eigen::Vector2d> est[4];
+    std::vector<uint64_t> labels[4];
+    for (int c = 0; c < 3; ++c) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const StepSummary st = filters[static_cast<size_t>(c)].Step(z[c], 0.1);
+      filter_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      for (const auto& x : st.states) {
+        const Vec2 w(x.m(0), x.m(1));
+        if (!in_region(WorldToVehicle(pose, w))) continue;
+        est[c].push_back(w);
+        labels[c].push_back(x.label);
+        est[3].push_back(w);
+        labels[3].push_back(x.label * 4 + static_cast<uint64_t>(c));
+      }
+    }
+    for (int c = 0; c < 4; ++c) {
+      TrackingScore& sc = score[static_cast<size_t>(c)];
+      // Frames with neither truth nor estimates of a class say nothing about it.
+      if (c < 3 && truth[c].empty() && est[c].empty()) continue;
+      sc.mean_ospa_m += Ospa(truth[c], est[c], o.ospa_c_m, o.ospa_p);
+      sc.mean_abs_cardinality_error +=
+          std::abs(static_cast<double>(est[c].size()) - static_cast<double>(truth[c].size()));
+      ++sc.frames;
+      sc.truth_objects += truth[c].size();
+      switches[static_cast<size_t>(c)].Add(truth_ids[c], truth[c], labels[c], est[c]);
+    }
+  }
+  for (int c = 0; c < 4; ++c) {
+    TrackingScore& sc = score[static_cast<size_t>(c)];
+    if (sc.frames > 0) {
+      sc.mean_ospa_m /= static_cast<double>(sc.frames);
+      sc.mean_abs_cardinality_error /= static_cast<double>(sc.frames);
+    }
+    sc.id_switches = switches[static_cast<size_t>(c)].switches();
+    if (c < 3) {
+      s.per_class[kClassNames[c]] = sc;
+    } else {
+      s.overall = sc;
+    }
+  }
+  s.seconds_per_frame = n_frames > 0 ? filter_s / n_frames : 0.0;
+  return s;
+}
+
+}  // namespace heed::tracking
