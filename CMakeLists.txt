@@ -67,6 +67,7 @@ add_library(heed_cli
   src/cli/eval.cc
   src/cli/report.cc
   src/cli/simulate.cc
+  src/cli/track.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11)
 add_executable(heed apps/heed_main.cc)

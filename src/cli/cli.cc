@@ -19,6 +19,7 @@ int RunCli(int argc, char** argv) {
   RegisterDemo(app, ctx);
   RegisterReport(app, ctx);
   RegisterEval(app, ctx);
+  RegisterTrack(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

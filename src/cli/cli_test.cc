@@ -7,7 +7,10 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <set>
 #include <sstream>
+
+#include <fmt/format.h>
 
 #include "src/testing/test_util.h"
 
@@ -310,6 +313,64 @@ TEST(CliEvalTest, VoMaWritesTheFigures) {
   }
   EXPECT_NE(RunHeed("eval vo-ma --runs 0").exit_code, 0);
   EXPECT_NE(RunHeed("eval").exit_code, 0);
+}
+
+}  // namespace
+}  // namespace heed::cli
+
+namespace heed::cli {
+namespace {
+
+TEST(CliTrackTest, TracksTwoObjectsAndRejectsBadInput) {
+  ScratchDir dir;
+  std::string det = "t,class,x_m,y_m\n";
+  for (int k = 0; k < 30; ++k) {
+    const double t = 100.0 + 0.1 * k;
+    det += fmt::format("{:.1f},car,{:.2f},2.0\n", t, 20.0 - 0.5 * k);  // approaching car
+    det += fmt::format("{:.1f},person,8.0,{:.2f}\n", t, -4.0 + 0.1 * k);  // crossing pedestrian
+    if (k % 10 == 0) det += fmt::format("{:.1f},sign,5.0,5.0\n", t);
+  }
+  const std::string in = dir.Write("det.csv", det);
+  const std::string out = dir.Sub("objects.csv");
+  const RunResult r = RunHeed("track " + in + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("3 of unknown class ignored"), std::string::npos) << r.output;
+  // The output is a valid objects.csv with stable ids: one per object after confirmation.
+  auto rows = ReadFile(out);
+  EXPECT_EQ(rows.rfind("t,id,class,x_m,y_m\n", 0), 0u);
+  std::set<std::string> car_ids, ped_ids;
+  std::istringstream ss(rows);
+  std::string line;
+  std::getline(ss, line);
+  size_t n = 0;
+  while (std::getline(ss, line)) {
+    ++n;
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    std::string x;
+    while (std::getline(ls, x, ',')) f.push_back(x);
+    ASSERT_EQ(f.size(), 5u);
+    (f[2] == "vehicle" ? car_ids : ped_ids).insert(f[1]);
+  }
+  EXPECT_GT(n, 40u);
+  EXPECT_EQ(car_ids.size(), 1u);
+  EXPECT_EQ(ped_ids.size(), 1u);
+  // Bad input: unsorted times, NaN, missing column, empty.
+  const std::string bad1 = dir.Write("b1.csv", "t,class,x_m,y_m\n2,car,1,1\n1,car,1,1\n");
+  RunResult b = RunHeed("track " + bad1 + " --out " + dir.Sub("o1.csv"));
+  EXPECT_EQ(b.exit_code, 2);
+  EXPECT_NE(b.output.find("b1.csv:3: column 't': time goes backwards"), std::string::npos) << b.output;
+  const std::string bad2 = dir.Write("b2.csv", "t,class,x_m,y_m\n1,car,nan,1\n");
+  b = RunHeed("track " + bad2 + " --out " + dir.Sub("o2.csv"));
+  EXPECT_EQ(b.exit_code, 2);
+  EXPECT_NE(b.output.find("b2.csv:2: position is not finite"), std::string::npos) << b.output;
+  const std::string bad3 = dir.Write("b3.csv", "t,class,x_m\n1,car,1\n");
+  b = RunHeed("track " + bad3 + " --out " + dir.Sub("o3.csv"));
+  EXPECT_NE(b.output.find("missing required column 'y_m'"), std::string::npos) << b.output;
+  const std::string bad4 = dir.Write("b4.csv", "t,class,x_m,y_m\n");
+  b = RunHeed("track " + bad4 + " --out " + dir.Sub("o4.csv"));
+  EXPECT_NE(b.output.find("no detections"), std::string::npos) << b.output;
+  for (const char* o : {"o1.csv", "o2.csv", "o3.csv", "o4.csv"}) EXPECT_FALSE(fs::exists(dir.Sub(o)));
 }
 
 }  // namespace

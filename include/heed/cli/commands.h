@@ -20,6 +20,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx);
 void RegisterDemo(CLI::App& app, CommandContext& ctx);
 void RegisterReport(CLI::App& app, CommandContext& ctx);
 void RegisterEval(CLI::App& app, CommandContext& ctx);
+void RegisterTrack(CLI::App& app, CommandContext& ctx);
 
 // Prints "heed: error: MESSAGE" on stderr and returns the exit code.
 int ReportError(const Status& s);

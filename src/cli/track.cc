@@ -1,0 +1,171 @@
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "heed/cli/cli.h"
+#include "heed/cli/commands.h"
+#include "heed/core/angles.h"
+#include "heed/core/csv.h"
+#include "heed/core/drive.h"
+#include "heed/io/drive_folder.h"
+#include "heed/tracking/gmphd.h"
+
+namespace heed::cli {
+namespace {
+
+struct Row {
+  double t;
+  int cls;  // 0 vehicle, 1 pedestrian, 2 cyclist
+  double x, y;
+};
+
+Result<std::vector<Row>> ReadDetections(const std::string& path, size_t* unknown) {
+  auto r = CsvReader::Open(path);
+  if (!r) return r.status();
+  int c[4];
+  const char* names[4] = {"t", "class", "x_m", "y_m"};
+  for (int i = 0; i < 4; ++i) {
+    auto col = (*r)->RequireColumn(names[i]);
+    if (!col) return col.status();
+    c[i] = *col;
+  }
+  std::vector<Row> rows;
+  while ((*r)->Next()) {
+    Row row{};
+    auto t = (*r)->Double(c[0]);
+    if (!t) return t.status();
+    if (!std::isfinite(*t)) return (*r)->RowError(c[0], "time is not finite");
+    if (!rows.empty() && *t < rows.back().t) {
+      return (*r)->RowError(c[0], "time goes backwards; rows must be sorted by time");
+    }
+    row.t = *t;
+    const ObjectClass cls = ParseObjectClass((*r)->Field(c[1]));
+    if (cls == ObjectClass::kUnknown) {
+      ++*unknown;
+      continue;
+    }
+    row.cls = cls == ObjectClass::kVehicle ? 0 : cls == ObjectClass::kPedestrian ? 1 : 2;
+    auto x = (*r)->Double(c[2]);
+    if (!x) return x.status();
+    auto y = (*r)->Double(c[3]);
+    if (!y) return y.status();
+    if (!std::isfinite(*x) || !std::isfinite(*y)) return (*r)->RowError("position is not finite");
+    row.x = *x;
+    row.y = *y;
+    rows.push_back(row);
+  }
+  if (!(*r)->status().ok()) return (*r)->status();
+  if (rows.empty()) return InvalidInput(path + ": no detections of a known class");
+  return rows;
+}
+
+// Ego pose at t, interpolated; the first/last pose outside the range.
+EgoPose PoseAt(const std::vector<EgoPose>& ego, double t) {
+  if (ego.empty()) return {};
+  if (t <= ego.front().t) return ego.front();
+  if (t >= ego.back().t) return ego.back();
+  const auto it = std::lower_bound(ego.begin(), ego.end(), t,
+                                   [](const EgoPose& e, double v) { return e.t < v; });
+  const EgoPose& b = *it;
+  const EgoPose& a = *(it - 1);
+  const double u = (t - a.t) / (b.t - a.t);
+  EgoPose p = a;
+  p.x_m += u * (b.x_m - a.x_m);
+  p.y_m += u * (b.y_m - a.y_m);
+  p.heading_rad += u * AngleDiffRad(b.heading_rad, a.heading_rad);
+  return p;
+}
+
+}  // namespace
+
+void RegisterTrack(CLI::App& app, CommandContext& ctx) {
+  struct Args {
+    std::string detections, ego, out;
+    bool quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand(
+      "track",
+      "Track detections (t,class,x_m,y_m in the vehicle frame) with one GM-PHD filter per class and\n"
+      "write METHOD.md objects.csv with track ids. With --ego the filters run in the map frame.");
+  sub->add_option("detections", args->detections, "Detections CSV")->required();
+  sub->add_option("--ego", args->ego, "ego.csv of the drive (map-frame poses)");
+  sub->add_option("--out", args->out, "objects.csv to write")->required();
+  sub->add_flag("-q,--quiet", args->quiet, "No summary");
+  ctx.runs.emplace_back(sub, [args]() {
+    size_t unknown = 0;
+    auto rows = ReadDetections(args->detections, &unknown);
+    if (!rows) return ReportError(rows.status());
+    std::vector<EgoPose> ego;
+    if (!args->ego.empty()) {
+      auto e = io::ReadEgoCsv(args->ego);
+      if (!e) return ReportError(e.status());
+      ego = std::move(*e);
+    }
+    // Class parameters: vehicles, pedestrians, cyclists.
+    const double sigma_a[3] = {2.0, 1.0, 2.0}, vel_sd[3] = {8.0, 1.5, 5.0};
+    std::vector<tracking::GmPhdFilter> filters;
+    for (int c = 0; c < 3; ++c) {
+      tracking::GmPhdOptions o;
+      o.update.p_detect = 0.9;
+      o.update.R = tracking::Mat2::Identity() * 0.04;
+      o.update.clutter_intensity = 1e-3;
+      o.update.gate_sigma = 6.0;
+      o.reduce.prune_threshold = 1e-4;
+      o.reduce.max_components = 300;
+      filters.emplace_back(o, std::make_shared<tracking::ConstantVelocity>(sigma_a[c]),
+                           std::make_shared<tracking::AdaptiveBirth>(0.03, 0.3, vel_sd[c]));
+    }
+    static const char* kNames[3] = {"vehicle", "pedestrian", "cyclist"};
+    std::map<std::pair<int, uint64_t>, int64_t> ids;
+    std::string out = "t,id,class,x_m,y_m\n";
+    size_t n_states = 0, scans = 0;
+    double prev_t = kNaN;
+    for (size_t i = 0; i < rows->size();) {
+      const double t = (*rows)[i].t;
+      const EgoPose pose = PoseAt(ego, t);
+      const double c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
+      std::vector<tracking::Vec2> z[3];
+      for (; i < rows->size() && (*rows)[i].t == t; ++i) {
+        const Row& r = (*rows)[i];
+        z[r.cls].emplace_back(pose.x_m + c * r.x - s * r.y, pose.y_m + s * r.x + c * r.y);
+      }
+      const double dt = std::isnan(prev_t) ? 0.1 : t - prev_t;
+      prev_t = t;
+      ++scans;
+      for (int k = 0; k < 3; ++k) {
+        const auto st = filters[static_cast<size_t>(k)].Step(z[k], dt);
+        for (const auto& x : st.states) {
+          const double dx = x.m(0) - pose.x_m, dy = x.m(1) - pose.y_m;
+          const auto key = std::make_pair(k, x.label);
+          auto it = ids.find(key);
+          if (it == ids.end()) it = ids.emplace(key, static_cast<int64_t>(ids.size())).first;
+          out += fmt::format("{:.6f},{},{},{:.3f},{:.3f}\n", t, it->second, kNames[k],
+                             c * dx + s * dy, -s * dx + c * dy);
+          ++n_states;
+        }
+      }
+    }
+    const std::string tmp = args->out + ".tmp";
+    {
+      std::ofstream f(tmp, std::ios::binary);
+      f << out;
+      if (!f) return ReportError(IoError(args->out + ": write failed"));
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, args->out, ec);
+    if (ec) return ReportError(IoError(args->out + ": " + ec.message()));
+    if (!args->quiet) {
+      fmt::print("{} scans, {} detections ({} of unknown class ignored) -> {} tracked states, {} "
+                 "track ids in {}\n",
+                 scans, rows->size(), unknown, n_states, ids.size(), args->out);
+    }
+    return 0;
+  });
+}
+
+}  // namespace heed::cli
