@@ -59,6 +59,27 @@ target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(heed_lib PUBLIC fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
   Eigen3::Eigen)
 
+# Head pose from driver-camera images (OpenCV DNN, dlib).
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs dnn calib3d videoio)
+find_package(dlib REQUIRED)
+# The shipped face model is compiled in from data/headpose/face_model.json.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/headpose/face_model.json)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/headpose/face_model.json HEED_FACE_MODEL_JSON)
+configure_file(cmake/default_face_model.cc.in ${CMAKE_CURRENT_BINARY_DIR}/default_face_model.cc @ONLY)
+add_library(heed_headpose
+  src/headpose/blazeface.cc
+  src/headpose/estimator.cc
+  src/headpose/eval.cc
+  src/headpose/face_model_fit.cc
+  src/headpose/landmarks.cc
+  src/headpose/pose.cc
+  src/headpose/sequence.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/default_face_model.cc
+)
+target_link_libraries(heed_headpose PUBLIC heed_lib ${OpenCV_LIBS} dlib::dlib)
+target_include_directories(heed_headpose SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(heed_headpose PRIVATE HEED_SOURCE_ROOT="${CMAKE_CURRENT_SOURCE_DIR}")
+
 # The command-line front end.
 add_library(heed_cli
   src/cli/analyze.cc
@@ -68,8 +89,9 @@ add_library(heed_cli
   src/cli/report.cc
   src/cli/simulate.cc
   src/cli/track.cc
+  src/cli/headpose.cc
 )
-target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11)
+target_link_libraries(heed_cli PUBLIC heed_lib heed_headpose CLI11::CLI11)
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 
@@ -98,6 +120,9 @@ if(HEED_BUILD_TESTS)
     src/tracking/gmphd_test.cc
     src/tracking/kitti_test.cc
     src/tracking/metrics_test.cc
+    src/headpose/blazeface_test.cc
+    src/headpose/estimator_test.cc
+    src/headpose/pose_test.cc
     src/cli/cli_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli GTest::gtest GTest::gtest_main)

@@ -20,6 +20,7 @@ int RunCli(int argc, char** argv) {
   RegisterReport(app, ctx);
   RegisterEval(app, ctx);
   RegisterTrack(app, ctx);
+  RegisterHeadpose(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -375,3 +375,90 @@ TEST(CliTrackTest, TracksTwoObjectsAndRejectsBadInput) {
 
 }  // namespace
 }  // namespace heed::cli
+
+namespace heed::cli {
+namespace {
+
+const std::string kFaces = std::string(HEED_SOURCE_DIR) + "/../shared/data/aflw2000_dev";
+
+// heed headpose on a folder: a real face, a corrupt file and an image without a face. Every
+// frame is a row; frames without a face have empty angles and confidence 0.
+TEST(CliHeadpose, ImageFolderToHeadCsv) {
+  ASSERT_TRUE(fs::is_directory(kFaces)) << "../shared/data/aflw2000_dev is missing";
+  ScratchDir dir;
+  fs::create_directories(dir.Sub("cam"));
+  fs::copy_file(kFaces + "/images/image00067.jpg", dir.Sub("cam/000.jpg"));
+  dir.Write("cam/001.jpg", "garbage");
+  std::string pgm = "P5 64 64 255\n" + std::string(64 * 64, '\x80');
+  dir.Write("cam/002.pgm", pgm);
+  const std::string out = dir.Sub("head.csv");
+  const RunResult r = RunHeed("headpose -q " + dir.Sub("cam") + " --out " + out + " --fps 30");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string csv = ReadFile(out);
+  std::istringstream in(csv);
+  std::string header, a, b, c;
+  std::getline(in, header);
+  std::getline(in, a);
+  std::getline(in, b);
+  std::getline(in, c);
+  EXPECT_EQ(header, "t,yaw_deg,pitch_deg,roll_deg,confidence");
+  // image00067 is turned to the subject's left (label yaw -19.3): positive vehicle yaw.
+  double t = 0, yaw = 0;
+  ASSERT_EQ(std::sscanf(a.c_str(), "%lf,%lf", &t, &yaw), 2) << a;
+  EXPECT_GT(yaw, 5.0);
+  EXPECT_LT(yaw, 35.0);
+  EXPECT_EQ(b, "0.033333,,,,0");
+  EXPECT_EQ(c, "0.066667,,,,0");
+}
+
+TEST(CliHeadpose, EvalWritesTheJsonContract) {
+  ASSERT_TRUE(fs::is_directory(kFaces)) << "../shared/data/aflw2000_dev is missing";
+  ScratchDir dir;
+  const std::string labels = dir.Write(
+      "labels.csv",
+      "image,pitch_deg,yaw_deg,roll_deg\nimage00057,-2.601,-4.623,4.586\n"
+      "image00067,-8.614,-19.336,12.304\nimage00020,-9.785,21.996,-25.030\n"
+      "image00022,13.548,71.623,9.571\n");
+  const std::string json = dir.Sub("eval.json");
+  const RunResult r = RunHeed("headpose eval -q --folds 0 --images " + kFaces + "/images --labels " +
+                              labels + " --json " + json);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("|yaw| <= 45"), std::string::npos) << r.output;
+  const std::string j = ReadFile(json);
+  for (const char* key : {"\"abs_yaw_le_45\"", "\"all\"", "\"bins\"", "\"detection_rate\"",
+                          "\"yaw_mae_deg\"", "\"lo_deg\"", "\"hi_deg\"", "\"samples\"",
+                          "\"detected\""}) {
+    EXPECT_NE(j.find(key), std::string::npos) << key;
+  }
+  // Crop mode on the crops folder works too.
+  EXPECT_EQ(RunHeed("headpose eval -q --folds 0 --mode crop --images " + kFaces + "/crops --labels " +
+                    labels)
+                .exit_code,
+            0);
+}
+
+TEST(CliHeadpose, badarg) {
+  ScratchDir dir;
+  fs::create_directories(dir.Sub("empty"));
+  const std::string out = dir.Sub("head.csv");
+  RunResult r = RunHeed("headpose -q " + dir.Sub("empty") + " --out " + out);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("no images"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunHeed("headpose -q " + dir.Sub("missing.mp4") + " --out " + out);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("missing.mp4"), std::string::npos) << r.output;
+  r = RunHeed("headpose -q " + dir.Sub("empty") + " --out " + out + " --neutral-yaw auto");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("--ego"), std::string::npos) << r.output;
+  r = RunHeed("headpose -q " + dir.Sub("empty") + " --out " + out + " --solver pnp");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("unknown solver"), std::string::npos) << r.output;
+  r = RunHeed("headpose eval -q --images " + dir.Sub("empty") + " --labels " + dir.Sub("no.csv"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("no.csv"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
+}  // namespace heed::cli

@@ -21,6 +21,7 @@ void RegisterDemo(CLI::App& app, CommandContext& ctx);
 void RegisterReport(CLI::App& app, CommandContext& ctx);
 void RegisterEval(CLI::App& app, CommandContext& ctx);
 void RegisterTrack(CLI::App& app, CommandContext& ctx);
+void RegisterHeadpose(CLI::App& app, CommandContext& ctx);
 
 // Prints "heed: error: MESSAGE" on stderr and returns the exit code.
 int ReportError(const Status& s);

@@ -1,0 +1,179 @@
+// The head-pose stage on real faces (../shared/data/aflw2000_dev; required: fails when absent).
+#include "heed/headpose/estimator.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "heed/headpose/eval.h"
+#include "heed/headpose/sequence.h"
+#include "src/testing/test_util.h"
+
+namespace heed::headpose {
+namespace {
+
+const std::string kData = std::string(HEED_SOURCE_DIR) + "/../shared/data/aflw2000_dev";
+
+std::shared_ptr<const LandmarkModel> Landmarks68() {
+  static const std::shared_ptr<const LandmarkModel> model = [] {
+    auto m = LandmarkModel::Load(DefaultShapePredictorPath());
+    return m.ok() ? *m : nullptr;
+  }();
+  return model;
+}
+
+class RealFaces : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(std::filesystem::is_directory(kData))
+        << "the AFLW2000 data in ../shared/data/aflw2000_dev is missing";
+    ASSERT_NE(Landmarks68(), nullptr) << DefaultShapePredictorPath() << " is missing (libdlib-data)";
+  }
+};
+
+// A face turned to the subject's own left (label yaw < 0) gives positive vehicle-frame yaw for
+// a camera facing the driver, and the other way round.
+TEST_F(RealFaces, SignConventionInTheVehicleFrame) {
+  auto est = HeadPoseEstimator::Create({}, Landmarks68(), DefaultFaceModel());
+  ASSERT_TRUE(est.ok()) << est.status().message();
+  const std::pair<const char*, double> faces[] = {
+      {"image00067", -19.3}, {"image00020", 22.0}, {"image00078", 40.8}, {"image00306", -41.2}};
+  for (const auto& [name, label_yaw] : faces) {
+    const cv::Mat img = cv::imread(kData + "/images/" + name + ".jpg");
+    ASSERT_FALSE(img.empty()) << name;
+    const FrameResult r = (*est)->Process(img);
+    ASSERT_TRUE(r.ok) << name << ": " << r.failure;
+    const VehicleAngles v = ToVehicleFrame(r.pose.camera_from_head, {});
+    EXPECT_EQ(v.yaw_deg > 0, label_yaw < 0) << name << " vehicle yaw " << v.yaw_deg;
+    EXPECT_NEAR(r.angles.yaw_deg, label_yaw, 15.0) << name;
+    EXPECT_GT(r.confidence, 0.3) << name;
+  }
+}
+
+TEST_F(RealFaces, NoFaceAndEmptyImagesGiveAReasonNotACrash) {
+  for (HeadMode mode : {HeadMode::kDetect, HeadMode::kCrop}) {
+    HeadPoseOptions o;
+    o.mode = mode;
+    auto est = HeadPoseEstimator::Create(o, Landmarks68(), DefaultFaceModel());
+    ASSERT_TRUE(est.ok());
+    const FrameResult empty = (*est)->Process(cv::Mat());
+    EXPECT_FALSE(empty.ok);
+    EXPECT_EQ(empty.failure, "empty image");
+  }
+  auto est = HeadPoseEstimator::Create({}, Landmarks68(), DefaultFaceModel());
+  const cv::Mat flat(300, 300, CV_8UC3, cv::Scalar(90, 120, 150));
+  const FrameResult r = (*est)->Process(flat);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.failure, "no face");
+  EXPECT_EQ(r.confidence, 0.0);
+}
+
+TEST_F(RealFaces, VideoReusesTheLastBoxForAFewFrames) {
+  HeadPoseOptions o;
+  o.reuse_box_frames = 2;
+  auto est = HeadPoseEstimator::Create(o, Landmarks68(), DefaultFaceModel());
+  const cv::Mat face = cv::imread(kData + "/images/image00057.jpg");
+  ASSERT_FALSE(face.empty());
+  cv::Mat hidden = face.clone();
+  hidden.setTo(cv::Scalar::all(0));  // the camera is blinded: no face anywhere
+  ASSERT_TRUE((*est)->Process(face).ok);
+  const FrameResult a = (*est)->Process(hidden);
+  EXPECT_TRUE(a.box_reused);
+  EXPECT_TRUE(a.has_landmarks);
+  (*est)->Process(hidden);
+  const FrameResult c = (*est)->Process(hidden);  // the third frame without a face: given up
+  EXPECT_FALSE(c.ok);
+  EXPECT_EQ(c.failure, "no face");
+}
+
+TEST_F(RealFaces, GrayscaleInfraredStyleInputWorks) {
+  HeadPoseOptions o;
+  o.clahe = true;
+  auto est = HeadPoseEstimator::Create(o, Landmarks68(), DefaultFaceModel());
+  const cv::Mat gray = cv::imread(kData + "/images/image00057.jpg", cv::IMREAD_GRAYSCALE);
+  const FrameResult r = (*est)->Process(gray);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_NEAR(r.angles.yaw_deg, -4.6, 8.0);
+}
+
+// Golden evaluation on a fixed subset: every 6th labelled face within +-45 deg yaw, detect
+// mode, the built-in model (fitted on the whole split, so this checks for regressions, not
+// generalisation: docs/evaluation.md has the cross-validated figures).
+TEST_F(RealFaces, GoldenEvaluationOnAFixedSubset) {
+  auto labels = LoadPoseLabels(kData + "/labels.csv");
+  ASSERT_TRUE(labels.ok()) << labels.status().message();
+  ASSERT_EQ(labels->size(), 416u);
+  std::vector<PoseLabel> subset;
+  for (size_t i = 0; i < labels->size(); ++i) {
+    if (std::abs((*labels)[i].angles.yaw_deg) <= 45 && i % 6 == 0) subset.push_back((*labels)[i]);
+  }
+  ASSERT_GE(subset.size(), 30u);
+  HeadPoseEvalOptions o;
+  o.folds = 0;
+  for (PoseSolver solver : {PoseSolver::kFull, PoseSolver::kIppe4}) {
+    o.headpose.solver = solver;
+    auto s = EvaluateHeadPose(subset, kData + "/images", o, Landmarks68(), DefaultFaceModel());
+    ASSERT_TRUE(s.ok()) << s.status().message();
+    EXPECT_EQ(s->abs_yaw_le_45.samples, static_cast<int>(subset.size()));
+    EXPECT_GE(s->abs_yaw_le_45.detection_rate, 0.95);
+    if (solver == PoseSolver::kFull) {
+      EXPECT_LT(s->abs_yaw_le_45.yaw_mae_deg, 6.0);
+      EXPECT_LT(s->abs_yaw_le_45.pitch_mae_deg, 9.0);
+    } else {
+      EXPECT_LT(s->abs_yaw_le_45.yaw_mae_deg, 14.0);
+    }
+  }
+}
+
+TEST(PoseLabels, badarg) {
+  testing::ScratchDir dir;
+  auto missing = LoadPoseLabels(dir.Write("a.csv", "image,pitch_deg,yaw_deg\nx,1,2\n"));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("roll_deg"), std::string::npos);
+  auto text = LoadPoseLabels(dir.Write("b.csv", "image,pitch_deg,yaw_deg,roll_deg\nx,1,abc,2\n"));
+  ASSERT_FALSE(text.ok());
+  EXPECT_NE(text.status().message().find(":2"), std::string::npos) << text.status().message();
+  EXPECT_FALSE(LoadPoseLabels(dir.Write("c.csv", "image,pitch_deg,yaw_deg,roll_deg\n")).ok());
+  EXPECT_FALSE(LoadPoseLabels(dir.Write("d.csv", "image,pitch_deg,yaw_deg,roll_deg\nx,1,nan,2\n")).ok());
+  EXPECT_FALSE(LoadPoseLabels(dir.Sub("none.csv")).ok());
+  // CRLF line ends as in aflw2000_dev/labels.csv.
+  auto crlf = LoadPoseLabels(dir.Write("e.csv", "image,pitch_deg,yaw_deg,roll_deg\r\nx,1,2,3\r\n"));
+  ASSERT_TRUE(crlf.ok()) << crlf.status().message();
+  EXPECT_EQ((*crlf)[0].image, "x");
+  EXPECT_DOUBLE_EQ((*crlf)[0].angles.roll_deg, 3.0);
+}
+
+TEST_F(RealFaces, SequenceBadInput) {
+  testing::ScratchDir dir;
+  std::filesystem::create_directories(dir.Sub("empty"));
+  SequenceOptions o;
+  auto empty = ProcessSequence(dir.Sub("empty"), o, Landmarks68(), DefaultFaceModel());
+  ASSERT_FALSE(empty.ok());
+  EXPECT_NE(empty.status().message().find("no images"), std::string::npos);
+  EXPECT_FALSE(ProcessSequence(dir.Sub("nothing"), o, Landmarks68(), DefaultFaceModel()).ok());
+  // A corrupt image and a real one: the corrupt one is a row without a face, not a crash.
+  dir.Write("seq/000.jpg", "this is not a jpeg");
+  std::filesystem::copy_file(kData + "/images/image00057.jpg", dir.Sub("seq/001.jpg"));
+  o.fps = 10;
+  auto s = ProcessSequence(dir.Sub("seq"), o, Landmarks68(), DefaultFaceModel());
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  ASSERT_EQ(s->rows.size(), 2u);
+  EXPECT_FALSE(s->rows[0].ok);
+  EXPECT_EQ(s->rows[0].failure, "unreadable image");
+  EXPECT_TRUE(s->rows[1].ok);
+  EXPECT_DOUBLE_EQ(s->rows[1].t, 0.1);
+  EXPECT_EQ(s->unreadable, 1u);
+  // Times that do not increase.
+  o.fps = 0;
+  o.times_path = dir.Write("times.csv", "t\n1.0\n1.0\n");
+  auto dup = ProcessSequence(dir.Sub("seq"), o, Landmarks68(), DefaultFaceModel());
+  ASSERT_FALSE(dup.ok());
+  EXPECT_NE(dup.status().message().find("times.csv:3"), std::string::npos) << dup.status().message();
+  o.times_path = dir.Write("times1.csv", "t\n1.0\n");
+  EXPECT_FALSE(ProcessSequence(dir.Sub("seq"), o, Landmarks68(), DefaultFaceModel()).ok());
+}
+
+}  // namespace
+}  // namespace heed::headpose
