@@ -43,6 +43,8 @@ add_library(heed_lib
   src/attention/kmeans.cc
   src/attention/metrics.cc
   src/io/drive_folder.cc
+  src/perception/kitti_lidar.cc
+  src/perception/lidar_camera.cc
   src/io/model_json.cc
   src/io/output_dir.cc
   src/pipeline/analyze_folder.cc
@@ -120,6 +122,7 @@ if(HEED_BUILD_TESTS)
     src/tracking/gmphd_test.cc
     src/tracking/kitti_test.cc
     src/tracking/metrics_test.cc
+    src/perception/lidar_camera_test.cc
     src/headpose/blazeface_test.cc
     src/headpose/estimator_test.cc
     src/headpose/pose_test.cc

@@ -8,6 +8,7 @@
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/perception/kitti_lidar.h"
 #include "heed/tracking/kitti.h"
 #include "heed/tracking/vo_ma.h"
 
@@ -91,6 +92,74 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
       std::ofstream out(ka->json);
       out << j.dump(2) << "\n";
       if (!out) return ReportError(IoError(ka->json + ": write failed"));
+    }
+    return 0;
+  });
+  struct LocArgs {
+    std::string dir, json;
+    std::vector<std::string> seqs;
+    perception::LocalisationEvalOptions options;
+  };
+  auto la = std::make_shared<LocArgs>();
+  CLI::App* kl = eval->add_subcommand(
+      "kitti-localisation",
+      "Lidar-camera localisation on KITTI geometry: a 64-beam scan synthesised from each frame's\n"
+      "3D boxes and a ground plane in the sequence's real calibration; the real 2D boxes of\n"
+      "label_02 are localised in it and compared with the box centres (unoccluded objects).");
+  kl->add_option("--kitti", la->dir, "KITTI tracking folder (calib/, label_02/)")->required();
+  kl->add_option("--seq", la->seqs, "Sequences; default: every label_02 file");
+  kl->add_option("--every", la->options.frame_step, "Every Nth frame")->capture_default_str();
+  kl->add_option("--max-range", la->options.max_range_m, "Score objects within this range, m")
+      ->capture_default_str();
+  kl->add_option("--seed", la->options.seed, "Random seed")->capture_default_str();
+  kl->add_option("--json", la->json, "Write the figures as JSON");
+  ctx.runs.emplace_back(kl, [la]() {
+    std::vector<std::string> seqs = la->seqs;
+    if (seqs.empty()) {
+      std::error_code ec;
+      for (const auto& e : std::filesystem::directory_iterator(
+               std::filesystem::path(la->dir) / "label_02", ec)) {
+        if (e.path().extension() == ".txt") seqs.push_back(e.path().stem().string());
+      }
+      std::sort(seqs.begin(), seqs.end());
+      if (seqs.empty()) return ReportError(IoError(la->dir + "/label_02: no sequences found"));
+    }
+    auto r = perception::EvalKittiLocalisation(la->dir, seqs, la->options);
+    if (!r.ok()) return ReportError(r.status());
+    auto score = [&](const perception::LocalisationScore& s) {
+      return nlohmann::json{{"objects", s.objects},
+                            {"localised", s.localised},
+                            {"within_m", la->options.pass_m},
+                            {"fraction_within", s.fraction_within},
+                            {"median_error_m", s.median_error_m},
+                            {"p95_error_m", s.p95_error_m},
+                            {"mean_points_error_m", s.mean_points_error_m}};
+    };
+    fmt::print("{:>10} {:>8} {:>9} {:>10} {:>11} {:>9} {:>14}\n", "", "objects", "localised",
+               fmt::format("<= {:.1f} m", la->options.pass_m), "median (m)", "p95 (m)",
+               "points mean (m)");
+    auto row = [&](const std::string& name, const perception::LocalisationScore& s) {
+      fmt::print("{:>10} {:>8} {:>9} {:>9.1f}% {:>11.3f} {:>9.3f} {:>14.3f}\n", name, s.objects,
+                 s.localised, 100 * s.fraction_within, s.median_error_m, s.p95_error_m,
+                 s.mean_points_error_m);
+    };
+    nlohmann::json j = {{"frames", r->frames}, {"seconds_per_frame", r->seconds_per_frame},
+                        {"overall", score(r->overall)}};
+    for (const auto& [k, s] : r->per_sequence) {
+      row(k, s);
+      j["per_sequence"][k] = score(s);
+    }
+    for (const auto& [k, s] : r->per_class) {
+      row(k, s);
+      j["per_class"][k] = score(s);
+    }
+    row("all", r->overall);
+    fmt::print("{} frames, {:.2f} ms per frame (localisation)\n", r->frames,
+               1e3 * r->seconds_per_frame);
+    if (!la->json.empty()) {
+      std::ofstream out(la->json);
+      out << j.dump(2) << "\n";
+      if (!out) return ReportError(IoError(la->json + ": write failed"));
     }
     return 0;
   });

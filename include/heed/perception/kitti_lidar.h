@@ -1,0 +1,94 @@
+// The localisation check on KITTI geometry (perception issue): a lidar scan is synthesised from
+// the 3D boxes of a frame (a 64-beam scanner ray-cast against the boxes and a ground plane, with
+// range noise) in the sequence's real calibration, the real 2D boxes of label_02 are localised
+// in it, and the recovered centres are compared with the boxes' centres.
+#pragma once
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "heed/core/status.h"
+#include "heed/perception/lidar_camera.h"
+
+namespace heed::perception {
+
+struct KittiCalib {
+  Eigen::Matrix<double, 3, 4> P2 = Eigen::Matrix<double, 3, 4>::Zero();
+  Eigen::Matrix4d R0 = Eigen::Matrix4d::Identity();           // R0_rect
+  Eigen::Matrix4d cam_from_velo = Eigen::Matrix4d::Identity();  // Tr_velo_to_cam
+  // Rectified camera-0 coordinates from the lidar's.
+  Eigen::Matrix4d RectFromVelo() const { return R0 * cam_from_velo; }
+  // The vehicle frame (x = Z, y = -X, z = -Y of rectified camera 0) from the lidar's.
+  Eigen::Matrix4d VehicleFromVelo() const;
+  CameraModel Camera2() const;
+};
+
+Result<KittiCalib> ReadKittiCalib(const std::string& path);
+
+struct KittiObject {
+  int frame = 0;
+  int64_t track = -1;
+  std::string type;
+  double truncated = 0.0;
+  int occluded = 0;
+  double x1 = 0, y1 = 0, x2 = 0, y2 = 0;  // 2D box in image 2
+  double h = 0, w = 0, l = 0;             // metres
+  double X = 0, Y = 0, Z = 0;             // bottom centre, rectified camera 0
+  double ry = 0;                          // rotation about camera y
+};
+
+// label_02/SEQ.txt without the DontCare rows.
+Result<std::vector<KittiObject>> ReadKittiLabels(const std::string& path);
+
+struct ScanOptions {
+  int beams = 64;
+  double elevation_min_deg = -24.8;
+  double elevation_max_deg = 2.0;
+  double azimuth_step_deg = 0.17;
+  double azimuth_half_fov_deg = 50.0;  // around the forward axis (the front camera's view)
+  double range_noise_sd_m = 0.02;
+  double max_range_m = 80.0;
+};
+
+// Points (lidar frame) of the first surface each beam hits: the boxes or the ground plane at
+// rectified-camera height `ground_y_m`.
+std::vector<Eigen::Vector3d> SynthesiseScan(const std::vector<KittiObject>& objects,
+                                            const KittiCalib& calib, double ground_y_m,
+                                            const ScanOptions& options, uint64_t seed);
+
+struct LocalisationEvalOptions {
+  int frame_step = 10;       // every Nth frame of each sequence
+  double max_range_m = 30.0; // objects scored within this distance
+  double pass_m = 0.3;       // the issue's threshold
+  uint64_t seed = 1;
+  ScanOptions scan;
+  LocaliserOptions localiser;
+  std::string Validate() const;
+};
+
+struct LocalisationScore {
+  size_t objects = 0;    // unoccluded, untruncated, within range
+  size_t localised = 0;  // a centre came out
+  size_t within = 0;     // error <= pass_m (not localised counts as a miss)
+  double fraction_within = 0.0;
+  double median_error_m = 0.0;  // over localised
+  double p95_error_m = 0.0;
+  double mean_points_error_m = 0.0;  // the plain mean of the cluster's points, for comparison
+};
+
+struct LocalisationEval {
+  LocalisationScore overall;
+  std::map<std::string, LocalisationScore> per_class;
+  std::map<std::string, LocalisationScore> per_sequence;
+  size_t frames = 0;
+  double seconds_per_frame = 0.0;  // localisation only (scan synthesis excluded)
+};
+
+Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
+                                               const std::vector<std::string>& sequences,
+                                               const LocalisationEvalOptions& options);
+
+}  // namespace heed::perception

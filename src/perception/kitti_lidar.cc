@@ -1,0 +1,289 @@
+#include "heed/perception/kitti_lidar.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+namespace heed::perception {
+
+namespace {
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+std::string ClassName(ObjectClass c) {
+  switch (c) {
+    case ObjectClass::kPedestrian:
+      return "pedestrian";
+    case ObjectClass::kCyclist:
+      return "cyclist";
+    default:
+      return "vehicle";
+  }
+}
+
+ObjectClass KittiClass(const std::string& type) {
+  if (type == "Pedestrian" || type.rfind("Person", 0) == 0) return ObjectClass::kPedestrian;
+  if (type == "Cyclist") return ObjectClass::kCyclist;
+  return ObjectClass::kVehicle;
+}
+}  // namespace
+
+Eigen::Matrix4d KittiCalib::VehicleFromVelo() const {
+  Eigen::Matrix4d m;
+  m << 0, 0, 1, 0, -1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 0, 1;
+  return m * RectFromVelo();
+}
+
+CameraModel KittiCalib::Camera2() const {
+  CameraModel c;
+  c.name = "image_02";
+  c.image_from_lidar = P2 * RectFromVelo();
+  c.camera_from_lidar = RectFromVelo();
+  c.width = 1242;
+  c.height = 375;
+  return c;
+}
+
+Result<KittiCalib> ReadKittiCalib(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return IoError(path + ": cannot open");
+  KittiCalib k;
+  bool have_p2 = false, have_r0 = false, have_tr = false;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    std::istringstream ss(line);
+    std::string key;
+    ss >> key;
+    std::vector<double> v;
+    double x = 0;
+    while (ss >> x) v.push_back(x);
+    auto need = [&](size_t count) -> Status {
+      if (v.size() != count) {
+        return InvalidInput(fmt::format("{}:{}: {} needs {} numbers, got {}", path, n, key, count,
+                                        v.size()));
+      }
+      for (double d : v) {
+        if (!std::isfinite(d)) return InvalidInput(fmt::format("{}:{}: {} not finite", path, n, key));
+      }
+      return {};
+    };
+    if (key == "P2:") {
+      HEED_RETURN_IF_ERROR(need(12));
+      for (int i = 0; i < 12; ++i) k.P2(i / 4, i % 4) = v[static_cast<size_t>(i)];
+      have_p2 = true;
+    } else if (key == "R0_rect:" || key == "R_rect") {
+      HEED_RETURN_IF_ERROR(need(9));
+      for (int i = 0; i < 9; ++i) k.R0(i / 3, i % 3) = v[static_cast<size_t>(i)];
+      have_r0 = true;
+    } else if (key == "Tr_velo_to_cam:" || key == "Tr_velo_cam") {
+      HEED_RETURN_IF_ERROR(need(12));
+      for (int i = 0; i < 12; ++i) k.cam_from_velo(i / 4, i % 4) = v[static_cast<size_t>(i)];
+      have_tr = true;
+    }
+  }
+  if (!have_p2 || !have_r0 || !have_tr) {
+    return InvalidInput(path + ": missing " + (!have_p2 ? "P2" : !have_r0 ? "R0_rect" : "Tr_velo_to_cam"));
+  }
+  return k;
+}
+
+Result<std::vector<KittiObject>> ReadKittiLabels(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return IoError(path + ": cannot open");
+  std::vector<KittiObject> out;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    KittiObject o;
+    double alpha = 0;
+    ss >> o.frame >> o.track >> o.type >> o.truncated >> o.occluded >> alpha >> o.x1 >> o.y1 >>
+        o.x2 >> o.y2 >> o.h >> o.w >> o.l >> o.X >> o.Y >> o.Z >> o.ry;
+    if (!ss) return InvalidInput(fmt::format("{}:{}: not a KITTI label row (17 fields)", path, n));
+    if (o.type == "DontCare") continue;
+    if (!out.empty() && o.frame < out.back().frame) {
+      return InvalidInput(fmt::format("{}:{}: frames go backwards", path, n));
+    }
+    out.push_back(o);
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3d> SynthesiseScan(const std::vector<KittiObject>& objects,
+                                            const KittiCalib& calib, double ground_y_m,
+                                            const ScanOptions& o, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, o.range_noise_sd_m);
+  const Eigen::Matrix4d rect_from_velo = calib.RectFromVelo();
+  const Eigen::Matrix4d velo_from_rect = rect_from_velo.inverse();
+  const Eigen::Vector3d origin = rect_from_velo.block<3, 1>(0, 3);
+  const Eigen::Matrix3d rot = rect_from_velo.block<3, 3>(0, 0);
+  struct Box {
+    Eigen::Matrix3d R;  // rect from box
+    Eigen::Vector3d c;
+    Eigen::Vector3d half;
+  };
+  std::vector<Box> boxes;
+  for (const KittiObject& ob : objects) {
+    Box b;
+    b.R = Eigen::AngleAxisd(ob.ry, Eigen::Vector3d::UnitY()).matrix();
+    b.c = {ob.X, ob.Y - ob.h / 2, ob.Z};
+    b.half = {ob.l / 2, ob.h / 2, ob.w / 2};
+    boxes.push_back(b);
+  }
+  std::vector<Eigen::Vector3d> points;
+  const int naz = static_cast<int>(2 * o.azimuth_half_fov_deg / o.azimuth_step_deg);
+  for (int e = 0; e < o.beams; ++e) {
+    const double el =
+        (o.elevation_min_deg + (o.elevation_max_deg - o.elevation_min_deg) * e / (o.beams - 1)) * kDeg;
+    for (int a = 0; a <= naz; ++a) {
+      const double az = (-o.azimuth_half_fov_deg + a * o.azimuth_step_deg) * kDeg;
+      const Eigen::Vector3d dv(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const Eigen::Vector3d d = rot * dv;
+      double best = o.max_range_m;
+      if (d.y() > 1e-9) best = std::min(best, (ground_y_m - origin.y()) / d.y());
+      for (const Box& b : boxes) {
+        const Eigen::Vector3d p = b.R.transpose() * (origin - b.c);
+        const Eigen::Vector3d q = b.R.transpose() * d;
+        double t0 = 0, t1 = best;
+        bool hit = true;
+        for (int k = 0; k < 3 && hit; ++k) {
+          if (std::abs(q[k]) < 1e-12) {
+            if (std::abs(p[k]) > b.half[k]) hit = false;
+            continue;
+          }
+          double ta = (-b.half[k] - p[k]) / q[k], tb = (b.half[k] - p[k]) / q[k];
+          if (ta > tb) std::swap(ta, tb);
+          t0 = std::max(t0, ta);
+          t1 = std::min(t1, tb);
+          if (t0 > t1) hit = false;
+        }
+        if (hit && t0 > 0 && t0 < best) best = t0;
+      }
+      if (best >= o.max_range_m) continue;
+      const double r = best + noise(rng);
+      const Eigen::Vector3d hit_rect = origin + r * d;
+      points.push_back((velo_from_rect * hit_rect.homogeneous()).head<3>());
+    }
+  }
+  return points;
+}
+
+std::string LocalisationEvalOptions::Validate() const {
+  if (frame_step < 1) return "frame_step must be >= 1";
+  if (!(max_range_m > 0) || !(pass_m > 0)) return "ranges must be positive";
+  return localiser.Validate();
+}
+
+namespace {
+struct Errors {
+  std::vector<double> centre, mean;
+  size_t objects = 0, localised = 0;
+};
+
+LocalisationScore Score(Errors e, double pass) {
+  LocalisationScore s;
+  s.objects = e.objects;
+  s.localised = e.localised;
+  for (double x : e.centre) s.within += x <= pass ? 1 : 0;
+  s.fraction_within = s.objects > 0 ? static_cast<double>(s.within) / s.objects : 0.0;
+  if (!e.centre.empty()) {
+    std::sort(e.centre.begin(), e.centre.end());
+    s.median_error_m = e.centre[e.centre.size() / 2];
+    s.p95_error_m = e.centre[std::min(e.centre.size() - 1, static_cast<size_t>(0.95 * e.centre.size()))];
+    double m = 0;
+    for (double x : e.mean) m += x;
+    s.mean_points_error_m = m / e.mean.size();
+  }
+  return s;
+}
+}  // namespace
+
+Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
+                                               const std::vector<std::string>& sequences,
+                                               const LocalisationEvalOptions& options) {
+  if (std::string e = options.Validate(); !e.empty()) return InvalidInput("localisation: " + e);
+  if (sequences.empty()) return InvalidInput("localisation: no sequences");
+  Errors all;
+  std::map<std::string, Errors> by_class, by_seq;
+  LocalisationEval out;
+  double seconds = 0;
+  for (const std::string& seq : sequences) {
+    auto calib = ReadKittiCalib(kitti_dir + "/calib/" + seq + ".txt");
+    if (!calib.ok()) return calib.status();
+    auto labels = ReadKittiLabels(kitti_dir + "/label_02/" + seq + ".txt");
+    if (!labels.ok()) return labels.status();
+    const std::vector<CameraModel> cameras = {calib->Camera2()};
+    const Eigen::Matrix4d vehicle_from_velo = calib->VehicleFromVelo();
+    for (size_t i = 0; i < labels->size();) {
+      const int frame = (*labels)[i].frame;
+      size_t j = i;
+      while (j < labels->size() && (*labels)[j].frame == frame) ++j;
+      if (frame % options.frame_step != 0) {
+        i = j;
+        continue;
+      }
+      std::vector<KittiObject> objects((*labels).begin() + static_cast<long>(i),
+                                       (*labels).begin() + static_cast<long>(j));
+      i = j;
+      std::vector<double> ys;
+      for (const KittiObject& o : objects) ys.push_back(o.Y);
+      std::nth_element(ys.begin(), ys.begin() + ys.size() / 2, ys.end());
+      const double ground_y = ys.empty() ? 1.65 : ys[ys.size() / 2];
+      const auto cloud = SynthesiseScan(objects, *calib, ground_y, options.scan,
+                                        options.seed * 1000003 + static_cast<uint64_t>(frame));
+      std::vector<Box2D> boxes;
+      for (const KittiObject& o : objects) {
+        Box2D b;
+        b.x1 = o.x1;
+        b.y1 = o.y1;
+        b.x2 = o.x2;
+        b.y2 = o.y2;
+        b.cls = KittiClass(o.type);
+        // KITTI's finer vehicle types, as a detector with truck / bus classes would give.
+        if (o.type == "Van") b.length_m = 5.0, b.width_m = 1.9;
+        if (o.type == "Truck") b.length_m = 10.0, b.width_m = 2.5;
+        if (o.type == "Tram") b.length_m = 15.0, b.width_m = 2.6;
+        boxes.push_back(b);
+      }
+      LocaliserOptions lo = options.localiser;
+      lo.ground_z_m = -ground_y;
+      const auto t0 = std::chrono::steady_clock::now();
+      auto res = LocaliseBoxes(cloud, vehicle_from_velo, cameras, boxes, lo);
+      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (!res.ok()) return res.status().WithContext(fmt::format("{} frame {}", seq, frame));
+      ++out.frames;
+      for (size_t k = 0; k < objects.size(); ++k) {
+        const KittiObject& o = objects[k];
+        const Eigen::Vector2d truth(o.Z, -o.X);
+        if (o.occluded != 0 || o.truncated > 0.0 || truth.norm() > options.max_range_m) continue;
+        const std::string cls = ClassName(KittiClass(o.type));
+        for (Errors* e : {&all, &by_class[cls], &by_seq[seq]}) {
+          ++e->objects;
+          if ((*res)[k].ok) {
+            ++e->localised;
+            e->centre.push_back(((*res)[k].centre_m - truth).norm());
+            e->mean.push_back(((*res)[k].points_mean_m - truth).norm());
+          }
+        }
+      }
+    }
+  }
+  out.overall = Score(all, options.pass_m);
+  for (auto& [k, e] : by_class) out.per_class[k] = Score(e, options.pass_m);
+  for (auto& [k, e] : by_seq) out.per_sequence[k] = Score(e, options.pass_m);
+  out.seconds_per_frame = out.frames > 0 ? seconds / out.frames : 0.0;
+  return out;
+}
+
+}  // namespace heed::perception

@@ -1,0 +1,180 @@
+#include "heed/perception/lidar_camera.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <random>
+
+#include "heed/perception/kitti_lidar.h"
+#include "src/testing/test_util.h"
+
+namespace heed::perception {
+namespace {
+
+TEST(EuclideanClusters, SeparatesBlobsAndDropsSmallOnes) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 10; ++i) pts.emplace_back(0.1 * i, 0, 0);        // a line, 0.1 m apart
+  for (int i = 0; i < 6; ++i) pts.emplace_back(5 + 0.2 * i, 1, 0);     // another, 0.2 m apart
+  pts.emplace_back(20, 20, 0);                                          // a lone point
+  pts.emplace_back(20.3, 20, 0);
+  const auto c = EuclideanClusters(pts, 0.25, 3);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c[0].size(), 10u);
+  EXPECT_EQ(c[1].size(), 6u);
+  EXPECT_EQ(c[1].front(), 10);
+  // A smaller tolerance splits the second line into singles, which are dropped.
+  EXPECT_EQ(EuclideanClusters(pts, 0.15, 3).size(), 1u);
+  EXPECT_TRUE(EuclideanClusters({}, 0.5, 1).empty());
+}
+
+// Points on the two visible faces of a 4 x 1.8 m box turned by `yaw`, centred at `c`.
+std::vector<Eigen::Vector2d> LShapePoints(const Eigen::Vector2d& c, double yaw, double l, double w,
+                                          const Eigen::Vector2d& sensor) {
+  const Eigen::Vector2d e1(std::cos(yaw), std::sin(yaw)), e2(-std::sin(yaw), std::cos(yaw));
+  std::vector<Eigen::Vector2d> pts;
+  // The faces nearer the sensor.
+  const double s1 = (sensor - c).dot(e1) < 0 ? -1 : 1, s2 = (sensor - c).dot(e2) < 0 ? -1 : 1;
+  for (int i = 0; i <= 40; ++i) {
+    const double u = -0.5 + i / 40.0;
+    pts.push_back(c + e1 * (s1 * l / 2) + e2 * (u * w));
+    pts.push_back(c + e1 * (u * l) + e2 * (s2 * w / 2));
+  }
+  return pts;
+}
+
+TEST(FitLShape, RecoversAnObliqueBoxFromTwoFaces) {
+  const Eigen::Vector2d sensor(0, 0), c(12, 3);
+  for (double yaw : {0.3, 1.0, -0.6}) {
+    const auto pts = LShapePoints(c, yaw, 4.2, 1.7, sensor);
+    const Rectangle r = FitLShape(pts, sensor, {4.2, 1.7});
+    EXPECT_NEAR((r.centre - c).norm(), 0.0, 0.05) << yaw;
+    const double d = std::remainder(r.heading_rad - yaw, std::numbers::pi / 2);
+    EXPECT_NEAR(d, 0.0, 1.0 * std::numbers::pi / 180 + 1e-9) << yaw;
+  }
+}
+
+TEST(FitLShape, GrowsTheHiddenLengthAwayFromTheSensor) {
+  // Only the rear face of a car straight ahead is seen: full width, no length.
+  std::vector<Eigen::Vector2d> rear;
+  for (int i = 0; i <= 20; ++i) rear.emplace_back(10.0, -0.85 + 1.7 * i / 20.0);
+  const Rectangle r = FitLShape(rear, {0, 0}, {4.2, 1.7});
+  EXPECT_NEAR(r.centre.x(), 12.1, 1e-6);  // 10 m + half the length, behind the face
+  EXPECT_NEAR(r.centre.y(), 0.0, 1e-6);
+}
+
+// A pinhole camera looking along the vehicle's x axis, lidar frame = vehicle frame.
+CameraModel ForwardCamera() {
+  CameraModel cam;
+  cam.width = 1000;
+  cam.height = 500;
+  Eigen::Matrix4d cam_from_vehicle;
+  cam_from_vehicle << 0, -1, 0, 0, 0, 0, -1, 0, 1, 0, 0, 0, 0, 0, 0, 1;
+  Eigen::Matrix<double, 3, 4> k;
+  k << 500, 0, 500, 0, 0, 500, 250, 0, 0, 0, 1, 0;
+  cam.image_from_lidar = k * cam_from_vehicle;
+  cam.camera_from_lidar = cam_from_vehicle;
+  return cam;
+}
+
+Box2D BoxAround(const CameraModel& cam, const std::vector<Eigen::Vector3d>& corners, ObjectClass cls) {
+  Box2D b;
+  b.x1 = b.y1 = 1e9;
+  b.x2 = b.y2 = -1e9;
+  for (const auto& p : corners) {
+    const Eigen::Vector3d q = cam.image_from_lidar * p.homogeneous();
+    b.x1 = std::min(b.x1, q.x() / q.z());
+    b.x2 = std::max(b.x2, q.x() / q.z());
+    b.y1 = std::min(b.y1, q.y() / q.z());
+    b.y2 = std::max(b.y2, q.y() / q.z());
+  }
+  b.cls = cls;
+  return b;
+}
+
+TEST(LocaliseBoxes, FindsAPedestrianInFrontOfAWall) {
+  const CameraModel cam = ForwardCamera();
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 0.01);
+  std::vector<Eigen::Vector3d> cloud;
+  // Ground (z = -1.7), a wall at x = 20 m, a pedestrian (0.6 x 0.6 x 1.7 m column) at (10, 1).
+  for (double x = 2; x < 25; x += 0.3)
+    for (double y = -5; y < 5; y += 0.3) cloud.emplace_back(x, y, -1.7 + n(rng));
+  for (double y = -5; y < 5; y += 0.05)
+    for (double z = -1.6; z < 1.0; z += 0.05) cloud.emplace_back(20 + n(rng), y, z);
+  for (double y = 0.7; y <= 1.3; y += 0.03)
+    for (double z = -1.7; z < 0.0; z += 0.03) cloud.emplace_back(9.7 + n(rng), y, z);  // front face
+  std::vector<Eigen::Vector3d> corners;
+  for (double dx : {-0.3, 0.3})
+    for (double dy : {-0.3, 0.3})
+      for (double z : {-1.7, 0.0}) corners.emplace_back(10 + dx, 1 + dy, z);
+  const Box2D box = BoxAround(cam, corners, ObjectClass::kPedestrian);
+  LocaliserOptions o;
+  o.ground_z_m = -1.7;
+  o.pedestrian = {0.6, 0.6};
+  auto r = LocaliseBoxes(cloud, Eigen::Matrix4d::Identity(), {cam}, {box}, o);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ASSERT_TRUE((*r)[0].ok) << (*r)[0].failure;
+  EXPECT_NEAR((*r)[0].centre_m.x(), 10.0, 0.1);
+  EXPECT_NEAR((*r)[0].centre_m.y(), 1.0, 0.1);
+  EXPECT_EQ((*r)[0].cls, ObjectClass::kPedestrian);
+  // A box over empty sky has no points.
+  Box2D sky = box;
+  sky.y1 = 0;
+  sky.y2 = 10;
+  auto s = LocaliseBoxes(cloud, Eigen::Matrix4d::Identity(), {cam}, {sky}, o);
+  ASSERT_TRUE(s.ok());
+  EXPECT_FALSE((*s)[0].ok);
+  EXPECT_FALSE((*s)[0].failure.empty());
+}
+
+TEST(LocaliseBoxes, badarg) {
+  const CameraModel cam = ForwardCamera();
+  Box2D b;
+  b.x1 = 10;
+  b.x2 = 5;  // inverted
+  b.y2 = 10;
+  EXPECT_FALSE(LocaliseBoxes({}, Eigen::Matrix4d::Identity(), {cam}, {b}, {}).ok());
+  b.x2 = 20;
+  b.camera = 3;  // no such camera
+  auto r = LocaliseBoxes({}, Eigen::Matrix4d::Identity(), {cam}, {b}, {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("camera index 3"), std::string::npos);
+  b.camera = 0;
+  b.y1 = std::nan("");
+  EXPECT_FALSE(LocaliseBoxes({}, Eigen::Matrix4d::Identity(), {cam}, {b}, {}).ok());
+  LocaliserOptions o;
+  o.cluster_tolerance_m = 0;
+  EXPECT_FALSE(LocaliseBoxes({}, Eigen::Matrix4d::Identity(), {cam}, {}, o).ok());
+}
+
+TEST(KittiCalib, badarg) {
+  testing::ScratchDir dir;
+  EXPECT_FALSE(ReadKittiCalib(dir.Sub("none.txt")).ok());
+  auto r = ReadKittiCalib(dir.Write("c.txt", "P2: 1 2 3\nR0_rect: 1 0 0 0 1 0 0 0 1\n"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("c.txt:1"), std::string::npos) << r.status().message();
+  auto l = ReadKittiLabels(dir.Write("l.txt", "0 1 Car 0 0 0 1 2 3\n"));
+  ASSERT_FALSE(l.ok());
+  EXPECT_NE(l.status().message().find("l.txt:1"), std::string::npos);
+}
+
+// Golden check on real KITTI geometry (required: fails when ../shared/data is absent).
+TEST(KittiLocalisation, GoldenOnTwoSequences) {
+  const std::string root = std::string(HEED_SOURCE_DIR) + "/../shared/data/kitti_tracking";
+  ASSERT_TRUE(std::filesystem::is_directory(root)) << "../shared/data/kitti_tracking is missing";
+  LocalisationEvalOptions o;
+  o.frame_step = 20;
+  auto r = EvalKittiLocalisation(root, {"0002", "0013"}, o);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_GT(r->overall.objects, 40u);
+  EXPECT_EQ(r->overall.localised, r->overall.objects);
+  EXPECT_GE(r->overall.fraction_within, 0.85);
+  EXPECT_LT(r->overall.median_error_m, 0.2);
+  // The L-shape completion beats the plain mean of the visible points by far.
+  EXPECT_LT(r->overall.median_error_m, 0.5 * r->overall.mean_points_error_m);
+}
+
+}  // namespace
+}  // namespace heed::perception
