@@ -52,6 +52,7 @@ add_library(heed_lib
   src/report/svg.cc
   src/report/tables.cc
   src/sim/study.cc
+  src/tracking/config.cc
   src/tracking/gmphd.cc
   src/tracking/kitti.cc
   src/tracking/metrics.cc
@@ -76,6 +77,7 @@ add_library(heed_headpose
   src/headpose/landmarks.cc
   src/headpose/pose.cc
   src/headpose/sequence.cc
+  src/perception/yolo.cc
   ${CMAKE_CURRENT_BINARY_DIR}/default_face_model.cc
 )
 target_link_libraries(heed_headpose PUBLIC heed_lib ${OpenCV_LIBS} dlib::dlib)
@@ -119,10 +121,12 @@ if(HEED_BUILD_TESTS)
     src/io/drive_folder_test.cc
     src/io/model_json_test.cc
     src/sim/study_test.cc
+    src/tracking/config_test.cc
     src/tracking/gmphd_test.cc
     src/tracking/kitti_test.cc
     src/tracking/metrics_test.cc
     src/perception/lidar_camera_test.cc
+    src/perception/yolo_test.cc
     src/headpose/blazeface_test.cc
     src/headpose/estimator_test.cc
     src/headpose/pose_test.cc

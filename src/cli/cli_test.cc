@@ -373,6 +373,54 @@ TEST(CliTrackTest, TracksTwoObjectsAndRejectsBadInput) {
   for (const char* o : {"o1.csv", "o2.csv", "o3.csv", "o4.csv"}) EXPECT_FALSE(fs::exists(dir.Sub(o)));
 }
 
+// With --ego the filters run in the map frame: a parked car seen from a car driving past keeps
+// one id while its vehicle-frame position sweeps by; --config changes the class parameters.
+TEST(CliTrackTest, EgoFrameAndConfig) {
+  ScratchDir dir;
+  std::string ego = "t,x_m,y_m,heading_rad,speed_mps\n", det = "t,class,x_m,y_m\n";
+  for (int k = 0; k < 40; ++k) {
+    const double t = 0.1 * k, ex = 100.0 + 1.0 * k;  // 10 m/s east in the map
+    ego += fmt::format("{:.1f},{:.2f},50,0,10\n", t, ex);
+    det += fmt::format("{:.1f},car,{:.2f},3.0\n", t, 130.0 - ex);  // parked at map (130, 53)
+  }
+  const std::string e = dir.Write("ego.csv", ego), d = dir.Write("det.csv", det);
+  const std::string out = dir.Sub("objects.csv");
+  RunResult r = RunHeed("track -q " + d + " --ego " + e + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::istringstream ss(ReadFile(out));
+  std::string line;
+  std::getline(ss, line);
+  std::set<std::string> ids;
+  double first_x = 0, last_x = 0, last_t = 0;
+  size_t n = 0;
+  while (std::getline(ss, line)) {
+    double t = 0, x = 0, y = 0;
+    char id[32] = {0}, cls[32] = {0};
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%31[^,],%31[^,],%lf,%lf", &t, id, cls, &x, &y), 5) << line;
+    ids.insert(id);
+    if (n++ == 0) first_x = x;
+    last_x = x;
+    last_t = t;
+    EXPECT_NEAR(y, 3.0, 0.5);
+    EXPECT_NEAR(x, 130.0 - (100.0 + 10.0 * t), 0.6) << line;  // vehicle frame, moving past
+  }
+  EXPECT_GT(n, 30u);
+  EXPECT_EQ(ids.size(), 1u);
+  EXPECT_GT(first_x, last_x + 25.0);
+  EXPECT_NEAR(last_t, 3.9, 1e-9);
+  // A config whose extraction threshold no weight can reach gives no tracked states; a bad
+  // config is an error naming its key.
+  const std::string strict = dir.Write("strict.yaml", "vehicle: {extract_threshold: 5.0}\n");
+  r = RunHeed("track " + d + " --ego " + e + " --config " + strict + " --out " + dir.Sub("w.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(Lines(ReadFile(dir.Sub("w.csv"))), 1u) << r.output;
+  const std::string bad = dir.Write("bad.yaml", "vehicle: {gate: 3}\n");
+  r = RunHeed("track " + d + " --config " + bad + " --out " + dir.Sub("b.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("bad.yaml: key 'vehicle.gate': unknown key"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("b.csv")));
+}
+
 }  // namespace
 }  // namespace heed::cli
 

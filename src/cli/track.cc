@@ -12,6 +12,7 @@
 #include "heed/core/csv.h"
 #include "heed/core/drive.h"
 #include "heed/io/drive_folder.h"
+#include "heed/tracking/config.h"
 #include "heed/tracking/gmphd.h"
 
 namespace heed::cli {
@@ -84,7 +85,7 @@ EgoPose PoseAt(const std::vector<EgoPose>& ego, double t) {
 
 void RegisterTrack(CLI::App& app, CommandContext& ctx) {
   struct Args {
-    std::string detections, ego, out;
+    std::string detections, ego, out, config;
     bool quiet = false;
   };
   auto args = std::make_shared<Args>();
@@ -95,6 +96,8 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
   sub->add_option("detections", args->detections, "Detections CSV")->required();
   sub->add_option("--ego", args->ego, "ego.csv of the drive (map-frame poses)");
   sub->add_option("--out", args->out, "objects.csv to write")->required();
+  sub->add_option("--config", args->config,
+                  "YAML with class-specific filter parameters (vehicle, pedestrian, cyclist)");
   sub->add_flag("-q,--quiet", args->quiet, "No summary");
   ctx.runs.emplace_back(sub, [args]() {
     size_t unknown = 0;
@@ -106,19 +109,18 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
       if (!e) return ReportError(e.status());
       ego = std::move(*e);
     }
-    // Class parameters: vehicles, pedestrians, cyclists.
-    const double sigma_a[3] = {2.0, 1.0, 2.0}, vel_sd[3] = {8.0, 1.5, 5.0};
+    tracking::TrackerConfig config = tracking::TrackerConfig::Defaults();
+    if (!args->config.empty()) {
+      auto c = tracking::LoadTrackerConfig(args->config);
+      if (!c) return ReportError(c.status());
+      config = *c;
+    }
     std::vector<tracking::GmPhdFilter> filters;
-    for (int c = 0; c < 3; ++c) {
-      tracking::GmPhdOptions o;
-      o.update.p_detect = 0.9;
-      o.update.R = tracking::Mat2::Identity() * 0.04;
-      o.update.clutter_intensity = 1e-3;
-      o.update.gate_sigma = 6.0;
-      o.reduce.prune_threshold = 1e-4;
-      o.reduce.max_components = 300;
-      filters.emplace_back(o, std::make_shared<tracking::ConstantVelocity>(sigma_a[c]),
-                           std::make_shared<tracking::AdaptiveBirth>(0.03, 0.3, vel_sd[c]));
+    for (const tracking::TrackClassOptions& c : config.classes) {
+      filters.emplace_back(c.ToFilterOptions(),
+                           std::make_shared<tracking::ConstantVelocity>(c.sigma_a_mps2),
+                           std::make_shared<tracking::AdaptiveBirth>(c.birth_weight, c.birth_pos_sd_m,
+                                                                     c.birth_vel_sd_mps));
     }
     static const char* kNames[3] = {"vehicle", "pedestrian", "cyclist"};
     std::map<std::pair<int, uint64_t>, int64_t> ids;
