@@ -99,24 +99,31 @@ Mixture Update(const Mixture& predicted, const std::vector<Vec2>& z, const Updat
     p.P = g.P - p.K * g.P.topRows<2>();
   }
   const double gate2 = o.gate_sigma * o.gate_sigma;
+  std::vector<double> w(predicted.size());
   for (const Vec2& zk : z) {
-    const size_t first = out.size();
+    // Weights first; only components that survive normalisation above min_weight are built.
     double sum = 0.0;
     for (size_t j = 0; j < predicted.size(); ++j) {
       const Pre& p = pre[j];
       const Vec2 d = zk - p.eta;
       const double m2 = d.dot(p.S_inv * d);
-      if (gate2 > 0 && m2 > gate2) continue;
-      Gaussian u;
-      u.w = o.p_detect * predicted[j].w * p.norm * std::exp(-0.5 * m2);
-      u.m = predicted[j].m + p.K * d;
-      u.P = p.P;
-      u.label = predicted[j].label;
-      sum += u.w;
-      out.push_back(u);
+      w[j] = (gate2 > 0 && m2 > gate2) ? -1.0
+                                        : o.p_detect * predicted[j].w * p.norm * std::exp(-0.5 * m2);
+      if (w[j] > 0) sum += w[j];
     }
     const double denom = o.clutter_intensity + sum;
-    for (size_t k = first; k < out.size(); ++k) out[k].w = denom > 0 ? out[k].w / denom : 0.0;
+    if (!(denom > 0)) continue;
+    for (size_t j = 0; j < predicted.size(); ++j) {
+      if (w[j] < 0) continue;
+      const double wn = w[j] / denom;
+      if (o.min_weight > 0 && !(wn > o.min_weight)) continue;
+      Gaussian u;
+      u.w = wn;
+      u.m = predicted[j].m + pre[j].K * (zk - pre[j].eta);
+      u.P = pre[j].P;
+      u.label = predicted[j].label;
+      out.push_back(u);
+    }
   }
   return out;
 }
@@ -195,7 +202,9 @@ StepSummary GmPhdFilter::Step(const std::vector<Vec2>& z, double dt) {
     b.label = next_label_++;
     predicted.push_back(b);
   }
-  const Mixture updated = Update(predicted, z, options_.update);
+  UpdaterOptions update = options_.update;
+  update.min_weight = std::max(update.min_weight, options_.reduce.prune_threshold);
+  const Mixture updated = Update(predicted, z, update);
   StepSummary s;
   for (const Gaussian& g : updated) s.expected_targets += g.w;
   mix_ = Reduce(updated, options_.reduce);

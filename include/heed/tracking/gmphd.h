@@ -88,6 +88,9 @@ struct UpdaterOptions {
   Mat2 R = Mat2::Identity() * 100.0;  // measurement noise covariance (m^2)
   double clutter_intensity = 12.5e-6;  // kappa: expected false measurements per m^2 per scan
   double gate_sigma = 0.0;             // > 0: only measurements within this Mahalanobis distance
+  // > 0: detection components whose normalised weight is at or below this are not built (the
+  // reducer's pruning would drop them anyway; GmPhdFilter sets it to the prune threshold).
+  double min_weight = 0.0;
 };
 
 struct ReducerOptions {
