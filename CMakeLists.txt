@@ -59,6 +59,7 @@ add_library(heed_lib
   src/tracking/vo_ma.cc
 )
 target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+set_target_properties(heed_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(heed_lib PUBLIC fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
   Eigen3::Eigen)
 
@@ -81,11 +82,13 @@ add_library(heed_headpose
   ${CMAKE_CURRENT_BINARY_DIR}/default_face_model.cc
 )
 target_link_libraries(heed_headpose PUBLIC heed_lib ${OpenCV_LIBS} dlib::dlib)
+set_target_properties(heed_headpose PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(heed_headpose SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(heed_headpose PRIVATE HEED_SOURCE_ROOT="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # The command-line front end.
 add_library(heed_cli
+  src/cli/errors.cc
   src/cli/analyze.cc
   src/cli/cli.cc
   src/cli/demo.cc
@@ -93,11 +96,15 @@ add_library(heed_cli
   src/cli/report.cc
   src/cli/simulate.cc
   src/cli/track.cc
-  src/cli/headpose.cc
 )
-target_link_libraries(heed_cli PUBLIC heed_lib heed_headpose CLI11::CLI11)
+target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
+# The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).
+add_library(heed_vision SHARED src/cli/headpose.cc src/cli/errors.cc src/cli/vision_plugin.cc)
+target_link_libraries(heed_vision PRIVATE heed_headpose CLI11::CLI11)
+set_target_properties(heed_vision PROPERTIES CXX_VISIBILITY_PRESET hidden)
+add_dependencies(heed heed_vision)
 
 # Tools.
 add_executable(heed_kmeans apps/heed_kmeans.cc)
@@ -132,7 +139,7 @@ if(HEED_BUILD_TESTS)
     src/headpose/pose_test.cc
     src/cli/cli_test.cc
   )
-  target_link_libraries(heed_tests PRIVATE heed_cli GTest::gtest GTest::gtest_main)
+  target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(heed_tests PRIVATE
     HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
@@ -145,6 +152,9 @@ if(HEED_BUILD_TESTS)
   add_test(NAME kmeans_matches_sklearn
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_kmeans_sklearn.py
             --heed-kmeans $<TARGET_FILE:heed_kmeans>)
+  # The main binary stays light: OpenCV and dlib come only with the vision plugin.
+  add_test(NAME heed_binary_links_no_opencv
+    COMMAND sh -c "! ldd $<TARGET_FILE:heed> | grep -E 'opencv|dlib'")
   add_test(NAME report_in_browser
     COMMAND sh -c "rm -rf report_check && $<TARGET_FILE:heed> demo -q --out report_check >/dev/null && node ${CMAKE_CURRENT_SOURCE_DIR}/tools/browser/check_report.mjs report_check/report.html --drivers 7 --screenshot ${CMAKE_CURRENT_BINARY_DIR}/report-first-screen.png"
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

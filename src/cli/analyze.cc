@@ -17,7 +17,6 @@
 
 namespace heed::cli {
 
-int ExitCode(const Status& s) { return static_cast<int>(s.code()); }
 
 Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   auto log = [&](const std::string& msg) {

@@ -5,7 +5,41 @@
 
 #include "heed/cli/commands.h"
 
+#include <dlfcn.h>
+#include <unistd.h>
+
+#include <climits>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
 namespace heed::cli {
+
+namespace {
+Status LoadVisionPlugin(CLI::App& app, CommandContext& ctx) {
+  std::string path;
+  if (const char* env = std::getenv("HEED_VISION_PLUGIN"); env != nullptr && *env != '\0') {
+    path = env;
+  } else {
+    char exe[PATH_MAX] = {0};
+    const ssize_t n = readlink("/proc/self/exe", exe, sizeof(exe) - 1);
+    const std::filesystem::path dir =
+        n > 0 ? std::filesystem::path(std::string(exe, static_cast<size_t>(n))).parent_path()
+              : std::filesystem::path(".");
+    path = (dir / "libheed_vision.so").string();
+  }
+  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (handle == nullptr) {
+    const char* e = dlerror();
+    return IoError(path + ": cannot load the head-pose plugin: " + (e ? e : "unknown error"));
+  }
+  using Register = void (*)(CLI::App*, CommandContext*);
+  auto reg = reinterpret_cast<Register>(dlsym(handle, "heed_register_vision"));
+  if (reg == nullptr) return IoError(path + ": not a heed vision plugin");
+  reg(&app, &ctx);
+  return {};  // the plugin stays loaded for the life of the process
+}
+}  // namespace
 
 int RunCli(int argc, char** argv) {
   CLI::App app{
@@ -20,7 +54,18 @@ int RunCli(int argc, char** argv) {
   RegisterReport(app, ctx);
   RegisterEval(app, ctx);
   RegisterTrack(app, ctx);
-  RegisterHeadpose(app, ctx);
+  // The head-pose commands live in a plugin (libheed_vision.so beside the executable) so that
+  // OpenCV and dlib, with their ~250 shared libraries, are loaded only for them.
+  if (argc > 1 && std::string(argv[1]) == "headpose") {
+    const Status st = LoadVisionPlugin(app, ctx);
+    if (!st.ok()) return ReportError(st);
+  } else {
+    app.add_subcommand("headpose",
+                       "Head pose from driver-camera images or video into head.csv; `eval`, `fit`\n"
+                       "(see heed headpose --help)")
+        ->allow_extras()
+        ->prefix_command();
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -32,9 +77,5 @@ int RunCli(int argc, char** argv) {
   return 1;
 }
 
-int ReportError(const Status& s) {
-  fmt::print(stderr, "heed: error: {}\n", s.message());
-  return ExitCode(s);
-}
 
 }  // namespace heed::cli

@@ -485,6 +485,24 @@ TEST(CliHeadpose, EvalWritesTheJsonContract) {
             0);
 }
 
+TEST(CliHeadpose, MissingPluginIsAClearError) {
+  const RunResult r = RunHeed("headpose --help");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("--solver"), std::string::npos);
+  const std::string cmd = "HEED_VISION_PLUGIN=/nonexistent/libheed_vision.so " +
+                          std::string(HEED_BINARY) + " headpose --help 2>&1";
+  std::FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 512> buf{};
+  size_t n = 0;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int status = pclose(p);
+  EXPECT_EQ(WEXITSTATUS(status), 4);
+  EXPECT_NE(out.find("/nonexistent/libheed_vision.so: cannot load the head-pose plugin"),
+            std::string::npos)
+      << out;
+}
+
 TEST(CliHeadpose, badarg) {
   ScratchDir dir;
   fs::create_directories(dir.Sub("empty"));

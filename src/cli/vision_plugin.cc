@@ -1,0 +1,7 @@
+// Entry point of libheed_vision.so: the commands that need OpenCV and dlib (heed headpose).
+#include "heed/cli/commands.h"
+
+extern "C" __attribute__((visibility("default"))) void heed_register_vision(
+    CLI::App* app, heed::cli::CommandContext* ctx) {
+  heed::cli::RegisterHeadpose(*app, *ctx);
+}
