@@ -166,6 +166,6 @@ endif()
 
 if(HEED_BUILD_BENCH)
   find_package(benchmark REQUIRED)
-  add_executable(heed_bench bench/attention_bench.cc)
+  add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc)
   target_link_libraries(heed_bench PRIVATE heed_lib benchmark::benchmark)
 endif()

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numbers>
 
@@ -74,55 +75,64 @@ Mixture Predict(const Mixture& mix, const MotionModel& motion, double dt, double
 
 Mixture Update(const Mixture& predicted, const std::vector<Vec2>& z, const UpdaterOptions& o) {
   Mixture out;
-  out.reserve(predicted.size() * (z.size() + 1));
+  // Most detection components fall below min_weight: reserve for a few per measurement, not for
+  // every pair (a block that large would be mapped and zeroed by the allocator every scan).
+  out.reserve(predicted.size() + (o.min_weight > 0 ? 4 * z.size() : predicted.size() * z.size()));
   // Missed detections.
   for (Gaussian g : predicted) {
     g.w *= 1.0 - o.p_detect;
     out.push_back(g);
   }
   struct Pre {
-    Vec2 eta;
-    Mat2 S, S_inv;
-    double norm;
     Eigen::Matrix<double, 4, 2> K;
     Mat4 P;
   };
-  std::vector<Pre> pre(predicted.size());
-  for (size_t j = 0; j < predicted.size(); ++j) {
+  // The weight loop runs over every (component, measurement) pair: its inputs are kept as
+  // plain arrays (structure of arrays) so that it is a few multiply-adds and one exp.
+  const size_t n = predicted.size();
+  std::vector<Pre> pre(n);
+  std::vector<double> ex(n), ey(n), ia(n), ib(n), ic(n), coef(n), cut(n);
+  for (size_t j = 0; j < n; ++j) {
     const Gaussian& g = predicted[j];
-    Pre& p = pre[j];
-    p.eta = g.m.head<2>();
-    p.S = g.P.topLeftCorner<2, 2>() + o.R;
-    p.S_inv = p.S.inverse();
-    p.norm = 1.0 / (2.0 * std::numbers::pi * std::sqrt(p.S.determinant()));
-    p.K = g.P.leftCols<2>() * p.S_inv;
-    p.P = g.P - p.K * g.P.topRows<2>();
+    const Mat2 S = g.P.topLeftCorner<2, 2>() + o.R;
+    const Mat2 S_inv = S.inverse();
+    ex[j] = g.m(0);
+    ey[j] = g.m(1);
+    ia[j] = S_inv(0, 0);
+    ib[j] = S_inv(0, 1) + S_inv(1, 0);
+    ic[j] = S_inv(1, 1);
+    coef[j] = o.p_detect * g.w / (2.0 * std::numbers::pi * std::sqrt(S.determinant()));
+    // Beyond this Mahalanobis distance the pair's weight is below 1e-17 of the clutter
+    // intensity, i.e. below the rounding of the normaliser: it is 0 without calling exp.
+    cut[j] = o.clutter_intensity > 0 && coef[j] > 0
+                 ? std::min(1400.0, 2.0 * (std::log(coef[j] / o.clutter_intensity) + 39.2))
+                 : 1400.0;
+    pre[j].K = g.P.leftCols<2>() * S_inv;
+    pre[j].P = g.P - pre[j].K * g.P.topRows<2>();
   }
-  const double gate2 = o.gate_sigma * o.gate_sigma;
-  std::vector<double> w(predicted.size());
+  const double gate2 = o.gate_sigma > 0 ? o.gate_sigma * o.gate_sigma
+                                        : std::numeric_limits<double>::infinity();
+  std::vector<double> w(n);
   for (const Vec2& zk : z) {
     // Weights first; only components that survive normalisation above min_weight are built.
+    // Gated pairs get -1; pairs beyond cut[j] are 0 (exp(-0.5 * m2) also underflows to 0
+    // beyond m2 ~ 1490, and libm's underflow path is slow).
     double sum = 0.0;
-    for (size_t j = 0; j < predicted.size(); ++j) {
-      const Pre& p = pre[j];
-      const Vec2 d = zk - p.eta;
-      const double m2 = d.dot(p.S_inv * d);
-      w[j] = (gate2 > 0 && m2 > gate2) ? -1.0
-                                        : o.p_detect * predicted[j].w * p.norm * std::exp(-0.5 * m2);
-      if (w[j] > 0) sum += w[j];
+    for (size_t j = 0; j < n; ++j) {
+      const double dx = zk.x() - ex[j], dy = zk.y() - ey[j];
+      const double m2 = ia[j] * dx * dx + ib[j] * dx * dy + ic[j] * dy * dy;
+      const double v = m2 > gate2 ? -1.0 : m2 > cut[j] ? 0.0 : coef[j] * std::exp(-0.5 * m2);
+      w[j] = v;
+      sum += v > 0 ? v : 0.0;
     }
     const double denom = o.clutter_intensity + sum;
     if (!(denom > 0)) continue;
-    for (size_t j = 0; j < predicted.size(); ++j) {
+    for (size_t j = 0; j < n; ++j) {
       if (w[j] < 0) continue;
       const double wn = w[j] / denom;
       if (o.min_weight > 0 && !(wn > o.min_weight)) continue;
-      Gaussian u;
-      u.w = wn;
-      u.m = predicted[j].m + pre[j].K * (zk - pre[j].eta);
-      u.P = pre[j].P;
-      u.label = predicted[j].label;
-      out.push_back(u);
+      const Vec2 d(zk.x() - ex[j], zk.y() - ey[j]);
+      out.push_back(Gaussian{wn, predicted[j].m + pre[j].K * d, pre[j].P, predicted[j].label});
     }
   }
   return out;
