@@ -59,7 +59,10 @@ add_library(heed_lib
   src/tracking/vo_ma.cc
 )
 target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# PIC because the vision plugin links it too; without semantic interposition the compiler may
+# still inline and call its functions directly (as in a non-PIC build).
 set_target_properties(heed_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(heed_lib PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-semantic-interposition>)
 target_link_libraries(heed_lib PUBLIC fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
   Eigen3::Eigen)
 

@@ -5,7 +5,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <fmt/format.h>
+
+#include <cmath>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "heed/headpose/eval.h"
 #include "heed/headpose/sequence.h"
@@ -125,6 +129,73 @@ TEST_F(RealFaces, GoldenEvaluationOnAFixedSubset) {
       EXPECT_LT(s->abs_yaw_le_45.yaw_mae_deg, 14.0);
     }
   }
+}
+
+// A video file (MJPEG in AVI, which OpenCV writes without external codecs): one row per frame,
+// times from the container's frame rate, the same pose as from the image.
+TEST_F(RealFaces, VideoFileInput) {
+  testing::ScratchDir dir;
+  const cv::Mat face = cv::imread(kData + "/images/image00067.jpg");
+  ASSERT_FALSE(face.empty());
+  const std::string path = dir.Sub("drive.avi");
+  {
+    cv::VideoWriter w(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0, face.size());
+    ASSERT_TRUE(w.isOpened()) << "OpenCV cannot write MJPEG AVI here";
+    for (int i = 0; i < 6; ++i) w.write(face);
+  }
+  SequenceOptions o;
+  auto s = ProcessSequence(path, o, Landmarks68(), DefaultFaceModel());
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  ASSERT_EQ(s->rows.size(), 6u);
+  EXPECT_EQ(s->with_face, 6u);
+  EXPECT_NEAR(s->rows[3].t, 3.0 / 15.0, 1e-3);
+  EXPECT_GT(s->rows[0].angles.yaw_deg, 5.0);  // label yaw -19.3: turned to the subject's left
+  // A file that is neither an image nor a video.
+  const std::string junk = dir.Write("junk.mp4", "not a video");
+  auto bad = ProcessSequence(junk, o, Landmarks68(), DefaultFaceModel());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("junk.mp4"), std::string::npos);
+}
+
+// Neutral offset calibrated from ego.csv: the median yaw while driving straight is removed.
+TEST_F(RealFaces, NeutralYawCalibratedFromEgo) {
+  testing::ScratchDir dir;
+  std::filesystem::create_directories(dir.Sub("cam"));
+  for (int i = 0; i < 40; ++i) {
+    std::filesystem::copy_file(kData + "/images/image00067.jpg",
+                               dir.Sub(fmt::format("cam/{:03d}.jpg", i)));
+  }
+  std::string ego = "t,x_m,y_m,heading_rad,speed_mps\n";
+  for (int i = 0; i <= 50; ++i) ego += fmt::format("{:.1f},{:.1f},0,0,10\n", i * 0.1, i * 1.0);
+  SequenceOptions o;
+  o.fps = 10;
+  o.ego_path = dir.Write("ego.csv", ego);
+  o.vehicle.neutral_yaw_deg = std::nan("");
+  auto s = ProcessSequence(dir.Sub("cam"), o, Landmarks68(), DefaultFaceModel());
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  EXPECT_TRUE(s->neutral_calibrated);
+  EXPECT_GT(s->neutral_yaw_deg, 5.0);
+  EXPECT_NEAR(s->rows[10].angles.yaw_deg, 0.0, 1e-6);  // every frame is the same face
+}
+
+TEST(Intrinsics, LoadsOpenCvCalibrationAndRejectsBadFiles) {
+  testing::ScratchDir dir;
+  const std::string good = dir.Write("cam.yaml",
+                                     "%YAML:1.0\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n"
+                                     "  dt: d\n  data: [ 800., 0., 320., 0., 810., 240., 0., 0., 1. ]\n"
+                                     "distortion_coefficients: !!opencv-matrix\n  rows: 1\n  cols: 5\n"
+                                     "  dt: d\n  data: [ -0.1, 0.01, 0., 0., 0. ]\n");
+  auto k = LoadIntrinsics(good);
+  ASSERT_TRUE(k.ok()) << k.status().message();
+  EXPECT_DOUBLE_EQ(k->fx, 800.0);
+  EXPECT_DOUBLE_EQ(k->fy, 810.0);
+  EXPECT_DOUBLE_EQ(k->cy, 240.0);
+  EXPECT_DOUBLE_EQ(k->distortion[0], -0.1);
+  auto missing = LoadIntrinsics(dir.Write("m.yaml", "%YAML:1.0\nfoo: 1\n"));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("camera_matrix"), std::string::npos);
+  EXPECT_FALSE(LoadIntrinsics(dir.Sub("none.yaml")).ok());
+  EXPECT_FALSE(LoadIntrinsics(dir.Write("junk.yaml", "%YAML:1.0\n: : [\n")).ok());
 }
 
 TEST(PoseLabels, badarg) {

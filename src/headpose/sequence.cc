@@ -10,6 +10,7 @@
 #include <mutex>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/videoio.hpp>
 #include <set>
 #include <thread>
@@ -171,9 +172,15 @@ Result<SequenceSummary> ProcessSequence(const std::string& input, const Sequence
       frames.push_back({0.0, fs::path(input).filename().string(), input, {}});
     } else {
       cv::VideoCapture cap;
-      try {
-        cap.open(input);
-      } catch (const cv::Exception&) {
+      {
+        // Backends that cannot open the file log their own errors: keep them quiet and say it
+        // once below. FFmpeg first (files), then whatever else OpenCV has.
+        const auto level = cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+        try {
+          if (!cap.open(input, cv::CAP_FFMPEG)) cap.open(input, cv::CAP_ANY);
+        } catch (const cv::Exception&) {
+        }
+        cv::utils::logging::setLogLevel(level);
       }
       if (!cap.isOpened()) return InvalidInput(input + ": not an image or a video OpenCV can read");
       const double vfps = cap.get(cv::CAP_PROP_FPS);
