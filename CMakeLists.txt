@@ -43,6 +43,7 @@ add_library(heed_lib
   src/attention/kmeans.cc
   src/attention/metrics.cc
   src/io/drive_folder.cc
+  src/io/kitti.cc
   src/perception/kitti_lidar.cc
   src/perception/lidar_camera.cc
   src/io/model_json.cc

@@ -9,23 +9,7 @@
 namespace heed::attention {
 namespace {
 
-// Ego pose at t (position and heading), clamped to the ego time range.
-EgoPose EgoAt(const std::vector<EgoPose>& ego, double t) {
-  if (ego.empty()) return {};
-  if (t <= ego.front().t) return ego.front();
-  if (t >= ego.back().t) return ego.back();
-  const auto it = std::lower_bound(ego.begin(), ego.end(), t,
-                                   [](const EgoPose& e, double v) { return e.t < v; });
-  const EgoPose& b = *it;
-  const EgoPose& a = *(it - 1);
-  const double u = (t - a.t) / (b.t - a.t);
-  EgoPose p;
-  p.t = t;
-  p.x_m = a.x_m + u * (b.x_m - a.x_m);
-  p.y_m = a.y_m + u * (b.y_m - a.y_m);
-  p.heading_rad = a.heading_rad + u * AngleDiffRad(b.heading_rad, a.heading_rad);
-  return p;
-}
+EgoPose EgoAt(const std::vector<EgoPose>& ego, double t) { return InterpolateEgo(ego, t); }
 
 Vec2 ToMap(const EgoPose& e, double x, double y) {
   const double c = std::cos(e.heading_rad), s = std::sin(e.heading_rad);

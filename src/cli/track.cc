@@ -64,23 +64,6 @@ Result<std::vector<Row>> ReadDetections(const std::string& path, size_t* unknown
   return rows;
 }
 
-// Ego pose at t, interpolated; the first/last pose outside the range.
-EgoPose PoseAt(const std::vector<EgoPose>& ego, double t) {
-  if (ego.empty()) return {};
-  if (t <= ego.front().t) return ego.front();
-  if (t >= ego.back().t) return ego.back();
-  const auto it = std::lower_bound(ego.begin(), ego.end(), t,
-                                   [](const EgoPose& e, double v) { return e.t < v; });
-  const EgoPose& b = *it;
-  const EgoPose& a = *(it - 1);
-  const double u = (t - a.t) / (b.t - a.t);
-  EgoPose p = a;
-  p.x_m += u * (b.x_m - a.x_m);
-  p.y_m += u * (b.y_m - a.y_m);
-  p.heading_rad += u * AngleDiffRad(b.heading_rad, a.heading_rad);
-  return p;
-}
-
 }  // namespace
 
 void RegisterTrack(CLI::App& app, CommandContext& ctx) {
@@ -129,7 +112,7 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
     double prev_t = kNaN;
     for (size_t i = 0; i < rows->size();) {
       const double t = (*rows)[i].t;
-      const EgoPose pose = PoseAt(ego, t);
+      const EgoPose pose = InterpolateEgo(ego, t);
       const double c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
       std::vector<tracking::Vec2> z[3];
       for (; i < rows->size() && (*rows)[i].t == t; ++i) {

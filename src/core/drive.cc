@@ -5,6 +5,8 @@
 #include <cctype>
 #include <string>
 
+#include "heed/core/angles.h"
+
 namespace heed {
 
 ObjectClass ParseObjectClass(std::string_view name) {
@@ -62,6 +64,23 @@ bool PointInSite(const Site& site, Vec2 p) {
     if (OnPolygonBoundary(ring, p)) return true;
   }
   return false;
+}
+
+EgoPose InterpolateEgo(const std::vector<EgoPose>& ego, double t) {
+  if (ego.empty()) return {};
+  if (t <= ego.front().t) return ego.front();
+  if (t >= ego.back().t) return ego.back();
+  const auto it = std::lower_bound(ego.begin(), ego.end(), t,
+                                   [](const EgoPose& e, double v) { return e.t < v; });
+  const EgoPose& b = *it;
+  const EgoPose& a = *(it - 1);
+  const double u = (t - a.t) / (b.t - a.t);
+  EgoPose p = a;
+  p.t = t;
+  p.x_m = a.x_m + u * (b.x_m - a.x_m);
+  p.y_m = a.y_m + u * (b.y_m - a.y_m);
+  p.heading_rad = a.heading_rad + u * AngleDiffRad(b.heading_rad, a.heading_rad);
+  return p;
 }
 
 }  // namespace heed

@@ -114,22 +114,7 @@ std::string CaseBreakdown(const std::vector<CaseRow>& cases, const std::vector<s
 
 struct EgoAt {
   const std::vector<EgoPose>* ego;
-  EgoPose operator()(double t) const {
-    const auto& e = *ego;
-    if (t <= e.front().t) return e.front();
-    if (t >= e.back().t) return e.back();
-    const auto it = std::lower_bound(e.begin(), e.end(), t,
-                                     [](const EgoPose& p, double v) { return p.t < v; });
-    const EgoPose& b = *it;
-    const EgoPose& a = *(it - 1);
-    const double u = (t - a.t) / (b.t - a.t);
-    EgoPose p = a;
-    p.t = t;
-    p.x_m = a.x_m + u * (b.x_m - a.x_m);
-    p.y_m = a.y_m + u * (b.y_m - a.y_m);
-    p.heading_rad = a.heading_rad + u * AngleDiffRad(b.heading_rad, a.heading_rad);
-    return p;
-  }
+  EgoPose operator()(double t) const { return InterpolateEgo(*ego, t); }
 };
 
 Vec2 ToMap(const EgoPose& e, double x, double y) {

@@ -1,5 +1,7 @@
 #include "heed/tracking/kitti.h"
 
+#include "heed/io/kitti.h"
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -33,25 +35,12 @@ int ClassOf(const std::string& type) {
 }
 
 Result<std::vector<LabelRow>> ReadLabels(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return IoError(path + ": cannot open");
+  auto objects = io::ReadKittiLabels(path);
+  if (!objects.ok()) return objects.status();
   std::vector<LabelRow> rows;
-  std::string line;
-  size_t n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    std::istringstream ss(line);
-    LabelRow r{};
-    std::string type;
-    double skip = 0;
-    ss >> r.frame >> r.track >> type;
-    for (int k = 0; k < 10; ++k) ss >> skip;  // truncated .. l
-    ss >> r.X >> r.Y >> r.Z;
-    if (!ss) return InvalidInput(fmt::format("{}:{}: not a KITTI label row", path, n));
-    if (type == "DontCare") continue;
-    r.cls = ClassOf(type);
-    rows.push_back(r);
+  rows.reserve(objects->size());
+  for (const io::KittiObject& o : *objects) {
+    rows.push_back({o.frame, o.track, ClassOf(o.type), o.X, o.Y, o.Z});
   }
   return rows;
 }

@@ -45,6 +45,10 @@ struct EgoPose {
   double speed_mps = kNaN;
 };
 
+// Ego pose at t: position and heading (shortest way round) interpolated linearly, clamped to
+// the first and last pose outside their time range. `ego` sorted by time.
+EgoPose InterpolateEgo(const std::vector<EgoPose>& ego, double t);
+
 struct LapInterval {
   int lap = 1;
   double start = -std::numeric_limits<double>::infinity();  // [start, end)

@@ -11,37 +11,15 @@
 #include <vector>
 
 #include "heed/core/status.h"
+#include "heed/io/kitti.h"
 #include "heed/perception/lidar_camera.h"
 
 namespace heed::perception {
 
-struct KittiCalib {
-  Eigen::Matrix<double, 3, 4> P2 = Eigen::Matrix<double, 3, 4>::Zero();
-  Eigen::Matrix4d R0 = Eigen::Matrix4d::Identity();           // R0_rect
-  Eigen::Matrix4d cam_from_velo = Eigen::Matrix4d::Identity();  // Tr_velo_to_cam
-  // Rectified camera-0 coordinates from the lidar's.
-  Eigen::Matrix4d RectFromVelo() const { return R0 * cam_from_velo; }
-  // The vehicle frame (x = Z, y = -X, z = -Y of rectified camera 0) from the lidar's.
-  Eigen::Matrix4d VehicleFromVelo() const;
-  CameraModel Camera2() const;
-};
-
-Result<KittiCalib> ReadKittiCalib(const std::string& path);
-
-struct KittiObject {
-  int frame = 0;
-  int64_t track = -1;
-  std::string type;
-  double truncated = 0.0;
-  int occluded = 0;
-  double x1 = 0, y1 = 0, x2 = 0, y2 = 0;  // 2D box in image 2
-  double h = 0, w = 0, l = 0;             // metres
-  double X = 0, Y = 0, Z = 0;             // bottom centre, rectified camera 0
-  double ry = 0;                          // rotation about camera y
-};
-
-// label_02/SEQ.txt without the DontCare rows.
-Result<std::vector<KittiObject>> ReadKittiLabels(const std::string& path);
+using io::KittiCalib;
+using io::KittiObject;
+using io::ReadKittiCalib;
+using io::ReadKittiLabels;
 
 struct ScanOptions {
   int beams = 64;

@@ -1,0 +1,96 @@
+#include "heed/io/kitti.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace heed::io {
+
+Eigen::Matrix4d KittiCalib::VehicleFromVelo() const {
+  Eigen::Matrix4d m;
+  m << 0, 0, 1, 0, -1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 0, 1;
+  return m * RectFromVelo();
+}
+
+perception::CameraModel KittiCalib::Camera2() const {
+  perception::CameraModel c;
+  c.name = "image_02";
+  c.image_from_lidar = P2 * RectFromVelo();
+  c.camera_from_lidar = RectFromVelo();
+  c.width = 1242;
+  c.height = 375;
+  return c;
+}
+
+Result<KittiCalib> ReadKittiCalib(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return IoError(path + ": cannot open");
+  KittiCalib k;
+  bool have_p2 = false, have_r0 = false, have_tr = false;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    std::istringstream ss(line);
+    std::string key;
+    ss >> key;
+    std::vector<double> v;
+    double x = 0;
+    while (ss >> x) v.push_back(x);
+    auto need = [&](size_t count) -> Status {
+      if (v.size() != count) {
+        return InvalidInput(fmt::format("{}:{}: {} needs {} numbers, got {}", path, n, key, count,
+                                        v.size()));
+      }
+      for (double d : v) {
+        if (!std::isfinite(d)) return InvalidInput(fmt::format("{}:{}: {} not finite", path, n, key));
+      }
+      return {};
+    };
+    if (key == "P2:") {
+      HEED_RETURN_IF_ERROR(need(12));
+      for (int i = 0; i < 12; ++i) k.P2(i / 4, i % 4) = v[static_cast<size_t>(i)];
+      have_p2 = true;
+    } else if (key == "R0_rect:" || key == "R_rect") {
+      HEED_RETURN_IF_ERROR(need(9));
+      for (int i = 0; i < 9; ++i) k.R0(i / 3, i % 3) = v[static_cast<size_t>(i)];
+      have_r0 = true;
+    } else if (key == "Tr_velo_to_cam:" || key == "Tr_velo_cam") {
+      HEED_RETURN_IF_ERROR(need(12));
+      for (int i = 0; i < 12; ++i) k.cam_from_velo(i / 4, i % 4) = v[static_cast<size_t>(i)];
+      have_tr = true;
+    }
+  }
+  if (!have_p2 || !have_r0 || !have_tr) {
+    return InvalidInput(path + ": missing " + (!have_p2 ? "P2" : !have_r0 ? "R0_rect" : "Tr_velo_to_cam"));
+  }
+  return k;
+}
+
+Result<std::vector<KittiObject>> ReadKittiLabels(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return IoError(path + ": cannot open");
+  std::vector<KittiObject> out;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    KittiObject o;
+    double alpha = 0;
+    ss >> o.frame >> o.track >> o.type >> o.truncated >> o.occluded >> alpha >> o.x1 >> o.y1 >>
+        o.x2 >> o.y2 >> o.h >> o.w >> o.l >> o.X >> o.Y >> o.Z >> o.ry;
+    if (!ss) return InvalidInput(fmt::format("{}:{}: not a KITTI label row (17 fields)", path, n));
+    if (o.type == "DontCare") continue;
+    if (!out.empty() && o.frame < out.back().frame) {
+      return InvalidInput(fmt::format("{}:{}: frames go backwards", path, n));
+    }
+    out.push_back(o);
+  }
+  return out;
+}
+
+}  // namespace heed::io
