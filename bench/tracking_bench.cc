@@ -44,8 +44,6 @@ void BM_GmPhdScan(benchmark::State& state) {
   }
   state.counters["pairs"] = static_cast<double>(n) * m;
 }
-BENCHMARK(BM_GmPhdScan)
-    ->ArgsProduct({{10, 40, 160}, {10, 50, 200}})
-    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GmPhdScan)->ArgsProduct({{10, 40, 160}, {10, 50, 200}})->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -1,13 +1,12 @@
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <map>
-#include <set>
-
 #include <filesystem>
-
-#include <fmt/format.h>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "heed/cli/cli.h"
 #include "heed/io/drive_folder.h"
@@ -16,7 +15,6 @@
 #include "heed/pipeline/analyze_folder.h"
 
 namespace heed::cli {
-
 
 Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   auto log = [&](const std::string& msg) {
@@ -27,9 +25,9 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   const auto t_begin = std::chrono::steady_clock::now();
   auto stage = [&](const char* what) {
     if (!timing) return;
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
-                                                                t_begin)
-                          .count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_begin)
+            .count();
     fmt::print(stderr, "timing: {:8.2f} ms  {}\n", ms, what);
   };
   if (req.drive_dirs.empty()) return InvalidInput("analyze: no drive folder given");
@@ -62,9 +60,10 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
     attention::DriveAnalysis a = std::move(*analyzed);
     stage("drive read and analysed");
     if (!drive_names.insert(a.summary.drive).second) {
-      return InvalidInput(fmt::format("{}: drive name '{}' is used by another drive folder (set "
-                                      "'drive' in drive.yaml)",
-                                      req.drive_dirs[i], a.summary.drive));
+      return InvalidInput(
+          fmt::format("{}: drive name '{}' is used by another drive folder (set "
+                      "'drive' in drive.yaml)",
+                      req.drive_dirs[i], a.summary.drive));
     }
     if (a.summary.n_unknown_class_rows > 0) {
       report.warnings.push_back(fmt::format("{}: {} objects.csv row(s) of unknown class ignored",
@@ -80,9 +79,10 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
     std::set<std::string> used;
     for (const auto& c : report.cases) used.insert(c.c.site);
     if (used.empty()) {
-      return InvalidInput(fmt::format("{}: no site matches any case (no ego.csv position of any "
-                                      "lap lies inside a site polygon; check the map frame)",
-                                      req.sites_path));
+      return InvalidInput(
+          fmt::format("{}: no site matches any case (no ego.csv position of any "
+                      "lap lies inside a site polygon; check the map frame)",
+                      req.sites_path));
     }
     for (const auto& s : sites) {
       if (!used.contains(s.name)) {
@@ -116,14 +116,14 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
         out.Add("objects_attention.csv", report::ObjectsAttentionCsv(report.cases)));
   }
   // What was analysed, so that `heed report` can find the drives and sites again.
-  nlohmann::json inputs = {{"format", "heed-analysis"},
-                           {"version", 1},
-                           {"method", options.method == attention::Method::kHeed ? "heed" : "paper"},
-                           {"sites", req.sites_path.empty()
-                                         ? std::string()
-                                         : std::filesystem::absolute(req.sites_path).string()},
-                           {"drives", nlohmann::json::array()},
-                           {"model", req.model_path}};
+  nlohmann::json inputs = {
+      {"format", "heed-analysis"},
+      {"version", 1},
+      {"method", options.method == attention::Method::kHeed ? "heed" : "paper"},
+      {"sites",
+       req.sites_path.empty() ? std::string() : std::filesystem::absolute(req.sites_path).string()},
+      {"drives", nlohmann::json::array()},
+      {"model", req.model_path}};
   for (const auto& d : req.drive_dirs) {
     inputs["drives"].push_back(std::filesystem::absolute(d).string());
   }
@@ -137,9 +137,9 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
 std::string FormatCaseSummary(const AnalyzeReport& r) {
   size_t w = 7;
   for (const auto& c : r.cases) w = std::max(w, c.c.id.size());
-  std::string out = fmt::format("{:<{}}  {:>5} {:>5}  {:>6} {:>6} {:>6} {:>6}  {:>8}  {}\n", "case",
-                                w, "n_veh", "n_ped", "fv_veh", "pv_veh", "fv_ped", "pv_ped",
-                                "scenario", "attention");
+  std::string out =
+      fmt::format("{:<{}}  {:>5} {:>5}  {:>6} {:>6} {:>6} {:>6}  {:>8}  {}\n", "case", w, "n_veh",
+                  "n_ped", "fv_veh", "pv_veh", "fv_ped", "pv_ped", "scenario", "attention");
   for (size_t i = 0; i < r.cases.size(); ++i) {
     const auto& c = r.cases[i];
     const auto& m = c.metrics;
@@ -166,8 +166,9 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
       "analyze",
       "Analyse drive folders with the paper's method (METHOD.md M3-M8): writes OUT_DIR/cases.csv,\n"
       "OUT_DIR/drivers.csv (the paper's Table II) and OUT_DIR/model.json.");
-  sub->add_option("drives", req->drive_dirs, "Drive folders (head.csv, objects.csv, ego.csv, "
-                                             "optional drive.yaml)")
+  sub->add_option("drives", req->drive_dirs,
+                  "Drive folders (head.csv, objects.csv, ego.csv, "
+                  "optional drive.yaml)")
       ->required()
       ->check(CLI::ExistingDirectory);
   sub->add_option("--sites", req->sites_path,
@@ -197,8 +198,9 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--roi-ahead-m", g.roi_ahead_m, "ROI depth ahead (M4)")->capture_default_str();
   sub->add_option("--roi-side-m", g.roi_side_m, "ROI half-width to each side (M4)")
       ->capture_default_str();
-  sub->add_flag("--cyclists-separate", [req](int64_t) { req->options.gaze.cyclists_as_pedestrians = false; },
-                "Do not count cyclists with pedestrians");
+  sub->add_flag(
+      "--cyclists-separate", [req](int64_t) { req->options.gaze.cyclists_as_pedestrians = false; },
+      "Do not count cyclists with pedestrians");
   sub->add_flag("--detections", req->write_detections,
                 "Also write OUT_DIR/detections.csv: every detection of every case with its ROI, "
                 "head data and gaze zone");
@@ -209,11 +211,11 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
     if (!req->quiet) {
       size_t eligible = 0;
       for (const auto& l : r->classification.labels) eligible += l.eligible ? 1 : 0;
-      fmt::print("{}\n{} case(s), {} eligible, model {}; wrote {}/cases.csv, drivers.csv, "
-                 "model.json\n",
-                 report::FormatDriverTable(r->drivers), r->cases.size(), eligible,
-                 r->classification.fitted ? "fitted" : "applied from " + req->model_path,
-                 req->out_dir);
+      fmt::print(
+          "{}\n{} case(s), {} eligible, model {}; wrote {}/cases.csv, drivers.csv, "
+          "model.json\n",
+          report::FormatDriverTable(r->drivers), r->cases.size(), eligible,
+          r->classification.fitted ? "fitted" : "applied from " + req->model_path, req->out_dir);
     }
     return 0;
   });

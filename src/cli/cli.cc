@@ -1,17 +1,16 @@
 #include "heed/cli/cli.h"
 
-#include <CLI/CLI.hpp>
-#include <fmt/format.h>
-
-#include "heed/cli/commands.h"
-
 #include <dlfcn.h>
+#include <fmt/format.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <climits>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+
+#include "heed/cli/commands.h"
 
 namespace heed::cli {
 
@@ -76,6 +75,5 @@ int RunCli(int argc, char** argv) {
   }
   return 1;
 }
-
 
 }  // namespace heed::cli

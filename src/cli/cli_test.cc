@@ -1,7 +1,7 @@
 // End-to-end tests of the heed binary: the simulated study, determinism, model reuse and the
 // bad-input contract (one line naming the file, non-zero exit, nothing written).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 
 #include <array>
@@ -9,8 +9,6 @@
 #include <filesystem>
 #include <set>
 #include <sstream>
-
-#include <fmt/format.h>
 
 #include "src/testing/test_util.h"
 
@@ -38,7 +36,9 @@ RunResult RunHeed(const std::string& args) {
   return r;
 }
 
-size_t Lines(const std::string& s) { return static_cast<size_t>(std::count(s.begin(), s.end(), '\n')); }
+size_t Lines(const std::string& s) {
+  return static_cast<size_t>(std::count(s.begin(), s.end(), '\n'));
+}
 
 // One simulated study shared by the tests of this file.
 class CliTest : public ::testing::Test {
@@ -66,7 +66,8 @@ ScratchDir* CliTest::dir_ = nullptr;
 
 TEST_F(CliTest, AnalyzeTheSimulatedStudy) {
   const std::string out = dir_->Sub("out1");
-  const RunResult r = RunHeed("analyze --quiet " + Drives() + "--sites " + Sites() + " --out " + out);
+  const RunResult r =
+      RunHeed("analyze --quiet " + Drives() + "--sites " + Sites() + " --out " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output, "");  // --quiet
   const std::string cases = ReadFile(out + "/cases.csv");
@@ -87,13 +88,14 @@ TEST_F(CliTest, AnalyzeTheSimulatedStudy) {
   }
   // Deterministic: a second run gives the same bytes.
   const std::string out2 = dir_->Sub("out2");
-  ASSERT_EQ(RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --out " + out2).exit_code, 0);
+  ASSERT_EQ(RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --out " + out2).exit_code,
+            0);
   EXPECT_EQ(cases, ReadFile(out2 + "/cases.csv"));
   EXPECT_EQ(ReadFile(out + "/model.json"), ReadFile(out2 + "/model.json"));
   // Applying the saved model to the same drives reproduces the labels.
   const std::string out3 = dir_->Sub("out3");
   const RunResult applied = RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --model " +
-                                out + "/model.json --out " + out3);
+                                    out + "/model.json --out " + out3);
   ASSERT_EQ(applied.exit_code, 0) << applied.output;
   EXPECT_EQ(cases, ReadFile(out3 + "/cases.csv"));
 }
@@ -168,12 +170,14 @@ TEST_F(CliTest, SitesThatMatchNoCase) {
       "far.geojson",
       R"({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"name": "x"},
       "geometry": {"type": "Polygon", "coordinates": [[[5000,5000],[5010,5000],[5010,5010]]]}}]})");
-  const RunResult r = RunHeed("analyze -q " + Drives() + "--sites " + far + " --out " + dir.Sub("o"));
+  const RunResult r =
+      RunHeed("analyze -q " + Drives() + "--sites " + far + " --out " + dir.Sub("o"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find(far + ": no site matches any case"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir.Sub("o/cases.csv")));
   const std::string bad = dir.Write("bad.geojson", "{\"type\": ");
-  const RunResult b = RunHeed("analyze -q " + Drives() + "--sites " + bad + " --out " + dir.Sub("o"));
+  const RunResult b =
+      RunHeed("analyze -q " + Drives() + "--sites " + bad + " --out " + dir.Sub("o"));
   EXPECT_EQ(b.exit_code, 2);
   EXPECT_NE(b.output.find(bad + ":1: malformed GeoJSON"), std::string::npos) << b.output;
 }
@@ -204,7 +208,8 @@ TEST(CliHeedMethodTest, EvidenceOutputsModelAndNoLabelLeak) {
   for (const char* d : {"A", "B", "C", "D", "E", "F", "G"}) drives += study + "/drive_" + d + " ";
   const std::string sites = study + "/sites.geojson";
   const std::string out = dir.Sub("out");
-  const RunResult r = RunHeed("analyze -q " + drives + "--sites " + sites + " --method heed --out " + out);
+  const RunResult r =
+      RunHeed("analyze -q " + drives + "--sites " + sites + " --method heed --out " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string ev = ReadFile(out + "/cases_evidence.csv");
   EXPECT_EQ(Lines(ev), 26u);
@@ -270,7 +275,8 @@ TEST_F(CliTest, ReportBadInputWritesNothing) {
 
 TEST_F(CliTest, ReportOfTheStudy) {
   const std::string out = dir_->Sub("rep_analysis");
-  ASSERT_EQ(RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --out " + out).exit_code, 0);
+  ASSERT_EQ(RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --out " + out).exit_code,
+            0);
   const std::string html = dir_->Sub("rep.html");
   const RunResult r = RunHeed("report " + out + " --out " + html);
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -326,7 +332,7 @@ TEST(CliTrackTest, TracksTwoObjectsAndRejectsBadInput) {
   std::string det = "t,class,x_m,y_m\n";
   for (int k = 0; k < 30; ++k) {
     const double t = 100.0 + 0.1 * k;
-    det += fmt::format("{:.1f},car,{:.2f},2.0\n", t, 20.0 - 0.5 * k);  // approaching car
+    det += fmt::format("{:.1f},car,{:.2f},2.0\n", t, 20.0 - 0.5 * k);     // approaching car
     det += fmt::format("{:.1f},person,8.0,{:.2f}\n", t, -4.0 + 0.1 * k);  // crossing pedestrian
     if (k % 10 == 0) det += fmt::format("{:.1f},sign,5.0,5.0\n", t);
   }
@@ -359,7 +365,8 @@ TEST(CliTrackTest, TracksTwoObjectsAndRejectsBadInput) {
   const std::string bad1 = dir.Write("b1.csv", "t,class,x_m,y_m\n2,car,1,1\n1,car,1,1\n");
   RunResult b = RunHeed("track " + bad1 + " --out " + dir.Sub("o1.csv"));
   EXPECT_EQ(b.exit_code, 2);
-  EXPECT_NE(b.output.find("b1.csv:3: column 't': time goes backwards"), std::string::npos) << b.output;
+  EXPECT_NE(b.output.find("b1.csv:3: column 't': time goes backwards"), std::string::npos)
+      << b.output;
   const std::string bad2 = dir.Write("b2.csv", "t,class,x_m,y_m\n1,car,nan,1\n");
   b = RunHeed("track " + bad2 + " --out " + dir.Sub("o2.csv"));
   EXPECT_EQ(b.exit_code, 2);
@@ -370,7 +377,8 @@ TEST(CliTrackTest, TracksTwoObjectsAndRejectsBadInput) {
   const std::string bad4 = dir.Write("b4.csv", "t,class,x_m,y_m\n");
   b = RunHeed("track " + bad4 + " --out " + dir.Sub("o4.csv"));
   EXPECT_NE(b.output.find("no detections"), std::string::npos) << b.output;
-  for (const char* o : {"o1.csv", "o2.csv", "o3.csv", "o4.csv"}) EXPECT_FALSE(fs::exists(dir.Sub(o)));
+  for (const char* o : {"o1.csv", "o2.csv", "o3.csv", "o4.csv"})
+    EXPECT_FALSE(fs::exists(dir.Sub(o)));
 }
 
 // With --ego the filters run in the map frame: a parked car seen from a car driving past keeps
@@ -396,7 +404,8 @@ TEST(CliTrackTest, EgoFrameAndConfig) {
   while (std::getline(ss, line)) {
     double t = 0, x = 0, y = 0;
     char id[32] = {0}, cls[32] = {0};
-    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%31[^,],%31[^,],%lf,%lf", &t, id, cls, &x, &y), 5) << line;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%31[^,],%31[^,],%lf,%lf", &t, id, cls, &x, &y), 5)
+        << line;
     ids.insert(id);
     if (n++ == 0) first_x = x;
     last_x = x;
@@ -417,7 +426,8 @@ TEST(CliTrackTest, EgoFrameAndConfig) {
   const std::string bad = dir.Write("bad.yaml", "vehicle: {gate: 3}\n");
   r = RunHeed("track " + d + " --config " + bad + " --out " + dir.Sub("b.csv"));
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("bad.yaml: key 'vehicle.gate': unknown key"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("bad.yaml: key 'vehicle.gate': unknown key"), std::string::npos)
+      << r.output;
   EXPECT_FALSE(fs::exists(dir.Sub("b.csv")));
 }
 
@@ -462,25 +472,25 @@ TEST(CliHeadpose, ImageFolderToHeadCsv) {
 TEST(CliHeadpose, EvalWritesTheJsonContract) {
   ASSERT_TRUE(fs::is_directory(kFaces)) << "../shared/data/aflw2000_dev is missing";
   ScratchDir dir;
-  const std::string labels = dir.Write(
-      "labels.csv",
-      "image,pitch_deg,yaw_deg,roll_deg\nimage00057,-2.601,-4.623,4.586\n"
-      "image00067,-8.614,-19.336,12.304\nimage00020,-9.785,21.996,-25.030\n"
-      "image00022,13.548,71.623,9.571\n");
+  const std::string labels =
+      dir.Write("labels.csv",
+                "image,pitch_deg,yaw_deg,roll_deg\nimage00057,-2.601,-4.623,4.586\n"
+                "image00067,-8.614,-19.336,12.304\nimage00020,-9.785,21.996,-25.030\n"
+                "image00022,13.548,71.623,9.571\n");
   const std::string json = dir.Sub("eval.json");
-  const RunResult r = RunHeed("headpose eval -q --folds 0 --images " + kFaces + "/images --labels " +
-                              labels + " --json " + json);
+  const RunResult r = RunHeed("headpose eval -q --folds 0 --images " + kFaces +
+                              "/images --labels " + labels + " --json " + json);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("|yaw| <= 45"), std::string::npos) << r.output;
   const std::string j = ReadFile(json);
-  for (const char* key : {"\"abs_yaw_le_45\"", "\"all\"", "\"bins\"", "\"detection_rate\"",
-                          "\"yaw_mae_deg\"", "\"lo_deg\"", "\"hi_deg\"", "\"samples\"",
-                          "\"detected\""}) {
+  for (const char* key :
+       {"\"abs_yaw_le_45\"", "\"all\"", "\"bins\"", "\"detection_rate\"", "\"yaw_mae_deg\"",
+        "\"lo_deg\"", "\"hi_deg\"", "\"samples\"", "\"detected\""}) {
     EXPECT_NE(j.find(key), std::string::npos) << key;
   }
   // Crop mode on the crops folder works too.
-  EXPECT_EQ(RunHeed("headpose eval -q --folds 0 --mode crop --images " + kFaces + "/crops --labels " +
-                    labels)
+  EXPECT_EQ(RunHeed("headpose eval -q --folds 0 --mode crop --images " + kFaces +
+                    "/crops --labels " + labels)
                 .exit_code,
             0);
 }

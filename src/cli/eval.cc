@@ -1,9 +1,9 @@
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <memory>
-
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "heed/cli/cli.h"
@@ -46,8 +46,8 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
     std::vector<std::string> seqs = ka->seqs;
     if (seqs.empty()) {
       std::error_code ec;
-      for (const auto& e : std::filesystem::directory_iterator(
-               std::filesystem::path(ka->dir) / "label_02", ec)) {
+      for (const auto& e :
+           std::filesystem::directory_iterator(std::filesystem::path(ka->dir) / "label_02", ec)) {
         if (e.path().extension() == ".txt") seqs.push_back(e.path().stem().string());
       }
       std::sort(seqs.begin(), seqs.end());
@@ -55,8 +55,10 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
         return ReportError(IoError(ka->dir + "/label_02: no sequences found"));
       }
     }
-    nlohmann::json j = {{"seed", ka->options.seed}, {"ospa_c_m", ka->options.ospa_c_m},
-                        {"ospa_p", ka->options.ospa_p}, {"sequences", nlohmann::json::object()}};
+    nlohmann::json j = {{"seed", ka->options.seed},
+                        {"ospa_c_m", ka->options.ospa_c_m},
+                        {"ospa_p", ka->options.ospa_p},
+                        {"sequences", nlohmann::json::object()}};
     fmt::print("{:>5} {:>7} {:>9} {:>7} {:>6} {:>9} {:>9} {:>9}\n", "seq", "frames", "OSPA (m)",
                "|card|", "idsw", "vehicle", "pedestr.", "cyclist");
     double sum = 0;
@@ -69,8 +71,8 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
                    ? std::string("-")
                    : fmt::format("{:.2f}", it->second.mean_ospa_m);
       };
-      fmt::print("{:>5} {:>7} {:>9.3f} {:>7.3f} {:>6} {:>9} {:>9} {:>9}\n", seq,
-                 r->overall.frames, r->overall.mean_ospa_m, r->overall.mean_abs_cardinality_error,
+      fmt::print("{:>5} {:>7} {:>9.3f} {:>7.3f} {:>6} {:>9} {:>9} {:>9}\n", seq, r->overall.frames,
+                 r->overall.mean_ospa_m, r->overall.mean_abs_cardinality_error,
                  r->overall.id_switches, cls("vehicle"), cls("pedestrian"), cls("cyclist"));
       sum += r->overall.mean_ospa_m;
       auto score = [](const tracking::TrackingScore& s) {
@@ -117,8 +119,8 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
     std::vector<std::string> seqs = la->seqs;
     if (seqs.empty()) {
       std::error_code ec;
-      for (const auto& e : std::filesystem::directory_iterator(
-               std::filesystem::path(la->dir) / "label_02", ec)) {
+      for (const auto& e :
+           std::filesystem::directory_iterator(std::filesystem::path(la->dir) / "label_02", ec)) {
         if (e.path().extension() == ".txt") seqs.push_back(e.path().stem().string());
       }
       std::sort(seqs.begin(), seqs.end());
@@ -143,7 +145,8 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
                  s.localised, 100 * s.fraction_within, s.median_error_m, s.p95_error_m,
                  s.mean_points_error_m);
     };
-    nlohmann::json j = {{"frames", r->frames}, {"seconds_per_frame", r->seconds_per_frame},
+    nlohmann::json j = {{"frames", r->frames},
+                        {"seconds_per_frame", r->seconds_per_frame},
                         {"overall", score(r->overall)}};
     for (const auto& [k, s] : r->per_sequence) {
       row(k, s);
@@ -168,10 +171,11 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
       return ReportError(InvalidInput("eval vo-ma: " + e));
     }
     const tracking::VoMaSummary s = tracking::RunVoMa(*args);
-    fmt::print("Vo-Ma scenario, {} runs: mean OSPA {:.2f} m (c = {:g}, p = {:g}), mean |cardinality "
-               "error| {:.3f}, {:.1f} us per scan\n",
-               args->runs, s.mean_ospa_m, args->ospa_c, args->ospa_p,
-               s.mean_abs_cardinality_error, 1e6 * s.seconds_per_scan);
+    fmt::print(
+        "Vo-Ma scenario, {} runs: mean OSPA {:.2f} m (c = {:g}, p = {:g}), mean |cardinality "
+        "error| {:.3f}, {:.1f} us per scan\n",
+        args->runs, s.mean_ospa_m, args->ospa_c, args->ospa_p, s.mean_abs_cardinality_error,
+        1e6 * s.seconds_per_scan);
     if (!json_path->empty()) {
       nlohmann::json j = {{"runs", args->runs},
                           {"seed", args->seed},

@@ -43,11 +43,13 @@ struct CommonArgs {
 };
 
 void AddCommon(CLI::App* sub, CommonArgs* a) {
-  sub->add_option("--mode", a->mode,
-                  "detect: find the face (BlazeFace or HOG); crop: the image is already a head crop")
+  sub->add_option(
+         "--mode", a->mode,
+         "detect: find the face (BlazeFace or HOG); crop: the image is already a head crop")
       ->capture_default_str();
-  sub->add_option("--solver", a->solver,
-                  "ippe4: the paper's 4-point IPPE; full: EPnP + LM on the 68 landmarks of a 3D face")
+  sub->add_option(
+         "--solver", a->solver,
+         "ippe4: the paper's 4-point IPPE; full: EPnP + LM on the 68 landmarks of a 3D face")
       ->capture_default_str();
   sub->add_option("--detector", a->detector, "blazeface or hog (dlib)")->capture_default_str();
   sub->add_option("--face-model", a->face_model, "face model JSON (default: the built-in one)");
@@ -115,13 +117,15 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
   CLI::App* sub = app.add_subcommand(
       "headpose",
       "Head pose from driver-camera images or video (BlazeFace + dlib landmarks + PnP) into\n"
-      "METHOD.md head.csv in the vehicle frame. `heed headpose eval` measures it on labelled faces.");
+      "METHOD.md head.csv in the vehicle frame. `heed headpose eval` measures it on labelled "
+      "faces.");
   sub->require_subcommand(0, 1);
   sub->add_option("input", args->input, "Image folder (sorted by name), video file or one image");
   sub->add_option("--out", args->out, "head.csv to write");
   AddCommon(sub, &args->common);
   sub->add_option("--calib", args->calib, "OpenCV camera calibration YAML (camera_matrix, ...)");
-  sub->add_option("--fps", args->fps, "Frame rate of an image folder (t = index / fps; default 30)");
+  sub->add_option("--fps", args->fps,
+                  "Frame rate of an image folder (t = index / fps; default 30)");
   sub->add_option("--times", args->times, "CSV with a column t, one row per frame");
   sub->add_option("--camera-yaw", args->camera_yaw,
                   "Bearing of the camera seen from the driver's head, deg, left positive")
@@ -167,10 +171,12 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
       const Status st = SaveFaceModel(r->model, args->out);
       if (!st.ok()) return ReportError(st);
       if (!c.quiet) {
-        fmt::print("{}\nmean landmark residual {:.3f} eye-corner distances; depth scale {:.1f}; IPPE template jaw "
-                   "half-width {:.4f} m, {:.4f} m below the eyes; written to {}\n",
-                   r->model.source, r->fit.mean_residual, r->fit.depth_scale, r->model.ippe_template[3].x(),
-                   r->model.ippe_template[3].y(), args->out);
+        fmt::print(
+            "{}\nmean landmark residual {:.3f} eye-corner distances; depth scale {:.1f}; IPPE "
+            "template jaw "
+            "half-width {:.4f} m, {:.4f} m below the eyes; written to {}\n",
+            r->model.source, r->fit.mean_residual, r->fit.depth_scale,
+            r->model.ippe_template[3].x(), r->model.ippe_template[3].y(), args->out);
       }
       return 0;
     }
@@ -222,8 +228,8 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
         v = std::stod(args->neutral, &pos);
         if (pos != args->neutral.size() || !std::isfinite(v)) throw std::invalid_argument("");
       } catch (const std::exception&) {
-        return ReportError(InvalidInput("headpose: --neutral-yaw must be a number or 'auto', got '" +
-                                        args->neutral + "'"));
+        return ReportError(InvalidInput(
+            "headpose: --neutral-yaw must be a number or 'auto', got '" + args->neutral + "'"));
       }
       so.vehicle.neutral_yaw_deg = v;
     }
@@ -232,11 +238,12 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
     const Status st = WriteAtomically(args->out, FormatHeadCsv(*sum));
     if (!st.ok()) return ReportError(st);
     if (!c.quiet) {
-      fmt::print("{} frames, face in {} ({} unreadable); neutral yaw {:.2f} deg{}; {:.1f} frames/s; "
-                 "wrote {}\n",
-                 sum->frames, sum->with_face, sum->unreadable, sum->neutral_yaw_deg,
-                 sum->neutral_calibrated ? " (calibrated while driving straight)" : "",
-                 sum->frames / std::max(1e-9, sum->seconds), args->out);
+      fmt::print(
+          "{} frames, face in {} ({} unreadable); neutral yaw {:.2f} deg{}; {:.1f} frames/s; "
+          "wrote {}\n",
+          sum->frames, sum->with_face, sum->unreadable, sum->neutral_yaw_deg,
+          sum->neutral_calibrated ? " (calibrated while driving straight)" : "",
+          sum->frames / std::max(1e-9, sum->seconds), args->out);
     }
     return 0;
   };

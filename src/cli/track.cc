@@ -1,10 +1,10 @@
+#include <fmt/format.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
-
-#include <fmt/format.h>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
@@ -74,7 +74,8 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
       "track",
-      "Track detections (t,class,x_m,y_m in the vehicle frame) with one GM-PHD filter per class and\n"
+      "Track detections (t,class,x_m,y_m in the vehicle frame) with one GM-PHD filter per class "
+      "and\n"
       "write METHOD.md objects.csv with track ids. With --ego the filters run in the map frame.");
   sub->add_option("detections", args->detections, "Detections CSV")->required();
   sub->add_option("--ego", args->ego, "ego.csv of the drive (map-frame poses)");
@@ -102,8 +103,8 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
     for (const tracking::TrackClassOptions& c : config.classes) {
       filters.emplace_back(c.ToFilterOptions(),
                            std::make_shared<tracking::ConstantVelocity>(c.sigma_a_mps2),
-                           std::make_shared<tracking::AdaptiveBirth>(c.birth_weight, c.birth_pos_sd_m,
-                                                                     c.birth_vel_sd_mps));
+                           std::make_shared<tracking::AdaptiveBirth>(
+                               c.birth_weight, c.birth_pos_sd_m, c.birth_vel_sd_mps));
     }
     static const char* kNames[3] = {"vehicle", "pedestrian", "cyclist"};
     std::map<std::pair<int, uint64_t>, int64_t> ids;
@@ -145,9 +146,10 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
     std::filesystem::rename(tmp, args->out, ec);
     if (ec) return ReportError(IoError(args->out + ": " + ec.message()));
     if (!args->quiet) {
-      fmt::print("{} scans, {} detections ({} of unknown class ignored) -> {} tracked states, {} "
-                 "track ids in {}\n",
-                 scans, rows->size(), unknown, n_states, ids.size(), args->out);
+      fmt::print(
+          "{} scans, {} detections ({} of unknown class ignored) -> {} tracked states, {} "
+          "track ids in {}\n",
+          scans, rows->size(), unknown, n_states, ids.size(), args->out);
     }
     return 0;
   });

@@ -63,9 +63,8 @@ FaceBox Box(double cx, double cy, double w, double score) {
 
 TEST(BlazeFace, WeightedNmsBlendsOverlapsAndKeepsOthers) {
   // Two overlapping boxes (IoU 0.67) blend with weights 0.9 and 0.6; a far box stays apart.
-  const auto out = WeightedNms({Box(0.5, 0.5, 0.2, 0.6), Box(0.52, 0.5, 0.2, 0.9),
-                                Box(0.1, 0.1, 0.1, 0.7)},
-                               0.3);
+  const auto out = WeightedNms(
+      {Box(0.5, 0.5, 0.2, 0.6), Box(0.52, 0.5, 0.2, 0.9), Box(0.1, 0.1, 0.1, 0.7)}, 0.3);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_DOUBLE_EQ(out[0].score, 0.9);
   EXPECT_NEAR(out[0].cx, (0.52 * 0.9 + 0.5 * 0.6) / 1.5, 1e-12);

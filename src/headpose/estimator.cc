@@ -189,12 +189,12 @@ FrameResult HeadPoseEstimator::Process(const cv::Mat& image, const CameraIntrins
   }
   r.has_landmarks = true;
   r.detector_score = score;
-  const CameraIntrinsics k =
-      camera != nullptr ? *camera
-                        : CameraIntrinsics::Default(image.cols, image.rows,
-                                                    s.options.mode == HeadMode::kCrop
-                                                        ? s.options.crop_focal_factor
-                                                        : s.options.detect_focal_factor);
+  const CameraIntrinsics k = camera != nullptr
+                                 ? *camera
+                                 : CameraIntrinsics::Default(image.cols, image.rows,
+                                                             s.options.mode == HeadMode::kCrop
+                                                                 ? s.options.crop_focal_factor
+                                                                 : s.options.detect_focal_factor);
   auto pose = SolvePose(r.landmarks, k, s.face, s.options.solver);
   if (!pose.ok()) {
     r.failure = pose.status().message();

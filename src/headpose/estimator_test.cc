@@ -1,13 +1,12 @@
 // The head-pose stage on real faces (../shared/data/aflw2000_dev; required: fails when absent).
 #include "heed/headpose/estimator.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <fmt/format.h>
-
-#include <cmath>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -33,7 +32,8 @@ class RealFaces : public ::testing::Test {
   void SetUp() override {
     ASSERT_TRUE(std::filesystem::is_directory(kData))
         << "the AFLW2000 data in ../shared/data/aflw2000_dev is missing";
-    ASSERT_NE(Landmarks68(), nullptr) << DefaultShapePredictorPath() << " is missing (libdlib-data)";
+    ASSERT_NE(Landmarks68(), nullptr)
+        << DefaultShapePredictorPath() << " is missing (libdlib-data)";
   }
 };
 
@@ -180,11 +180,12 @@ TEST_F(RealFaces, NeutralYawCalibratedFromEgo) {
 
 TEST(Intrinsics, LoadsOpenCvCalibrationAndRejectsBadFiles) {
   testing::ScratchDir dir;
-  const std::string good = dir.Write("cam.yaml",
-                                     "%YAML:1.0\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n"
-                                     "  dt: d\n  data: [ 800., 0., 320., 0., 810., 240., 0., 0., 1. ]\n"
-                                     "distortion_coefficients: !!opencv-matrix\n  rows: 1\n  cols: 5\n"
-                                     "  dt: d\n  data: [ -0.1, 0.01, 0., 0., 0. ]\n");
+  const std::string good =
+      dir.Write("cam.yaml",
+                "%YAML:1.0\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n"
+                "  dt: d\n  data: [ 800., 0., 320., 0., 810., 240., 0., 0., 1. ]\n"
+                "distortion_coefficients: !!opencv-matrix\n  rows: 1\n  cols: 5\n"
+                "  dt: d\n  data: [ -0.1, 0.01, 0., 0., 0. ]\n");
   auto k = LoadIntrinsics(good);
   ASSERT_TRUE(k.ok()) << k.status().message();
   EXPECT_DOUBLE_EQ(k->fx, 800.0);
@@ -207,7 +208,8 @@ TEST(PoseLabels, badarg) {
   ASSERT_FALSE(text.ok());
   EXPECT_NE(text.status().message().find(":2"), std::string::npos) << text.status().message();
   EXPECT_FALSE(LoadPoseLabels(dir.Write("c.csv", "image,pitch_deg,yaw_deg,roll_deg\n")).ok());
-  EXPECT_FALSE(LoadPoseLabels(dir.Write("d.csv", "image,pitch_deg,yaw_deg,roll_deg\nx,1,nan,2\n")).ok());
+  EXPECT_FALSE(
+      LoadPoseLabels(dir.Write("d.csv", "image,pitch_deg,yaw_deg,roll_deg\nx,1,nan,2\n")).ok());
   EXPECT_FALSE(LoadPoseLabels(dir.Sub("none.csv")).ok());
   // CRLF line ends as in aflw2000_dev/labels.csv.
   auto crlf = LoadPoseLabels(dir.Write("e.csv", "image,pitch_deg,yaw_deg,roll_deg\r\nx,1,2,3\r\n"));
@@ -241,7 +243,8 @@ TEST_F(RealFaces, SequenceBadInput) {
   o.times_path = dir.Write("times.csv", "t\n1.0\n1.0\n");
   auto dup = ProcessSequence(dir.Sub("seq"), o, Landmarks68(), DefaultFaceModel());
   ASSERT_FALSE(dup.ok());
-  EXPECT_NE(dup.status().message().find("times.csv:3"), std::string::npos) << dup.status().message();
+  EXPECT_NE(dup.status().message().find("times.csv:3"), std::string::npos)
+      << dup.status().message();
   o.times_path = dir.Write("times1.csv", "t\n1.0\n");
   EXPECT_FALSE(ProcessSequence(dir.Sub("seq"), o, Landmarks68(), DefaultFaceModel()).ok());
 }

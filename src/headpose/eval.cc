@@ -120,8 +120,8 @@ void Finish(ErrorGroup* g) {
 }
 
 nlohmann::json GroupJson(const ErrorGroup& g) {
-  nlohmann::json j = {{"samples", g.samples}, {"detected", g.detected},
-                      {"detection_rate", g.detection_rate}};
+  nlohmann::json j = {
+      {"samples", g.samples}, {"detected", g.detected}, {"detection_rate", g.detection_rate}};
   if (g.detected > 0) {
     j["yaw_mae_deg"] = g.yaw_mae_deg;
     j["pitch_mae_deg"] = g.pitch_mae_deg;
@@ -143,11 +143,10 @@ std::vector<LandmarkSample> ComputeLandmarks(const std::vector<PoseLabel>& label
                                              const FaceModel& model, int threads,
                                              const EvalProgress& progress) {
   std::vector<LandmarkSample> out(labels.size());
-  const double focal = options.mode == HeadMode::kCrop ? options.crop_focal_factor
-                                                       : options.detect_focal_factor;
+  const double focal =
+      options.mode == HeadMode::kCrop ? options.crop_focal_factor : options.detect_focal_factor;
   const Status st = ParallelFor<std::unique_ptr<HeadPoseEstimator>>(
-      labels.size(), threads,
-      [&] { return HeadPoseEstimator::Create(options, landmarks, model); },
+      labels.size(), threads, [&] { return HeadPoseEstimator::Create(options, landmarks, model); },
       [&](size_t i, HeadPoseEstimator& est) {
         LandmarkSample& s = out[i];
         s.sample.label = labels[i].angles;
@@ -189,8 +188,7 @@ Result<HeadPoseEvalSummary> EvaluateHeadPose(const std::vector<PoseLabel>& label
                                              const std::string& images_dir,
                                              const HeadPoseEvalOptions& options,
                                              std::shared_ptr<const LandmarkModel> landmarks,
-                                             const FaceModel& model,
-                                             const EvalProgress& progress) {
+                                             const FaceModel& model, const EvalProgress& progress) {
   if (std::string e = options.Validate(); !e.empty()) return InvalidInput("headpose eval: " + e);
   if (!std::filesystem::is_directory(images_dir)) {
     return IoError(images_dir + ": no such folder");
@@ -202,8 +200,8 @@ Result<HeadPoseEvalSummary> EvaluateHeadPose(const std::vector<PoseLabel>& label
     auto probe = HeadPoseEstimator::Create(options.headpose, landmarks, model);
     if (!probe.ok()) return probe.status();
   }
-  std::vector<LandmarkSample> lm = ComputeLandmarks(labels, images_dir, options.headpose,
-                                                    landmarks, model, options.threads, progress);
+  std::vector<LandmarkSample> lm = ComputeLandmarks(labels, images_dir, options.headpose, landmarks,
+                                                    model, options.threads, progress);
   HeadPoseEvalSummary sum;
   sum.folds = options.folds;
   sum.mode = options.headpose.mode == HeadMode::kCrop ? "crop" : "detect";
@@ -245,7 +243,8 @@ Result<HeadPoseEvalSummary> EvaluateHeadPose(const std::vector<PoseLabel>& label
       continue;
     }
     const LabelledLandmarks& s = lm[i].sample;
-    const CameraIntrinsics k = CameraIntrinsics::Default(s.image_width, s.image_height, s.focal_factor);
+    const CameraIntrinsics k =
+        CameraIntrinsics::Default(s.image_width, s.image_height, s.focal_factor);
     auto pose = SolvePose(s.landmarks, k, models[options.folds >= 2 ? fold[i] : 0],
                           options.headpose.solver);
     if (!pose.ok()) {
@@ -296,8 +295,8 @@ nlohmann::json EvalToJson(const HeadPoseEvalSummary& s) {
   }
   j["images"] = nlohmann::json::array();
   for (const EvalImage& im : s.images) {
-    nlohmann::json e = {{"image", im.image}, {"label_yaw_deg", im.label.yaw_deg},
-                        {"detected", im.detected}};
+    nlohmann::json e = {
+        {"image", im.image}, {"label_yaw_deg", im.label.yaw_deg}, {"detected", im.detected}};
     if (im.detected) {
       e["yaw_deg"] = im.estimate.yaw_deg;
       e["pitch_deg"] = im.estimate.pitch_deg;
@@ -417,9 +416,10 @@ Result<FitOnLabelsSummary> FitFaceModelOnLabels(const std::vector<PoseLabel>& la
     }
   }
   if (src.size() < 10 || csrc.size() < 10) {
-    return CannotFit(fmt::format("face fit: too few faces found by dlib's HOG detector to fit the "
-                                 "box mappings ({} images, {} crops; need 10 each)",
-                                 src.size(), csrc.size()));
+    return CannotFit(
+        fmt::format("face fit: too few faces found by dlib's HOG detector to fit the "
+                    "box mappings ({} images, {} crops; need 10 each)",
+                    src.size(), csrc.size()));
   }
   out.blazeface_pairs = static_cast<int>(src.size());
   out.crop_pairs = static_cast<int>(csrc.size());

@@ -33,7 +33,8 @@ double IppeYawError(const std::vector<const LabelledLandmarks*>& samples, const 
   double sum = 0;
   int n = 0;
   for (const LabelledLandmarks* s : samples) {
-    const CameraIntrinsics k = CameraIntrinsics::Default(s->image_width, s->image_height, s->focal_factor);
+    const CameraIntrinsics k =
+        CameraIntrinsics::Default(s->image_width, s->image_height, s->focal_factor);
     auto pose = SolvePose(s->landmarks, k, m, PoseSolver::kIppe4);
     sum += pose.ok() ? std::abs(pose->angles.yaw_deg - s->label.yaw_deg) : 90.0;
     ++n;
@@ -67,7 +68,8 @@ Result<FaceFitSummary> FitFaceModel(const std::vector<LabelledLandmarks>& sample
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
     for (const auto& u : use[0].u) mean += u;
     mean /= kNumLandmarks;
-    for (int j = 0; j < kNumLandmarks; ++j) x[j] = {use[0].u[j].x() - mean.x(), use[0].u[j].y() - mean.y(), 0};
+    for (int j = 0; j < kNumLandmarks; ++j)
+      x[j] = {use[0].u[j].x() - mean.x(), use[0].u[j].y() - mean.y(), 0};
   }
   auto normalise = [&] {
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
@@ -136,10 +138,12 @@ Result<FaceFitSummary> FitFaceModel(const std::vector<LabelledLandmarks>& sample
     double best_k = 1.0, best_err = 1e300;
     const auto flat = out.model.points;
     for (double k = 0.5; k <= 4.0 + 1e-9; k += 0.1) {
-      for (int j = 0; j < kNumLandmarks; ++j) out.model.points[j] = {flat[j].x(), flat[j].y(), k * flat[j].z()};
+      for (int j = 0; j < kNumLandmarks; ++j)
+        out.model.points[j] = {flat[j].x(), flat[j].y(), k * flat[j].z()};
       double err = 0;
       for (const LabelledLandmarks* s : used) {
-        const CameraIntrinsics cam = CameraIntrinsics::Default(s->image_width, s->image_height, s->focal_factor);
+        const CameraIntrinsics cam =
+            CameraIntrinsics::Default(s->image_width, s->image_height, s->focal_factor);
         auto pose = SolvePose(s->landmarks, cam, out.model, PoseSolver::kFull);
         err += pose.ok() ? std::abs(pose->angles.yaw_deg - s->label.yaw_deg) : 90.0;
       }
@@ -148,13 +152,14 @@ Result<FaceFitSummary> FitFaceModel(const std::vector<LabelledLandmarks>& sample
         best_k = k;
       }
     }
-    for (int j = 0; j < kNumLandmarks; ++j) out.model.points[j] = {flat[j].x(), flat[j].y(), best_k * flat[j].z()};
+    for (int j = 0; j < kNumLandmarks; ++j)
+      out.model.points[j] = {flat[j].x(), flat[j].y(), best_k * flat[j].z()};
     out.depth_scale = best_k;
   }
   // The planar template: eyes at the fitted eye corners' half distance, jaw angles on a grid.
   const double a = options.eye_corner_distance_m / 2;
-  double best_b = std::abs(x[13].x() - x[3].x()) / 2, best_h = ((x[3].y() + x[13].y()) / 2) -
-                                                              ((x[36].y() + x[45].y()) / 2);
+  double best_b = std::abs(x[13].x() - x[3].x()) / 2,
+         best_h = ((x[3].y() + x[13].y()) / 2) - ((x[36].y() + x[45].y()) / 2);
   double best = IppeYawError(used, out.model, a, best_b, best_h);
   // Coarse grid, then a finer one around the best cell.
   for (double step : {0.1 * a, 0.025 * a}) {

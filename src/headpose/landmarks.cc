@@ -5,7 +5,6 @@
 #include <dlib/opencv/cv_image.h>
 
 #include <Eigen/Dense>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -83,8 +82,7 @@ KeypointBoxMapping FitKeypointBoxMapping(const std::vector<FaceBox>& source,
     if (!KeypointFeatures(source[i], &f)) continue;
     const Eigen::Map<const Eigen::Matrix<double, n, 1>> x(f.data());
     const Eigen::Vector3d y((target[i].cx - source[i].cx) / source[i].w,
-                            (target[i].cy - source[i].cy) / source[i].w,
-                            target[i].w / source[i].w);
+                            (target[i].cy - source[i].cy) / source[i].w, target[i].w / source[i].w);
     a += x * x.transpose();
     b += x * y.transpose();
     ++used;
@@ -130,8 +128,9 @@ LandmarkModel::~LandmarkModel() = default;
 
 Result<std::shared_ptr<const LandmarkModel>> LandmarkModel::Load(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
-    return IoError(path + ": dlib shape predictor not found (Debian package libdlib-data; "
-                          "scripts/setup.sh installs it)");
+    return IoError(path +
+                   ": dlib shape predictor not found (Debian package libdlib-data; "
+                   "scripts/setup.sh installs it)");
   }
   auto impl = std::make_unique<Impl>();
   try {
@@ -150,9 +149,11 @@ Landmarks LandmarkModel::Fit(const cv::Mat& gray, const FaceBox& box) const {
   CV_Assert(gray.type() == CV_8UC1);
   dlib::cv_image<unsigned char> img(gray);
   const dlib::drectangle r(box.left(), box.top(), box.left() + box.w - 1, box.top() + box.h - 1);
-  const dlib::full_object_detection shape = impl_->predictor(img, dlib::rectangle(
-      static_cast<long>(std::lround(r.left())), static_cast<long>(std::lround(r.top())),
-      static_cast<long>(std::lround(r.right())), static_cast<long>(std::lround(r.bottom()))));
+  const dlib::full_object_detection shape =
+      impl_->predictor(img, dlib::rectangle(static_cast<long>(std::lround(r.left())),
+                                            static_cast<long>(std::lround(r.top())),
+                                            static_cast<long>(std::lround(r.right())),
+                                            static_cast<long>(std::lround(r.bottom()))));
   Landmarks out;
   for (int i = 0; i < kNumLandmarks; ++i) {
     out[i] = {static_cast<double>(shape.part(i).x()), static_cast<double>(shape.part(i).y())};

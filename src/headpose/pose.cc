@@ -1,11 +1,11 @@
 #include "heed/headpose/pose.h"
 
 #include <algorithm>
-#include <cstdlib>
-#include <limits>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <opencv2/calib3d.hpp>
@@ -228,7 +228,8 @@ Result<FaceModel> FaceModelFromJson(const nlohmann::json& j, const std::string& 
     if (!tpl.is_array() || tpl.size() != 4) {
       return InvalidInput(where + ": key ippe_template_m: expected 4 points");
     }
-    for (int i = 0; i < 4; ++i) m.ippe_template[i] = {tpl[i].at(0).get<double>(), tpl[i].at(1).get<double>()};
+    for (int i = 0; i < 4; ++i)
+      m.ippe_template[i] = {tpl[i].at(0).get<double>(), tpl[i].at(1).get<double>()};
     for (auto [key, mapping] : {std::pair{"blazeface_mapping", &m.blazeface_mapping},
                                 std::pair{"crop_mapping", &m.crop_mapping}}) {
       const auto& b = j.at(key);
@@ -269,7 +270,8 @@ Result<FaceModel> FaceModelFromJson(const nlohmann::json& j, const std::string& 
 
 const FaceModel& DefaultFaceModel() {
   static const FaceModel model = [] {
-    auto m = FaceModelFromJson(nlohmann::json::parse(internal::kDefaultFaceModelJson), "built-in face model");
+    auto m = FaceModelFromJson(nlohmann::json::parse(internal::kDefaultFaceModelJson),
+                               "built-in face model");
     return m.ok() ? *m : FaceModel{};
   }();
   return model;
@@ -295,11 +297,14 @@ Status SaveFaceModel(const FaceModel& m, const std::string& path) {
   j["source"] = m.source;
   j["frame"] = "head: x toward the image's right, y down, z into the head (frontal view)";
   auto round = [](double v) { return std::round(v * 1e6) / 1e6; };
-  for (const auto& p : m.points) j["points_m"].push_back({round(p.x()), round(p.y()), round(p.z())});
-  for (const auto& p : m.ippe_template) j["ippe_template_m"].push_back({round(p.x()), round(p.y())});
+  for (const auto& p : m.points)
+    j["points_m"].push_back({round(p.x()), round(p.y()), round(p.z())});
+  for (const auto& p : m.ippe_template)
+    j["ippe_template_m"].push_back({round(p.x()), round(p.y())});
   for (auto [key, mapping] : {std::pair{"blazeface_mapping", &m.blazeface_mapping},
                               std::pair{"crop_mapping", &m.crop_mapping}}) {
-    j[key] = {{"dx", round(mapping->dx)}, {"dy", round(mapping->dy)}, {"scale", round(mapping->scale)}};
+    j[key] = {
+        {"dx", round(mapping->dx)}, {"dy", round(mapping->dy)}, {"scale", round(mapping->scale)}};
   }
   for (auto [key, km] : {std::pair{"blazeface_keypoint_mapping", &m.blazeface_keypoint_mapping},
                          std::pair{"crop_refine_mapping", &m.crop_refine_mapping}}) {

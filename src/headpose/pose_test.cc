@@ -67,7 +67,8 @@ TEST(SolvePose, FullSolverRecoversAKnownPose) {
 TEST(SolvePose, IppeRecoversAKnownPoseOfThePlanarTemplate) {
   const FaceModel& m = DefaultFaceModel();
   const CameraIntrinsics k = CameraIntrinsics::Default(640, 480, 1.0);
-  for (const HeadAngles a : {HeadAngles{20, -5, 3}, HeadAngles{-30, 10, -10}, HeadAngles{5, 0, 0}}) {
+  for (const HeadAngles a :
+       {HeadAngles{20, -5, 3}, HeadAngles{-30, 10, -10}, HeadAngles{5, 0, 0}}) {
     Landmarks l = Project(m, a, {0.0, 0.0, 0.5}, k, /*planar_template=*/true);
     auto pose = SolvePose(l, k, m, PoseSolver::kIppe4);
     ASSERT_TRUE(pose.ok()) << pose.status().message();
@@ -135,7 +136,8 @@ TEST(FaceModel, SavesAndLoads) {
   auto m = LoadFaceModel(path);
   ASSERT_TRUE(m.ok()) << m.status().message();
   EXPECT_NEAR(m->points[30].z(), DefaultFaceModel().points[30].z(), 1e-6);
-  EXPECT_EQ(m->blazeface_keypoint_mapping.valid, DefaultFaceModel().blazeface_keypoint_mapping.valid);
+  EXPECT_EQ(m->blazeface_keypoint_mapping.valid,
+            DefaultFaceModel().blazeface_keypoint_mapping.valid);
   const std::string bad = dir.Write("bad.json", R"({"points_m": [[0, 0, 0]]})");
   auto b = LoadFaceModel(bad);
   ASSERT_FALSE(b.ok());

@@ -9,8 +9,8 @@
 #include <filesystem>
 #include <mutex>
 #include <numbers>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <set>
 #include <thread>
@@ -26,8 +26,8 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 namespace fs = std::filesystem;
 
 bool IsImageFile(const fs::path& p) {
-  static const std::set<std::string> kExt = {".jpg", ".jpeg", ".png", ".bmp", ".pgm", ".ppm",
-                                             ".tif", ".tiff", ".webp"};
+  static const std::set<std::string> kExt = {".jpg", ".jpeg", ".png",  ".bmp", ".pgm",
+                                             ".ppm", ".tif",  ".tiff", ".webp"};
   std::string e = p.extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
   return kExt.count(e) > 0;
@@ -75,8 +75,7 @@ VehicleAngles ToVehicleFrame(const Eigen::Matrix3d& camera_from_head,
 }
 
 Result<double> CalibrateNeutralYaw(const std::vector<double>& t, const std::vector<double>& yaw,
-                                   const std::vector<EgoPose>& ego,
-                                   const VehicleFrameOptions& o) {
+                                   const std::vector<EgoPose>& ego, const VehicleFrameOptions& o) {
   if (ego.size() < 2) return InvalidInput("neutral calibration needs at least 2 ego poses");
   std::vector<double> picked;
   size_t j = 0;

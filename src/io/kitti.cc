@@ -41,11 +41,12 @@ Result<KittiCalib> ReadKittiCalib(const std::string& path) {
     while (ss >> x) v.push_back(x);
     auto need = [&](size_t count) -> Status {
       if (v.size() != count) {
-        return InvalidInput(fmt::format("{}:{}: {} needs {} numbers, got {}", path, n, key, count,
-                                        v.size()));
+        return InvalidInput(
+            fmt::format("{}:{}: {} needs {} numbers, got {}", path, n, key, count, v.size()));
       }
       for (double d : v) {
-        if (!std::isfinite(d)) return InvalidInput(fmt::format("{}:{}: {} not finite", path, n, key));
+        if (!std::isfinite(d))
+          return InvalidInput(fmt::format("{}:{}: {} not finite", path, n, key));
       }
       return {};
     };
@@ -64,7 +65,10 @@ Result<KittiCalib> ReadKittiCalib(const std::string& path) {
     }
   }
   if (!have_p2 || !have_r0 || !have_tr) {
-    return InvalidInput(path + ": missing " + (!have_p2 ? "P2" : !have_r0 ? "R0_rect" : "Tr_velo_to_cam"));
+    return InvalidInput(path + ": missing " +
+                        (!have_p2   ? "P2"
+                         : !have_r0 ? "R0_rect"
+                                    : "Tr_velo_to_cam"));
   }
   return k;
 }

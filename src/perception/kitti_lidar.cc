@@ -60,10 +60,12 @@ std::vector<Eigen::Vector3d> SynthesiseScan(const std::vector<KittiObject>& obje
   const int naz = static_cast<int>(2 * o.azimuth_half_fov_deg / o.azimuth_step_deg);
   for (int e = 0; e < o.beams; ++e) {
     const double el =
-        (o.elevation_min_deg + (o.elevation_max_deg - o.elevation_min_deg) * e / (o.beams - 1)) * kDeg;
+        (o.elevation_min_deg + (o.elevation_max_deg - o.elevation_min_deg) * e / (o.beams - 1)) *
+        kDeg;
     for (int a = 0; a <= naz; ++a) {
       const double az = (-o.azimuth_half_fov_deg + a * o.azimuth_step_deg) * kDeg;
-      const Eigen::Vector3d dv(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const Eigen::Vector3d dv(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                               std::sin(el));
       const Eigen::Vector3d d = rot * dv;
       double best = o.max_range_m;
       if (d.y() > 1e-9) best = std::min(best, (ground_y_m - origin.y()) / d.y());
@@ -115,7 +117,8 @@ LocalisationScore Score(Errors e, double pass) {
   if (!e.centre.empty()) {
     std::sort(e.centre.begin(), e.centre.end());
     s.median_error_m = e.centre[e.centre.size() / 2];
-    s.p95_error_m = e.centre[std::min(e.centre.size() - 1, static_cast<size_t>(0.95 * e.centre.size()))];
+    s.p95_error_m =
+        e.centre[std::min(e.centre.size() - 1, static_cast<size_t>(0.95 * e.centre.size()))];
     double m = 0;
     for (double x : e.mean) m += x;
     s.mean_points_error_m = m / e.mean.size();

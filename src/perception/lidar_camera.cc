@@ -1,10 +1,9 @@
 #include "heed/perception/lidar_camera.h"
 
-#include <nanoflann.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <nanoflann.hpp>
 #include <numbers>
 #include <optional>
 
@@ -34,8 +33,9 @@ struct CloudAdaptor {
   }
 };
 
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<
-    nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>, CloudAdaptor, 3, size_t>;
+using KdTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>,
+                                        CloudAdaptor, 3, size_t>;
 
 }  // namespace
 
@@ -165,8 +165,9 @@ Rectangle FitLShape(const std::vector<Eigen::Vector2d>& points, const Eigen::Vec
 
 namespace {
 // Left and right image edges of a rectangle's footprint between heights z0 and z1.
-bool ProjectedColumns(const Rectangle& r, double z0, double z1, const Eigen::Matrix4d& lidar_from_vehicle,
-                      const CameraModel& cam, double* left, double* right) {
+bool ProjectedColumns(const Rectangle& r, double z0, double z1,
+                      const Eigen::Matrix4d& lidar_from_vehicle, const CameraModel& cam,
+                      double* left, double* right) {
   const Eigen::Vector2d e1(std::cos(r.heading_rad), std::sin(r.heading_rad)),
       e2(-std::sin(r.heading_rad), std::cos(r.heading_rad));
   *left = 1e300;
@@ -195,13 +196,14 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
   for (size_t i = 0; i < boxes.size(); ++i) {
     const Box2D& b = boxes[i];
     if (b.camera < 0 || b.camera >= static_cast<int>(cameras.size())) {
-      return InvalidInput("box " + std::to_string(i) + ": camera index " + std::to_string(b.camera) +
-                          " out of range");
+      return InvalidInput("box " + std::to_string(i) + ": camera index " +
+                          std::to_string(b.camera) + " out of range");
     }
     if (!(std::isfinite(b.x1) && std::isfinite(b.x2) && std::isfinite(b.y1) &&
           std::isfinite(b.y2)) ||
         !(b.x2 > b.x1 && b.y2 > b.y1)) {
-      return InvalidInput("box " + std::to_string(i) + ": corners must be finite with x2 > x1 and y2 > y1");
+      return InvalidInput("box " + std::to_string(i) +
+                          ": corners must be finite with x2 > x1 and y2 > y1");
     }
   }
   // Points in the vehicle frame, off the ground and within range.
@@ -279,7 +281,8 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
     for (const auto& cl : clusters) {
       double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
       for (int j : cl) {
-        const Eigen::Vector3d& q = pix[static_cast<size_t>(b.camera)][static_cast<size_t>(inside[static_cast<size_t>(j)])];
+        const Eigen::Vector3d& q =
+            pix[static_cast<size_t>(b.camera)][static_cast<size_t>(inside[static_cast<size_t>(j)])];
         x0 = std::min(x0, q.x());
         y0 = std::min(y0, q.y());
         x1 = std::max(x1, q.x());
@@ -292,7 +295,8 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
       double score = (uni > 0 ? inter / uni : 0.0) * std::sqrt(static_cast<double>(cl.size()));
       if (contact) {
         double dmin = 1e300;
-        for (int j : cl) dmin = std::min(dmin, (pts[static_cast<size_t>(j)].head<2>() - *contact).norm());
+        for (int j : cl)
+          dmin = std::min(dmin, (pts[static_cast<size_t>(j)].head<2>() - *contact).norm());
         const double sd = std::max(1.0, 0.15 * contact->norm());
         score *= std::exp(-0.5 * dmin * dmin / (sd * sd)) + 1e-6;
       }
@@ -324,9 +328,11 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
       double best_cost = std::numeric_limits<double>::infinity();
       for (double fl = 0.7; fl <= 1.5 + 1e-9; fl += 0.025) {
         for (double fw = 0.8; fw <= 1.3 + 1e-9; fw += 0.05) {
-          const Rectangle c = CompleteRectangle(shape, sensor, {fl * prior.length_m, fw * prior.width_m});
+          const Rectangle c =
+              CompleteRectangle(shape, sensor, {fl * prior.length_m, fw * prior.width_m});
           double l = 0, rr = 0;
-          if (!ProjectedColumns(c, options.ground_z_m, top, lidar_from_vehicle, cam, &l, &rr)) continue;
+          if (!ProjectedColumns(c, options.ground_z_m, top, lidar_from_vehicle, cam, &l, &rr))
+            continue;
           const double cost = (left_free ? std::abs(l - b.x1) : 0.0) +
                               (right_free ? std::abs(rr - b.x2) : 0.0) +
                               options.size_prior_px * (std::abs(fl - 1.0) + std::abs(fw - 1.0));

@@ -15,9 +15,9 @@ namespace {
 
 TEST(EuclideanClusters, SeparatesBlobsAndDropsSmallOnes) {
   std::vector<Eigen::Vector3d> pts;
-  for (int i = 0; i < 10; ++i) pts.emplace_back(0.1 * i, 0, 0);        // a line, 0.1 m apart
-  for (int i = 0; i < 6; ++i) pts.emplace_back(5 + 0.2 * i, 1, 0);     // another, 0.2 m apart
-  pts.emplace_back(20, 20, 0);                                          // a lone point
+  for (int i = 0; i < 10; ++i) pts.emplace_back(0.1 * i, 0, 0);     // a line, 0.1 m apart
+  for (int i = 0; i < 6; ++i) pts.emplace_back(5 + 0.2 * i, 1, 0);  // another, 0.2 m apart
+  pts.emplace_back(20, 20, 0);                                      // a lone point
   pts.emplace_back(20.3, 20, 0);
   const auto c = EuclideanClusters(pts, 0.25, 3);
   ASSERT_EQ(c.size(), 2u);
@@ -78,7 +78,8 @@ CameraModel ForwardCamera() {
   return cam;
 }
 
-Box2D BoxAround(const CameraModel& cam, const std::vector<Eigen::Vector3d>& corners, ObjectClass cls) {
+Box2D BoxAround(const CameraModel& cam, const std::vector<Eigen::Vector3d>& corners,
+                ObjectClass cls) {
   Box2D b;
   b.x1 = b.y1 = 1e9;
   b.x2 = b.y2 = -1e9;

@@ -28,11 +28,11 @@ TEST(Yolo, DecodesV5AndV8Layouts) {
   EXPECT_NEAR(a[0].x1, 80, 1e-6);
   EXPECT_NEAR(a[0].score, 0.45, 1e-6);
   // v8: attributes x candidates; two candidates, two classes.
-  const std::vector<float> v8 = {100, 300,  // cx
-                                 200, 50,   // cy
-                                 40,  10,   // w
-                                 80,  20,   // h
-                                 0.1f, 0.3f,  // class 0
+  const std::vector<float> v8 = {100,  300,    // cx
+                                 200,  50,     // cy
+                                 40,   10,     // w
+                                 80,   20,     // h
+                                 0.1f, 0.3f,   // class 0
                                  0.7f, 0.1f};  // class 1
   auto b = DecodeYolo(v8.data(), 6, 2, YoloLayout::kV8, 640, 0.25);
   ASSERT_EQ(b.size(), 2u);
@@ -43,8 +43,10 @@ TEST(Yolo, DecodesV5AndV8Layouts) {
 }
 
 TEST(Yolo, NmsSuppressesOverlapsWithinAClassOnly) {
-  std::vector<Detection2D> boxes = {{0, 0, 10, 10, 2, 0.9}, {1, 1, 11, 11, 2, 0.8},
-                                    {1, 1, 11, 11, 0, 0.7}, {50, 50, 60, 60, 2, 0.6}};
+  std::vector<Detection2D> boxes = {{0, 0, 10, 10, 2, 0.9},
+                                    {1, 1, 11, 11, 2, 0.8},
+                                    {1, 1, 11, 11, 0, 0.7},
+                                    {50, 50, 60, 60, 2, 0.6}};
   const auto kept = NonMaximumSuppression(boxes, 0.45);
   ASSERT_EQ(kept.size(), 3u);
   EXPECT_DOUBLE_EQ(kept[0].score, 0.9);

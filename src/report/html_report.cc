@@ -1,14 +1,14 @@
 #include "heed/report/html_report.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
-
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "heed/attention/analysis.h"
 #include "heed/core/angles.h"
@@ -31,11 +31,27 @@ struct CaseRow {
   const std::string& str(const std::string& k) const { return v.at(k); }
 };
 
-const char* kCaseColumns[] = {"case_id", "drive", "driver", "lap", "site", "t_start", "t_end",
-                              "n_vehicle", "n_pedestrian", "n_vehicle_nohead",
-                              "n_pedestrian_nohead", "fv_vehicle", "pv_vehicle", "fv_pedestrian",
-                              "pv_pedestrian", "vehicle_share", "head_coverage", "s_vehicle",
-                              "s_pedestrian", "scenario", "attention"};
+const char* kCaseColumns[] = {"case_id",
+                              "drive",
+                              "driver",
+                              "lap",
+                              "site",
+                              "t_start",
+                              "t_end",
+                              "n_vehicle",
+                              "n_pedestrian",
+                              "n_vehicle_nohead",
+                              "n_pedestrian_nohead",
+                              "fv_vehicle",
+                              "pv_vehicle",
+                              "fv_pedestrian",
+                              "pv_pedestrian",
+                              "vehicle_share",
+                              "head_coverage",
+                              "s_vehicle",
+                              "s_pedestrian",
+                              "scenario",
+                              "attention"};
 
 Result<std::vector<CaseRow>> ReadCases(const std::string& path) {
   auto r = CsvReader::Open(path);
@@ -79,8 +95,12 @@ std::string CaseBreakdown(const std::vector<CaseRow>& cases, const std::vector<s
     const CaseRow& c = cases[order[k]];
     const double x = left + col_w * static_cast<double>(k);
     const std::string scen = c.str("scenario");
-    svg.Raw(fmt::format(R"(<rect x="{:.1f}" y="{:.1f}" width="{:.1f}" height="{:.1f}" fill="{}" fill-opacity="0.15"/>)",
-                        x, top, col_w, plot_h, scen == "I" ? "#8e6bbf" : scen == "II" ? "#e2c044" : "#cccccc"));
+    svg.Raw(fmt::format(
+        R"(<rect x="{:.1f}" y="{:.1f}" width="{:.1f}" height="{:.1f}" fill="{}" fill-opacity="0.15"/>)",
+        x, top, col_w, plot_h,
+        scen == "I"    ? "#8e6bbf"
+        : scen == "II" ? "#e2c044"
+                       : "#cccccc"));
     const std::string tip = fmt::format(
         "{}: {} vehicles, {} pedestrians with head data; vehicles FV {} PV {}; pedestrians FV {} "
         "PV {}; scenario {}; attention {}",
@@ -105,7 +125,9 @@ std::string CaseBreakdown(const std::vector<CaseRow>& cases, const std::vector<s
     svg.Raw("</a>");
     svg.Text(x + col_w / 2, top + plot_h + 28, c.str("lap") + c.str("driver"), "middle", 10);
     svg.Text(x + col_w / 2, top + plot_h + 42,
-             c.str("attention") == "regular" ? "reg" : c.str("attention") == "low" ? "low" : "ins",
+             c.str("attention") == "regular" ? "reg"
+             : c.str("attention") == "low"   ? "low"
+                                             : "ins",
              "middle", 10, AttentionColour(c.str("attention")));
   }
   svg.Axes(Scale{0, 100, left, width - 20}, Scale{0, 100, top + plot_h, top}, "", "%", false);
@@ -166,10 +188,11 @@ std::string TopDown(const attention::CaseResult& cr, const Drive& drive,
     const Mark& m = marks[i];
     const std::string col = TimeColour((m.t - t0) / dt);
     const std::string letter = m.cls == ObjectClass::kVehicle ? "V" : "P";
-    svg.Raw(fmt::format(R"(<text x="{:.1f}" y="{:.1f}" font-size="9" text-anchor="middle" fill="{}" font-weight="{}">{}<title>{} at t+{:.1f} s, {}</title></text>)",
-                        sx(m.p.x), sy(m.p.y) + 3, col,
-                        m.zone == attention::GazeZone::kNotObserved ? "normal" : "bold", letter,
-                        ObjectClassName(m.cls), m.t - t0, attention::GazeZoneName(m.zone)));
+    svg.Raw(fmt::format(
+        R"(<text x="{:.1f}" y="{:.1f}" font-size="9" text-anchor="middle" fill="{}" font-weight="{}">{}<title>{} at t+{:.1f} s, {}</title></text>)",
+        sx(m.p.x), sy(m.p.y) + 3, col,
+        m.zone == attention::GazeZone::kNotObserved ? "normal" : "bold", letter,
+        ObjectClassName(m.cls), m.t - t0, attention::GazeZoneName(m.zone)));
   }
   // Head direction every 2 s along the path, and FV/PV cones at three moments.
   for (double t = t0; t <= cr.c.t_end; t += 2.0) {
@@ -178,14 +201,16 @@ std::string TopDown(const attention::CaseResult& cr, const Drive& drive,
     const EgoPose e = ego_at(t);
     const double a = e.heading_rad + *yaw;
     svg.Line(sx(e.x_m), sy(e.y_m), sx(e.x_m + 6 * std::cos(a)), sy(e.y_m + 6 * std::sin(a)),
-             "#c0392b", 1.5, true, fmt::format("head at t+{:.1f} s: {:.0f} deg", t - t0, RadToDeg(*yaw)));
+             "#c0392b", 1.5, true,
+             fmt::format("head at t+{:.1f} s: {:.0f} deg", t - t0, RadToDeg(*yaw)));
   }
   for (double f : {0.2, 0.5, 0.8}) {
     const double t = t0 + f * dt;
     const auto yaw = head.YawAt(t);
     if (!yaw) continue;
     const EgoPose e = ego_at(t);
-    for (const auto& [half, col, op] : {std::tuple{10.0, "#f08c2e", 0.15}, std::tuple{5.0, "#3b73c4", 0.25}}) {
+    for (const auto& [half, col, op] :
+         {std::tuple{10.0, "#f08c2e", 0.15}, std::tuple{5.0, "#3b73c4", 0.25}}) {
       std::vector<std::pair<double, double>> cone = {{sx(e.x_m), sy(e.y_m)}};
       for (double s : {-1.0, 1.0}) {
         const double a = e.heading_rad + *yaw + s * DegToRad(half);
@@ -213,7 +238,8 @@ std::string Angles(const attention::CaseResult& cr, const attention::Conditioned
     }
   }
   yaw = Decimate(yaw, max_points);
-  for (const auto& [band, col, op] : {std::tuple{10.0, "#f08c2e", 0.18}, std::tuple{5.0, "#3b73c4", 0.3}}) {
+  for (const auto& [band, col, op] :
+       {std::tuple{10.0, "#f08c2e", 0.18}, std::tuple{5.0, "#3b73c4", 0.3}}) {
     std::vector<std::pair<double, double>> poly;
     for (const auto& [t, y] : yaw) poly.emplace_back(sx(t), sy(std::min(60.0, y + band)));
     for (auto it = yaw.rbegin(); it != yaw.rend(); ++it) {
@@ -231,11 +257,12 @@ std::string Angles(const attention::CaseResult& cr, const attention::Conditioned
     const double b = RadToDeg(d.angles.bearing_rad), h = RadToDeg(d.angles.half_width_rad);
     const std::string col = d.zone == attention::GazeZone::kFocus        ? "#2d7a3a"
                             : d.zone == attention::GazeZone::kPeripheral ? "#e08a1e"
-                                                                          : "#888888";
+                                                                         : "#888888";
     svg.Line(sx(d.t - t0), sy(std::clamp(b - h, -60.0, 60.0)), sx(d.t - t0),
-             sy(std::clamp(b + h, -60.0, 60.0)), col, d.zone == attention::GazeZone::kNotObserved ? 1.0 : 2.0, true,
-             fmt::format("{} {} at t+{:.1f} s: bearing {:.1f} deg, {}", ObjectClassName(d.cls), d.id,
-                         d.t - t0, b, attention::GazeZoneName(d.zone)));
+             sy(std::clamp(b + h, -60.0, 60.0)), col,
+             d.zone == attention::GazeZone::kNotObserved ? 1.0 : 2.0, true,
+             fmt::format("{} {} at t+{:.1f} s: bearing {:.1f} deg, {}", ObjectClassName(d.cls),
+                         d.id, d.t - t0, b, attention::GazeZoneName(d.zone)));
   }
   svg.Axes(sx, sy, "time in case (s)", "angle, left positive (deg)");
   return svg.str();
@@ -270,7 +297,8 @@ std::string HeadConditioning(const Drive& drive, const attention::ConditionedHea
   for (const auto& [t, y] : Decimate(raw, max_points)) rl.emplace_back(sx(t), sy(y));
   svg.Polyline(rl, "#7aa6d8", 1.0, "raw yaw");
   std::vector<std::pair<double, double>> cl, cond;
-  for (size_t i = 0; i < head.t.size(); ++i) cond.emplace_back(head.t[i] - t0, RadToDeg(head.yaw_rad[i]));
+  for (size_t i = 0; i < head.t.size(); ++i)
+    cond.emplace_back(head.t[i] - t0, RadToDeg(head.yaw_rad[i]));
   for (const auto& [t, y] : Decimate(cond, max_points)) cl.emplace_back(sx(t), sy(y));
   svg.Polyline(cl, "#e67e22", 1.2, "conditioned yaw");
   const size_t stride = std::max<size_t>(1, outliers.size() / 400 + 1);
@@ -318,14 +346,16 @@ std::string Route(const std::vector<const Drive*>& drives, const std::vector<Sit
                "#705a00", true);
     }
   }
-  const char* colours[] = {"#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f"};
+  const char* colours[] = {"#1f77b4", "#2ca02c", "#9467bd", "#8c564b",
+                           "#e377c2", "#17becf", "#7f7f7f"};
   for (size_t i = 0; i < drives.size(); ++i) {
     std::vector<std::pair<double, double>> pts;
     for (const EgoPose& e : drives[i]->ego) pts.emplace_back(e.x_m, e.y_m);
     // Decimate by stride: the path is 2-D.
     const size_t stride = std::max<size_t>(1, pts.size() / max_points + 1);
     std::vector<std::pair<double, double>> pl;
-    for (size_t k = 0; k < pts.size(); k += stride) pl.emplace_back(sx(pts[k].first), sy(pts[k].second));
+    for (size_t k = 0; k < pts.size(); k += stride)
+      pl.emplace_back(sx(pts[k].first), sy(pts[k].second));
     svg.Polyline(pl, colours[i % 7], 1.5, drives[i]->meta.drive);
   }
   svg.Axes(sx, sy, "map x (m)", "map y (m)");
@@ -377,7 +407,8 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
     if (!fs::exists(dir / f, ec)) {
       bool partial = false;
       for (const auto& e : fs::directory_iterator(dir, ec)) {
-        if (e.path().filename().string().rfind(std::string(".") + f + ".tmp", 0) == 0) partial = true;
+        if (e.path().filename().string().rfind(std::string(".") + f + ".tmp", 0) == 0)
+          partial = true;
       }
       return InvalidInput(fmt::format("{}: not a complete heed analysis folder: {} is missing{}",
                                       analysis_dir, f,
@@ -397,7 +428,8 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
   try {
     model = nlohmann::json::parse(model_text);
   } catch (const nlohmann::json::parse_error& e) {
-    return InvalidInput(fmt::format("{}: malformed JSON at byte {}", (dir / "model.json").string(), e.byte));
+    return InvalidInput(
+        fmt::format("{}: malformed JSON at byte {}", (dir / "model.json").string(), e.byte));
   }
   // Drives and sites: as analysed, unless given.
   std::vector<std::string> drive_dirs = drive_dirs_given;
@@ -411,7 +443,8 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
       sites_path = a.value("sites", "");
       method = a.value("method", "paper");
     } catch (const std::exception& e) {
-      return InvalidInput(fmt::format("{}: malformed: {}", (dir / "analysis.json").string(), e.what()));
+      return InvalidInput(
+          fmt::format("{}: malformed: {}", (dir / "analysis.json").string(), e.what()));
     }
   }
   std::vector<Site> sites;
@@ -463,10 +496,12 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
   summary.drives = drives.size();
   auto figure = [&](const std::string& name, const std::string& svg) -> Result<std::string> {
     if (svg.empty()) return std::string();
-    HEED_RETURN_IF_ERROR(WriteFile(tmp_dir / (name + ".svg"), "<?xml version=\"1.0\"?>\n" + svg + "\n"));
+    HEED_RETURN_IF_ERROR(
+        WriteFile(tmp_dir / (name + ".svg"), "<?xml version=\"1.0\"?>\n" + svg + "\n"));
     ++summary.figures;
-    return fmt::format(R"(<figure id="fig-{}">{}<figcaption class="note"><a href="{}_figures/{}.svg">{}.svg</a></figcaption></figure>)",
-                       name, svg, stem, name, name);
+    return fmt::format(
+        R"(<figure id="fig-{}">{}<figcaption class="note"><a href="{}_figures/{}.svg">{}.svg</a></figcaption></figure>)",
+        name, svg, stem, name, name);
   };
 
   std::string h;
@@ -481,14 +516,22 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
     n_low += a == "low";
     n_insufficient += a == "insufficient";
   }
-  h += fmt::format("<h1>heed: safety driver attention</h1><p>{} cases ({} regular, {} low, {} "
-                   "insufficient) from <code>{}</code>, method <b>{}</b>. Hover over a mark for "
-                   "its numbers; the case numbers link to each case's figures.</p>",
-                   cases->size(), n_regular, n_low, n_insufficient, XmlEscape(analysis_dir),
-                   XmlEscape(method));
+  h += fmt::format(
+      "<h1>heed: safety driver attention</h1><p>{} cases ({} regular, {} low, {} "
+      "insufficient) from <code>{}</code>, method <b>{}</b>. Hover over a mark for "
+      "its numbers; the case numbers link to each case's figures.</p>",
+      cases->size(), n_regular, n_low, n_insufficient, XmlEscape(analysis_dir), XmlEscape(method));
 
   // 1. Case breakdown.
-  h += "<h2>Case breakdown</h2><p class=\"legend\"><span><i class=\"sw\" style=\"background:#555\"></i>vehicles</span><span><i class=\"sw\" style=\"background:#bbb\"></i>pedestrians</span><span><i class=\"sw\" style=\"background:#3b73c4\"></i>vehicles in FV</span><span><i class=\"sw\" style=\"background:#f08c2e\"></i>vehicles in PV</span><span><i class=\"sw\" style=\"background:#3f9b4f\"></i>pedestrians in FV</span><span><i class=\"sw\" style=\"background:#d0473c\"></i>pedestrians in PV</span><span><i class=\"sw\" style=\"background:#8e6bbf;opacity:.4\"></i>Scenario I</span><span><i class=\"sw\" style=\"background:#e2c044;opacity:.5\"></i>Scenario II</span></p><div class=\"scroll\">";
+  h += "<h2>Case breakdown</h2><p class=\"legend\"><span><i class=\"sw\" "
+       "style=\"background:#555\"></i>vehicles</span><span><i class=\"sw\" "
+       "style=\"background:#bbb\"></i>pedestrians</span><span><i class=\"sw\" "
+       "style=\"background:#3b73c4\"></i>vehicles in FV</span><span><i class=\"sw\" "
+       "style=\"background:#f08c2e\"></i>vehicles in PV</span><span><i class=\"sw\" "
+       "style=\"background:#3f9b4f\"></i>pedestrians in FV</span><span><i class=\"sw\" "
+       "style=\"background:#d0473c\"></i>pedestrians in PV</span><span><i class=\"sw\" "
+       "style=\"background:#8e6bbf;opacity:.4\"></i>Scenario I</span><span><i class=\"sw\" "
+       "style=\"background:#e2c044;opacity:.5\"></i>Scenario II</span></p><div class=\"scroll\">";
   auto f1 = figure("case-breakdown", CaseBreakdown(*cases, order));
   if (!f1) return f1.status();
   h += *f1 + "</div>";
@@ -497,7 +540,8 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
   {
     auto r = CsvReader::Open((dir / "drivers.csv").string());
     if (!r) return r.status();
-    h += "<h2>Attention per driver and lap (the paper's Table II)</h2><table id=\"drivers\"><thead><tr>";
+    h += "<h2>Attention per driver and lap (the paper's Table II)</h2><table "
+         "id=\"drivers\"><thead><tr>";
     for (const auto& col : (*r)->header()) h += "<th class=\"l\">" + XmlEscape(col) + "</th>";
     h += "</tr></thead><tbody>";
     while ((*r)->Next()) {
@@ -505,7 +549,8 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
       for (size_t k = 0; k < (*r)->num_fields(); ++k) {
         const std::string v((*r)->Field(static_cast<int>(k)));
         h += k == 0 ? "<th class=\"l\">" + XmlEscape(v) + "</th>"
-                    : fmt::format("<td class=\"l att-{}\">{}</td>", XmlEscape(v), v.empty() ? "-" : XmlEscape(v));
+                    : fmt::format("<td class=\"l att-{}\">{}</td>", XmlEscape(v),
+                                  v.empty() ? "-" : XmlEscape(v));
       }
       h += "</tr>";
     }
@@ -522,38 +567,49 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
     if (!f) return f.status();
     h += *f;
     // 3. Head-yaw conditioning per drive.
-    h += "<h2>Head-yaw conditioning</h2><p class=\"note\">Raw yaw (blue), conditioned (orange), removed outliers (red), no head data (grey).</p>";
+    h += "<h2>Head-yaw conditioning</h2><p class=\"note\">Raw yaw (blue), conditioned (orange), "
+         "removed outliers (red), no head data (grey).</p>";
     for (size_t i = 0; i < drives.size(); ++i) {
-      h += "<h3>" + XmlEscape(drives[i].meta.drive) + " (driver " + XmlEscape(drives[i].meta.driver) + ")</h3>";
-      auto fh = figure(fmt::format("head-{}", i + 1), HeadConditioning(drives[i], heads[i], ao.head, options.max_points));
+      h += "<h3>" + XmlEscape(drives[i].meta.drive) + " (driver " +
+           XmlEscape(drives[i].meta.driver) + ")</h3>";
+      auto fh = figure(fmt::format("head-{}", i + 1),
+                       HeadConditioning(drives[i], heads[i], ao.head, options.max_points));
       if (!fh) return fh.status();
       h += *fh;
     }
   } else {
-    h += "<p class=\"note\">No drive folders: the time-series figures need the drives (analysis.json or --drives).</p>";
+    h += "<p class=\"note\">No drive folders: the time-series figures need the drives "
+         "(analysis.json or --drives).</p>";
   }
 
   // 4 + 5. Per case.
   h += "<h2>Cases</h2>";
   for (size_t i = 0; i < cases->size(); ++i) {
     const CaseRow& c = (*cases)[i];
-    h += fmt::format("<section class=\"case\" id=\"{}\"><h3>({}) {} — {}</h3>", CaseAnchor(i), i + 1,
-                     XmlEscape(c.str("case_id")), XmlEscape(c.str("attention")));
-    h += fmt::format("<table><tr><th>vehicles</th><td>{}</td><th>pedestrians</th><td>{}</td><th>veh. FV</th><td>{}</td><th>veh. PV</th><td>{}</td><th>ped. FV</th><td>{}</td><th>ped. PV</th><td>{}</td><th>scenario</th><td>{}</td><th>head coverage</th><td>{}</td></tr></table>",
-                     c.str("n_vehicle"), c.str("n_pedestrian"), Pct(c.num("fv_vehicle")), Pct(c.num("pv_vehicle")),
-                     Pct(c.num("fv_pedestrian")), Pct(c.num("pv_pedestrian")),
-                     c.str("scenario").empty() ? "-" : c.str("scenario"), Pct(c.num("head_coverage")));
+    h += fmt::format("<section class=\"case\" id=\"{}\"><h3>({}) {} — {}</h3>", CaseAnchor(i),
+                     i + 1, XmlEscape(c.str("case_id")), XmlEscape(c.str("attention")));
+    h += fmt::format(
+        "<table><tr><th>vehicles</th><td>{}</td><th>pedestrians</th><td>{}</td><th>veh. "
+        "FV</th><td>{}</td><th>veh. PV</th><td>{}</td><th>ped. FV</th><td>{}</td><th>ped. "
+        "PV</th><td>{}</td><th>scenario</th><td>{}</td><th>head "
+        "coverage</th><td>{}</td></tr></table>",
+        c.str("n_vehicle"), c.str("n_pedestrian"), Pct(c.num("fv_vehicle")),
+        Pct(c.num("pv_vehicle")), Pct(c.num("fv_pedestrian")), Pct(c.num("pv_pedestrian")),
+        c.str("scenario").empty() ? "-" : c.str("scenario"), Pct(c.num("head_coverage")));
     const auto it = case_detail.find(c.str("case_id"));
     if (it != case_detail.end() && i < options.max_case_figures) {
       const Drive& d = drives[it->second.first];
       const auto& head = heads[it->second.first];
-      auto ft = figure(fmt::format("case-{}-topdown", i + 1), TopDown(it->second.second, d, head, options.max_points));
+      auto ft = figure(fmt::format("case-{}-topdown", i + 1),
+                       TopDown(it->second.second, d, head, options.max_points));
       if (!ft) return ft.status();
-      auto fa = figure(fmt::format("case-{}-angles", i + 1), Angles(it->second.second, head, options.max_points));
+      auto fa = figure(fmt::format("case-{}-angles", i + 1),
+                       Angles(it->second.second, head, options.max_points));
       if (!fa) return fa.status();
       h += "<div class=\"scroll\">" + *ft + *fa + "</div>";
     } else if (it != case_detail.end()) {
-      h += "<p class=\"note\">Figures for the first " + std::to_string(options.max_case_figures) + " cases only.</p>";
+      h += "<p class=\"note\">Figures for the first " + std::to_string(options.max_case_figures) +
+           " cases only.</p>";
     }
     h += "</section>";
   }
@@ -564,27 +620,35 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
   h += "</tr></thead><tbody>";
   for (size_t i = 0; i < cases->size(); ++i) {
     h += fmt::format("<tr><td><a href=\"#{}\">{}</a></td>", CaseAnchor(i), i + 1);
-    for (const char* col : kCaseColumns) h += "<td class=\"l\">" + XmlEscape((*cases)[i].str(col)) + "</td>";
+    for (const char* col : kCaseColumns)
+      h += "<td class=\"l\">" + XmlEscape((*cases)[i].str(col)) + "</td>";
     h += "</tr>";
   }
-  h += "</tbody></table></div><h2>Model</h2><table id=\"model\"><tr><th class=\"l\">classifier</th><th class=\"l\">features</th><th class=\"l\">centroid 0</th><th class=\"l\">centroid 1</th><th class=\"l\">labels</th><th class=\"l\">sizes</th></tr>";
+  h += "</tbody></table></div><h2>Model</h2><table id=\"model\"><tr><th "
+       "class=\"l\">classifier</th><th class=\"l\">features</th><th class=\"l\">centroid 0</th><th "
+       "class=\"l\">centroid 1</th><th class=\"l\">labels</th><th class=\"l\">sizes</th></tr>";
   if (model.contains("classifiers") && model["classifiers"].is_object()) {
     for (const auto& [name, c] : model["classifiers"].items()) {
-      h += fmt::format("<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td></tr>",
-                       XmlEscape(name), XmlEscape(c.value("features", nlohmann::json::array()).dump()),
-                       XmlEscape(c["centroids"][0].dump()), XmlEscape(c["centroids"][1].dump()),
-                       XmlEscape(c.value("labels", nlohmann::json::array()).dump()),
-                       XmlEscape(c.value("sizes", nlohmann::json::array()).dump()));
+      h += fmt::format(
+          "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td "
+          "class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td></tr>",
+          XmlEscape(name), XmlEscape(c.value("features", nlohmann::json::array()).dump()),
+          XmlEscape(c["centroids"][0].dump()), XmlEscape(c["centroids"][1].dump()),
+          XmlEscape(c.value("labels", nlohmann::json::array()).dump()),
+          XmlEscape(c.value("sizes", nlohmann::json::array()).dump()));
     }
   }
   h += "</table><p class=\"note\">Written by heed report.</p></body></html>\n";
 
   // All or nothing: the figures folder and the page are renamed into place at the end.
-  const fs::path tmp_html = html_path.parent_path() / ("." + html_path.filename().string() + ".tmp");
+  const fs::path tmp_html =
+      html_path.parent_path() / ("." + html_path.filename().string() + ".tmp");
   HEED_RETURN_IF_ERROR(WriteFile(tmp_html, h));
   fs::remove_all(fig_dir, ec);
   fs::rename(tmp_dir, fig_dir, ec);
-  if (ec) return IoError(fmt::format("{}: cannot rename into place ({})", fig_dir.string(), ec.message()));
+  if (ec)
+    return IoError(
+        fmt::format("{}: cannot rename into place ({})", fig_dir.string(), ec.message()));
   fs::rename(tmp_html, html_path, ec);
   if (ec) return IoError(fmt::format("{}: cannot rename into place ({})", out_html, ec.message()));
   summary.bytes = h.size();

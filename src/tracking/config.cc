@@ -64,17 +64,23 @@ Result<TrackerConfig> LoadTrackerConfig(const std::string& path) {
     const std::string cls = kv.first.as<std::string>();
     const auto it = classes.find(cls);
     if (it == classes.end()) {
-      return InvalidInput(path + ": key '" + cls + "': unknown class (vehicle, pedestrian, cyclist)");
+      return InvalidInput(path + ": key '" + cls +
+                          "': unknown class (vehicle, pedestrian, cyclist)");
     }
     if (!kv.second.IsMap()) return InvalidInput(path + ": key '" + cls + "': expected a map");
     TrackClassOptions& o = c.classes[static_cast<size_t>(it->second)];
-    std::map<std::string, double*> fields = {
-        {"sigma_a_mps2", &o.sigma_a_mps2},       {"birth_weight", &o.birth_weight},
-        {"birth_pos_sd_m", &o.birth_pos_sd_m},   {"birth_vel_sd_mps", &o.birth_vel_sd_mps},
-        {"p_survive", &o.p_survive},             {"p_detect", &o.p_detect},
-        {"meas_sd_m", &o.meas_sd_m},             {"clutter_per_m2", &o.clutter_per_m2},
-        {"gate_sigma", &o.gate_sigma},           {"prune_threshold", &o.prune_threshold},
-        {"merge_threshold", &o.merge_threshold}, {"extract_threshold", &o.extract_threshold}};
+    std::map<std::string, double*> fields = {{"sigma_a_mps2", &o.sigma_a_mps2},
+                                             {"birth_weight", &o.birth_weight},
+                                             {"birth_pos_sd_m", &o.birth_pos_sd_m},
+                                             {"birth_vel_sd_mps", &o.birth_vel_sd_mps},
+                                             {"p_survive", &o.p_survive},
+                                             {"p_detect", &o.p_detect},
+                                             {"meas_sd_m", &o.meas_sd_m},
+                                             {"clutter_per_m2", &o.clutter_per_m2},
+                                             {"gate_sigma", &o.gate_sigma},
+                                             {"prune_threshold", &o.prune_threshold},
+                                             {"merge_threshold", &o.merge_threshold},
+                                             {"extract_threshold", &o.extract_threshold}};
     for (const auto& f : kv.second) {
       const std::string key = f.first.as<std::string>();
       const std::string where = path + ": key '" + cls + "." + key + "'";
@@ -90,7 +96,8 @@ Result<TrackerConfig> LoadTrackerConfig(const std::string& path) {
         return InvalidInput(where + ": expected a number");
       }
     }
-    if (std::string e = o.Validate(); !e.empty()) return InvalidInput(path + ": class '" + cls + "': " + e);
+    if (std::string e = o.Validate(); !e.empty())
+      return InvalidInput(path + ": class '" + cls + "': " + e);
   }
   return c;
 }

@@ -110,8 +110,8 @@ Mixture Update(const Mixture& predicted, const std::vector<Vec2>& z, const Updat
     pre[j].K = g.P.leftCols<2>() * S_inv;
     pre[j].P = g.P - pre[j].K * g.P.topRows<2>();
   }
-  const double gate2 = o.gate_sigma > 0 ? o.gate_sigma * o.gate_sigma
-                                        : std::numeric_limits<double>::infinity();
+  const double gate2 =
+      o.gate_sigma > 0 ? o.gate_sigma * o.gate_sigma : std::numeric_limits<double>::infinity();
   std::vector<double> w(n);
   for (const Vec2& zk : z) {
     // Weights first; only components that survive normalisation above min_weight are built.
@@ -207,7 +207,8 @@ GmPhdFilter::GmPhdFilter(GmPhdOptions options, std::shared_ptr<const MotionModel
     : options_(std::move(options)), motion_(std::move(motion)), birth_(std::move(birth)) {}
 
 StepSummary GmPhdFilter::Step(const std::vector<Vec2>& z, double dt) {
-  Mixture predicted = Predict(mix_, *motion_, dt, options_.p_survival, options_.spawn, &next_label_);
+  Mixture predicted =
+      Predict(mix_, *motion_, dt, options_.p_survival, options_.spawn, &next_label_);
   for (Gaussian b : birth_->Birth(previous_z_)) {
     b.label = next_label_++;
     predicted.push_back(b);

@@ -1,6 +1,6 @@
 #include "heed/tracking/kitti.h"
 
-#include "heed/io/kitti.h"
+#include <fmt/format.h>
 
 #include <chrono>
 #include <cmath>
@@ -10,8 +10,7 @@
 #include <sstream>
 #include <vector>
 
-#include <fmt/format.h>
-
+#include "heed/io/kitti.h"
 #include "heed/tracking/gmphd.h"
 #include "heed/tracking/metrics.h"
 

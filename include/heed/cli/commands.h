@@ -1,11 +1,10 @@
 // Registration of the subcommands on the CLI11 app (internal to the CLI).
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <utility>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "heed/core/status.h"
 

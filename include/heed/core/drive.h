@@ -56,19 +56,19 @@ struct LapInterval {
 };
 
 struct DriveMeta {
-  std::string drive;             // default: folder name
+  std::string drive;  // default: folder name
   std::string driver = "unknown";
-  Vec2 eye_point_m;              // driver's eye in the vehicle frame
-  std::vector<LapInterval> laps; // sorted by start; empty = whole drive is lap 1
+  Vec2 eye_point_m;               // driver's eye in the vehicle frame
+  std::vector<LapInterval> laps;  // sorted by start; empty = whole drive is lap 1
 };
 
 struct Drive {
   std::string source;  // folder path, for messages
   DriveMeta meta;
-  std::vector<HeadSample> head;      // strictly increasing t
-  std::vector<Detection> objects;    // non-decreasing t
-  std::vector<EgoPose> ego;          // strictly increasing t
-  size_t unknown_class_rows = 0;     // objects.csv rows whose class maps to kUnknown
+  std::vector<HeadSample> head;    // strictly increasing t
+  std::vector<Detection> objects;  // non-decreasing t
+  std::vector<EgoPose> ego;        // strictly increasing t
+  size_t unknown_class_rows = 0;   // objects.csv rows whose class maps to kUnknown
 };
 
 // A named site polygon in the map frame; rings[0] is the outer ring, others are holes

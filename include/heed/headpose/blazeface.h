@@ -25,9 +25,9 @@ class Mat;
 namespace heed::headpose {
 
 struct BlazeFaceOptions {
-  std::string model_path;             // the .onnx file; empty = the default install location
-  double score_threshold = 0.5;       // sigmoid score a box needs
-  double min_suppression_iou = 0.3;   // MediaPipe's min_suppression_threshold
+  std::string model_path;            // the .onnx file; empty = the default install location
+  double score_threshold = 0.5;      // sigmoid score a box needs
+  double min_suppression_iou = 0.3;  // MediaPipe's min_suppression_threshold
   std::string Validate() const;
 };
 
@@ -37,8 +37,8 @@ std::vector<Point2> BlazeFaceAnchors();
 
 // Decodes raw network outputs into boxes in [0, 1] input coordinates. `scores` holds one logit
 // per anchor (896), `regressors` 16 values per anchor. Boxes below the threshold are dropped.
-std::vector<FaceBox> DecodeBlazeFace(const float* scores, const float* regressors,
-                                     int num_anchors, double score_threshold);
+std::vector<FaceBox> DecodeBlazeFace(const float* scores, const float* regressors, int num_anchors,
+                                     double score_threshold);
 
 // MediaPipe's weighted non-maximum suppression.
 std::vector<FaceBox> WeightedNms(std::vector<FaceBox> boxes, double min_suppression_iou);

@@ -31,9 +31,9 @@ struct HeadPoseOptions {
   // crop is a small part of the camera's view, hence the longer focal length.
   double detect_focal_factor = 1.0;
   double crop_focal_factor = 4.0;
-  bool clahe = false;             // contrast-limited histogram equalisation (IR input)
-  int reuse_box_frames = 5;       // video: reuse the last box this many frames without a face
-  int hog_max_side_px = 640;      // HOG: downscale larger images first
+  bool clahe = false;         // contrast-limited histogram equalisation (IR input)
+  int reuse_box_frames = 5;   // video: reuse the last box this many frames without a face
+  int hog_max_side_px = 640;  // HOG: downscale larger images first
   // Crop mode: landmark passes after the first, each in a box placed from the previous pass's
   // landmarks (3 was best on aflw2000_dev crops: 10.8, 9.4, 8.8 deg yaw MAE for 1-3 passes,
   // worse beyond).
@@ -43,8 +43,8 @@ struct HeadPoseOptions {
 
 struct FrameResult {
   bool ok = false;
-  std::string failure;         // why there is no pose ("no face", "unreadable image", ...)
-  HeadAngles angles;           // camera frame, AFLW convention (pose.h)
+  std::string failure;  // why there is no pose ("no face", "unreadable image", ...)
+  HeadAngles angles;    // camera frame, AFLW convention (pose.h)
   PoseEstimate pose;
   double confidence = 0.0;     // detector score x landmark fit quality, 0..1
   bool box_reused = false;     // video: the face was searched in the last frame's box

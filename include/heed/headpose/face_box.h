@@ -14,7 +14,7 @@ struct Point2 {
 struct FaceBox {
   double cx = 0.0;  // centre, pixels
   double cy = 0.0;
-  double w = 0.0;   // width and height, pixels
+  double w = 0.0;  // width and height, pixels
   double h = 0.0;
   double score = 0.0;  // detector confidence in [0, 1]
   // BlazeFace key points (right eye, left eye, nose tip, mouth, right ear, left ear; "right" is

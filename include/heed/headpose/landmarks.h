@@ -36,7 +36,7 @@ struct BoxMapping {
 // box width) as linear functions of BlazeFace's six key points (relative to the box), so the box
 // follows the face as it turns. Falls back to `fallback` without key points.
 struct KeypointBoxMapping {
-  static constexpr int kFeatures = 13;  // 1 and six (x, y) key points
+  static constexpr int kFeatures = 13;                  // 1 and six (x, y) key points
   std::array<std::array<double, kFeatures>, 3> coef{};  // rows: dx, dy, scale
   bool valid = false;
   BoxMapping fallback;

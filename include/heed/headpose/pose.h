@@ -102,8 +102,8 @@ struct LabelledLandmarks {
 };
 
 struct FaceFitOptions {
-  double max_abs_yaw_deg = 60.0;   // samples beyond are not used (dlib's landmarks degrade)
-  int iterations = 30;             // alternating least squares rounds
+  double max_abs_yaw_deg = 60.0;        // samples beyond are not used (dlib's landmarks degrade)
+  int iterations = 30;                  // alternating least squares rounds
   double eye_corner_distance_m = 0.09;  // sets the model's scale
   std::string Validate() const;
 };

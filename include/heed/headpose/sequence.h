@@ -46,10 +46,10 @@ Result<double> CalibrateNeutralYaw(const std::vector<double>& t, const std::vect
 struct SequenceOptions {
   HeadPoseOptions headpose;
   VehicleFrameOptions vehicle;
-  double fps = 0.0;          // image folders without --times: t = index / fps
-  std::string times_path;    // CSV with column t (and optionally image) per frame
-  std::string calib_path;    // OpenCV intrinsics YAML; empty = default from the image size
-  std::string ego_path;      // ego.csv for the neutral calibration
+  double fps = 0.0;        // image folders without --times: t = index / fps
+  std::string times_path;  // CSV with column t (and optionally image) per frame
+  std::string calib_path;  // OpenCV intrinsics YAML; empty = default from the image size
+  std::string ego_path;    // ego.csv for the neutral calibration
   int threads = 2;
   std::string Validate() const;
 };
@@ -59,7 +59,7 @@ struct HeadRow {
   bool ok = false;
   VehicleAngles angles;
   double confidence = 0.0;
-  std::string source;   // image file or "video frame N"
+  std::string source;  // image file or "video frame N"
   std::string failure;
 };
 

@@ -13,7 +13,7 @@ namespace heed::io {
 
 struct KittiCalib {
   Eigen::Matrix<double, 3, 4> P2 = Eigen::Matrix<double, 3, 4>::Zero();
-  Eigen::Matrix4d R0 = Eigen::Matrix4d::Identity();           // R0_rect
+  Eigen::Matrix4d R0 = Eigen::Matrix4d::Identity();             // R0_rect
   Eigen::Matrix4d cam_from_velo = Eigen::Matrix4d::Identity();  // Tr_velo_to_cam
   // Rectified camera-0 coordinates from the lidar's.
   Eigen::Matrix4d RectFromVelo() const { return R0 * cam_from_velo; }

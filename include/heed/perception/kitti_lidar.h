@@ -38,9 +38,9 @@ std::vector<Eigen::Vector3d> SynthesiseScan(const std::vector<KittiObject>& obje
                                             const ScanOptions& options, uint64_t seed);
 
 struct LocalisationEvalOptions {
-  int frame_step = 10;       // every Nth frame of each sequence
-  double max_range_m = 30.0; // objects scored within this distance
-  double pass_m = 0.3;       // the threshold
+  int frame_step = 10;        // every Nth frame of each sequence
+  double max_range_m = 30.0;  // objects scored within this distance
+  double pass_m = 0.3;        // the threshold
   uint64_t seed = 1;
   ScanOptions scan;
   LocaliserOptions localiser;

@@ -42,11 +42,11 @@ struct ClassSize {
 struct LocaliserOptions {
   double cluster_tolerance_m = 0.4;  // neighbours closer than this join a cluster
   int min_cluster_points = 4;
-  double min_depth_m = 1.0;          // in front of the camera
+  double min_depth_m = 1.0;  // in front of the camera
   double max_range_m = 80.0;
-  double ground_z_m = -1.73;         // ground height in the vehicle frame (KITTI: lidar height)
-  double ground_margin_m = 0.2;      // points below ground_z_m + margin are ground
-  double box_shrink = 0.1;           // keep points in the inner (1 - 2 * shrink) of the box
+  double ground_z_m = -1.73;     // ground height in the vehicle frame (KITTI: lidar height)
+  double ground_margin_m = 0.2;  // points below ground_z_m + margin are ground
+  double box_shrink = 0.1;       // keep points in the inner (1 - 2 * shrink) of the box
   // Size the hidden sides so that the completed box projects onto the 2D box's left and right
   // edges (the detector sees the whole silhouette; the lidar only the near faces). Sizes are
   // searched within [0.7, 1.5] x the class length and [0.8, 1.3] x its width.
@@ -54,7 +54,7 @@ struct LocaliserOptions {
   // The box's bottom edge touches the ground: clusters far from the ground point seen through
   // its centre are less likely (Gaussian, sd = max(1 m, 15 % of the range)).
   bool ground_contact_cue = true;
-  double size_prior_px = 8.0;        // pixels of edge mismatch worth a 100 % size deviation
+  double size_prior_px = 8.0;  // pixels of edge mismatch worth a 100 % size deviation
   ClassSize vehicle{4.2, 1.7};
   ClassSize pedestrian{0.84, 0.66};  // KITTI means for pedestrians and cyclists
   ClassSize cyclist{1.76, 0.6};
@@ -63,11 +63,11 @@ struct LocaliserOptions {
 
 struct LocalisedObject {
   bool ok = false;
-  std::string failure;      // "no points in the box", "no cluster", ...
+  std::string failure;  // "no points in the box", "no cluster", ...
   ObjectClass cls = ObjectClass::kVehicle;
-  Eigen::Vector2d centre_m = Eigen::Vector2d::Zero();  // vehicle frame, estimated box centre
+  Eigen::Vector2d centre_m = Eigen::Vector2d::Zero();       // vehicle frame, estimated box centre
   Eigen::Vector2d points_mean_m = Eigen::Vector2d::Zero();  // mean of the cluster's points
-  double heading_rad = 0.0;  // of the fitted rectangle (mod pi)
+  double heading_rad = 0.0;                                 // of the fitted rectangle (mod pi)
   int points = 0;
 };
 

@@ -28,7 +28,7 @@ struct YoloOptions {
   std::string weights_path;  // Darknet .weights
   std::string onnx_path;     // or an ONNX model
   YoloLayout onnx_layout = YoloLayout::kV8;
-  int input_size = 416;      // square network input, pixels
+  int input_size = 416;  // square network input, pixels
   double score_threshold = 0.25;
   double nms_iou = 0.45;
   std::string Validate() const;

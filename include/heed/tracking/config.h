@@ -16,14 +16,14 @@
 namespace heed::tracking {
 
 struct TrackClassOptions {
-  double sigma_a_mps2 = 2.0;       // white-noise acceleration of the constant-velocity model
-  double birth_weight = 0.03;      // measurement-driven birth
+  double sigma_a_mps2 = 2.0;   // white-noise acceleration of the constant-velocity model
+  double birth_weight = 0.03;  // measurement-driven birth
   double birth_pos_sd_m = 0.3;
   double birth_vel_sd_mps = 8.0;
   double p_survive = 0.99;
   double p_detect = 0.9;
-  double meas_sd_m = 0.2;          // position noise per axis
-  double clutter_per_m2 = 1e-3;    // false detections per square metre and scan
+  double meas_sd_m = 0.2;        // position noise per axis
+  double clutter_per_m2 = 1e-3;  // false detections per square metre and scan
   double gate_sigma = 6.0;
   double prune_threshold = 1e-4;
   double merge_threshold = 4.0;

@@ -85,7 +85,7 @@ struct SpawnModel {
 
 struct UpdaterOptions {
   double p_detect = 0.98;
-  Mat2 R = Mat2::Identity() * 100.0;  // measurement noise covariance (m^2)
+  Mat2 R = Mat2::Identity() * 100.0;   // measurement noise covariance (m^2)
   double clutter_intensity = 12.5e-6;  // kappa: expected false measurements per m^2 per scan
   double gate_sigma = 0.0;             // > 0: only measurements within this Mahalanobis distance
   // > 0: detection components whose normalised weight is at or below this are not built (the
@@ -130,7 +130,8 @@ struct TrackState {
 // different target: it is given a new label, in `mix` too, so that it keeps it.
 std::vector<TrackState> Extract(Mixture* mix, const ExtractorOptions& o, uint64_t* next_label);
 
-// --- The filter -----------------------------------------------------------------------------------
+// --- The filter
+// -----------------------------------------------------------------------------------
 
 struct StepSummary {
   std::vector<TrackState> states;
