@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 #include <numbers>
@@ -172,11 +173,13 @@ Result<SequenceSummary> ProcessSequence(const std::string& input, const Sequence
     } else {
       cv::VideoCapture cap;
       {
-        // Backends that cannot open the file log their own errors: keep them quiet and say it
-        // once below. FFmpeg first (files), then whatever else OpenCV has.
+        // FFmpeg, then GStreamer: the backends that read files. (CAP_ANY would also probe
+        // camera backends, which leak in libusb.) Their own logging is silenced; a file they
+        // cannot open is reported once below.
+        setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);  // AV_LOG_QUIET, read when FFmpeg starts
         const auto level = cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
         try {
-          if (!cap.open(input, cv::CAP_FFMPEG)) cap.open(input, cv::CAP_ANY);
+          if (!cap.open(input, cv::CAP_FFMPEG)) cap.open(input, cv::CAP_GSTREAMER);
         } catch (const cv::Exception&) {
         }
         cv::utils::logging::setLogLevel(level);
