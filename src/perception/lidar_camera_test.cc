@@ -130,6 +130,50 @@ TEST(LocaliseBoxes, FindsAPedestrianInFrontOfAWall) {
   EXPECT_FALSE((*s)[0].failure.empty());
 }
 
+// Several cameras: a second camera looking 60 deg to the left sees a car the forward camera
+// cannot; its box is localised through that camera's calibration.
+TEST(LocaliseBoxes, SecondCameraLookingLeft) {
+  const CameraModel front = ForwardCamera();
+  CameraModel left = front;
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(-60.0 * std::numbers::pi / 180, Eigen::Vector3d::UnitZ()).matrix();
+  Eigen::Matrix4d rot = Eigen::Matrix4d::Identity();
+  rot.topLeftCorner<3, 3>() = r;  // vehicle -> a frame turned so that +x looks 60 deg left
+  left.camera_from_lidar = front.camera_from_lidar * rot;
+  left.image_from_lidar = front.image_from_lidar * rot;
+  // A car-sized box (4 x 1.8 x 1.5 m) centred 12 m away at 60 deg left, its long side facing us.
+  const Eigen::Vector2d c(12 * std::cos(std::numbers::pi / 3), 12 * std::sin(std::numbers::pi / 3));
+  const Eigen::Vector2d e1(std::cos(std::numbers::pi / 3 + std::numbers::pi / 2),
+                           std::sin(std::numbers::pi / 3 + std::numbers::pi / 2));
+  const Eigen::Vector2d e2(std::cos(std::numbers::pi / 3), std::sin(std::numbers::pi / 3));
+  std::vector<Eigen::Vector3d> cloud, corners;
+  for (double u = -2.0; u <= 2.0; u += 0.05)
+    for (double z = -1.6; z <= -0.2; z += 0.05) {
+      const Eigen::Vector2d p = c + e1 * u - e2 * 0.9;  // the near long side
+      cloud.emplace_back(p.x(), p.y(), z);
+    }
+  for (double a : {-2.0, 2.0})
+    for (double b : {-0.9, 0.9})
+      for (double z : {-1.7, -0.2}) {
+        const Eigen::Vector2d p = c + e1 * a + e2 * b;
+        corners.emplace_back(p.x(), p.y(), z);
+      }
+  Box2D box = BoxAround(left, corners, ObjectClass::kVehicle);
+  box.camera = 1;
+  LocaliserOptions o;
+  o.ground_z_m = -1.7;
+  o.vehicle = {4.0, 1.8};
+  auto res = LocaliseBoxes(cloud, Eigen::Matrix4d::Identity(), {front, left}, {box}, o);
+  ASSERT_TRUE(res.ok()) << res.status().message();
+  ASSERT_TRUE((*res)[0].ok) << (*res)[0].failure;
+  EXPECT_LT(((*res)[0].centre_m - c).norm(), 0.15);
+  // The same box given to the forward camera finds nothing there.
+  box.camera = 0;
+  auto wrong = LocaliseBoxes(cloud, Eigen::Matrix4d::Identity(), {front, left}, {box}, o);
+  ASSERT_TRUE(wrong.ok());
+  EXPECT_FALSE((*wrong)[0].ok);
+}
+
 TEST(LocaliseBoxes, badarg) {
   const CameraModel cam = ForwardCamera();
   Box2D b;
