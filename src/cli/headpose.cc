@@ -1,8 +1,10 @@
 // heed headpose: head pose from driver-camera images or video into head.csv; `eval` on
 // labelled faces; `fit` of the face model.
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -92,11 +94,18 @@ Result<FaceModel> LoadModel(const std::string& path) {
 
 std::function<void(size_t, size_t)> ProgressPrinter(bool quiet, const char* what) {
   if (quiet) return nullptr;
-  return [what, last = size_t{0}](size_t done, size_t total) mutable {
-    if (done == total || done >= last + std::max<size_t>(1, total / 20)) {
+  // On a terminal one line that updates itself; in a log a line every 10 %.
+  const bool tty = isatty(fileno(stderr)) != 0;
+  return [what, tty, last = size_t{0}](size_t done, size_t total) mutable {
+    const size_t step = std::max<size_t>(1, total / (tty ? 50 : 10));
+    if (done == total || done >= last + step) {
       last = done;
-      fmt::print(stderr, "\rheed headpose: {} {}/{}", what, done, total);
-      if (done == total) fmt::print(stderr, "\n");
+      if (tty) {
+        fmt::print(stderr, "\rheed headpose: {} {}/{}{}", what, done, total,
+                   done == total ? "\n" : "");
+      } else {
+        fmt::print(stderr, "heed headpose: {} {}/{}\n", what, done, total);
+      }
     }
   };
 }
