@@ -8,6 +8,7 @@
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/io/output_dir.h"
 #include "heed/perception/kitti_lidar.h"
 #include "heed/tracking/kitti.h"
 #include "heed/tracking/vo_ma.h"
@@ -91,9 +92,9 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
     j["mean_ospa_m"] = mean;
     fmt::print("mean OSPA over {} sequence(s): {:.3f} m\n", seqs.size(), mean);
     if (!ka->json.empty()) {
-      std::ofstream out(ka->json);
-      out << j.dump(2) << "\n";
-      if (!out) return ReportError(IoError(ka->json + ": write failed"));
+      if (const Status st = io::WriteFileAtomically(ka->json, j.dump(2) + "\n"); !st.ok()) {
+        return ReportError(st);
+      }
     }
     return 0;
   });
@@ -160,9 +161,9 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
     fmt::print("{} frames, {:.2f} ms per frame (localisation)\n", r->frames,
                1e3 * r->seconds_per_frame);
     if (!la->json.empty()) {
-      std::ofstream out(la->json);
-      out << j.dump(2) << "\n";
-      if (!out) return ReportError(IoError(la->json + ": write failed"));
+      if (const Status st = io::WriteFileAtomically(la->json, j.dump(2) + "\n"); !st.ok()) {
+        return ReportError(st);
+      }
     }
     return 0;
   });
@@ -187,13 +188,8 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
                           {"truth_cardinality", s.truth_cardinality},
                           {"mean_cardinality", s.mean_cardinality},
                           {"mean_ospa_per_scan", s.mean_ospa}};
-      const std::string tmp = *json_path + ".tmp";
-      std::ofstream out(tmp);
-      out << j.dump(2) << "\n";
-      out.close();
-      std::error_code ec;
-      if (!out || (std::filesystem::rename(tmp, *json_path, ec), ec)) {
-        return ReportError(IoError(*json_path + ": write failed"));
+      if (const Status st = io::WriteFileAtomically(*json_path, j.dump(2) + "\n"); !st.ok()) {
+        return ReportError(st);
       }
     }
     return 0;

@@ -14,28 +14,12 @@
 #include "heed/core/drive.h"
 #include "heed/headpose/eval.h"
 #include "heed/headpose/sequence.h"
+#include "heed/io/output_dir.h"
 
 namespace heed::cli {
 namespace {
 
 using namespace heed::headpose;  // NOLINT(google-build-using-namespace)
-
-Status WriteAtomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    if (!f) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      return IoError(path + ": write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return IoError(path + ": " + ec.message());
-  return {};
-}
 
 struct CommonArgs {
   std::string mode = "detect", solver = "full", detector = "blazeface", face_model, blazeface;
@@ -206,7 +190,7 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
                                   ProgressPrinter(c.quiet, "images"));
       if (!sum.ok()) return ReportError(sum.status());
       if (!args->json.empty()) {
-        const Status st = WriteAtomically(args->json, EvalToJson(*sum).dump(1) + "\n");
+        const Status st = io::WriteFileAtomically(args->json, EvalToJson(*sum).dump(1) + "\n");
         if (!st.ok()) return ReportError(st);
       }
       fmt::print("{}", FormatEvalTable(*sum));
@@ -244,7 +228,7 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
     }
     auto sum = ProcessSequence(args->input, so, *lm, *model, ProgressPrinter(c.quiet, "frames"));
     if (!sum.ok()) return ReportError(sum.status());
-    const Status st = WriteAtomically(args->out, FormatHeadCsv(*sum));
+    const Status st = io::WriteFileAtomically(args->out, FormatHeadCsv(*sum));
     if (!st.ok()) return ReportError(st);
     if (!c.quiet) {
       fmt::print(

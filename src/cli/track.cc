@@ -12,6 +12,7 @@
 #include "heed/core/csv.h"
 #include "heed/core/drive.h"
 #include "heed/io/drive_folder.h"
+#include "heed/io/output_dir.h"
 #include "heed/tracking/config.h"
 #include "heed/tracking/gmphd.h"
 
@@ -136,15 +137,7 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
         }
       }
     }
-    const std::string tmp = args->out + ".tmp";
-    {
-      std::ofstream f(tmp, std::ios::binary);
-      f << out;
-      if (!f) return ReportError(IoError(args->out + ": write failed"));
-    }
-    std::error_code ec;
-    std::filesystem::rename(tmp, args->out, ec);
-    if (ec) return ReportError(IoError(args->out + ": " + ec.message()));
+    if (const Status st = io::WriteFileAtomically(args->out, out); !st.ok()) return ReportError(st);
     if (!args->quiet) {
       fmt::print(
           "{} scans, {} detections ({} of unknown class ignored) -> {} tracked states, {} "

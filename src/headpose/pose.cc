@@ -1,5 +1,7 @@
 #include "heed/headpose/pose.h"
 
+#include "heed/io/output_dir.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -315,17 +317,7 @@ Status SaveFaceModel(const FaceModel& m, const std::string& path) {
       j[key].push_back(r);
     }
   }
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out) return IoError(path + ": cannot write");
-    out << j.dump(1) << "\n";
-    if (!out) return IoError(path + ": cannot write");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return IoError(path + ": cannot write: " + ec.message());
-  return {};
+  return io::WriteFileAtomically(path, j.dump(1) + "\n");
 }
 
 }  // namespace heed::headpose

@@ -40,4 +40,27 @@ Status OutputDir::Commit() {
   return Status::Ok();
 }
 
+Status WriteFileAtomically(const std::string& path, const std::string& content) {
+  const fs::path final_path(path);
+  const fs::path tmp = final_path.parent_path() /
+                       fmt::format(".{}.tmp-{}", final_path.filename().string(), ::getpid());
+  std::error_code ec;
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << content;
+    out.close();
+    if (!out) {
+      fs::remove(tmp, ec);
+      return IoError(fmt::format("{}: write failed", path));
+    }
+  }
+  fs::rename(tmp, final_path, ec);
+  if (ec) {
+    std::error_code ignore;
+    fs::remove(tmp, ignore);
+    return IoError(fmt::format("{}: cannot rename into place ({})", path, ec.message()));
+  }
+  return Status::Ok();
+}
+
 }  // namespace heed::io

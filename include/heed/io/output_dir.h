@@ -26,4 +26,8 @@ class OutputDir {
   bool committed_ = false;
 };
 
+// One file written all or nothing: to a hidden temporary name beside it, then renamed into
+// place; on failure nothing is left behind.
+Status WriteFileAtomically(const std::string& path, const std::string& content);
+
 }  // namespace heed::io
