@@ -82,11 +82,8 @@ cv::Mat ToGray(const cv::Mat& image) {
 }
 }  // namespace
 
-std::vector<FaceBox> HeadPoseEstimator::DetectFaces(const cv::Mat& image) {
+std::vector<FaceBox> HeadPoseEstimator::DetectHog(const cv::Mat& gray) {
   Impl& s = *impl_;
-  if (s.blazeface) return s.blazeface->Detect(image);
-  if (!s.hog) return {};
-  cv::Mat gray = ToGray(image);
   const int side = std::max(gray.cols, gray.rows);
   double f = 1.0;
   cv::Mat small = gray;
@@ -104,7 +101,7 @@ std::vector<FaceBox> HeadPoseEstimator::DetectFaces(const cv::Mat& image) {
   return faces;
 }
 
-FrameResult HeadPoseEstimator::Process(const cv::Mat& image, const CameraIntrinsics* camera) {
+FrameResult HeadPoseEstimator::Locate(const cv::Mat& image) {
   Impl& s = *impl_;
   FrameResult r;
   if (image.empty()) {
@@ -137,7 +134,7 @@ FrameResult HeadPoseEstimator::Process(const cv::Mat& image, const CameraIntrins
         faces = s.blazeface->Detect(image);
       }
     } else {
-      faces = DetectFaces(gray);
+      faces = DetectHog(gray);
     }
     int k = PickMainFace(faces, image.cols, image.rows);
     if (k < 0 && s.blazeface && s.last_box && s.frames_since_face < s.options.reuse_box_frames) {
@@ -189,6 +186,13 @@ FrameResult HeadPoseEstimator::Process(const cv::Mat& image, const CameraIntrins
   }
   r.has_landmarks = true;
   r.detector_score = score;
+  return r;
+}
+
+FrameResult HeadPoseEstimator::Process(const cv::Mat& image, const CameraIntrinsics* camera) {
+  const Impl& s = *impl_;
+  FrameResult r = Locate(image);
+  if (!r.has_landmarks) return r;
   const CameraIntrinsics k = camera != nullptr
                                  ? *camera
                                  : CameraIntrinsics::Default(image.cols, image.rows,
@@ -204,7 +208,7 @@ FrameResult HeadPoseEstimator::Process(const cv::Mat& image, const CameraIntrins
   r.angles = pose->angles;
   // Fit quality: reprojection error relative to the face's size in the image.
   const double rel = pose->rms_reprojection_px / std::max(1.0, pose->face_size_px);
-  r.confidence = std::clamp(score, 0.0, 1.0) * std::exp(-rel / 0.1);
+  r.confidence = std::clamp(r.detector_score, 0.0, 1.0) * std::exp(-rel / 0.1);
   r.ok = true;
   return r;
 }

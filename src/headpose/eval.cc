@@ -162,7 +162,7 @@ std::vector<LandmarkSample> ComputeLandmarks(const std::vector<PoseLabel>& label
           return;
         }
         est.Reset();  // independent photos: no box reuse
-        const FrameResult r = est.Process(img);
+        const FrameResult r = est.Locate(img);  // the pose is solved by the caller's model
         s.sample.image_width = img.cols;
         s.sample.image_height = img.rows;
         s.sample.focal_factor = focal;

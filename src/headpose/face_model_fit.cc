@@ -115,13 +115,11 @@ Result<FaceFitSummary> FitFaceModel(const std::vector<LabelledLandmarks>& sample
   }
   {
     double sum = 0;
-    for (Sample& s : use) {
-      const double eye = (s.u[45] - s.u[36]).norm();
+    for (const Sample& s : use) {
       double e = 0;
       for (int j = 0; j < kNumLandmarks; ++j) e += (s.s * s.r2 * x[j] + s.t - s.u[j]).norm();
       // s.s maps metres to pixels; report relative to the model's eye distance in pixels.
       sum += e / kNumLandmarks / std::max(1e-9, s.s * options.eye_corner_distance_m);
-      (void)eye;
     }
     residual = sum / static_cast<double>(use.size());
   }
@@ -167,7 +165,6 @@ Result<FaceFitSummary> FitFaceModel(const std::vector<LabelledLandmarks>& sample
     const double b1 = step > 0.05 * a ? 1.8 * a : best_b + 0.1 * a;
     const double h0 = step > 0.05 * a ? 0.4 * a : best_h - 0.1 * a;
     const double h1 = step > 0.05 * a ? 2.4 * a : best_h + 0.1 * a;
-    const double cb = best_b, ch = best_h;
     for (double b = b0; b <= b1 + 1e-12; b += step) {
       for (double h = h0; h <= h1 + 1e-12; h += step) {
         if (b <= 0 || h <= 0) continue;
@@ -179,8 +176,6 @@ Result<FaceFitSummary> FitFaceModel(const std::vector<LabelledLandmarks>& sample
         }
       }
     }
-    (void)cb;
-    (void)ch;
   }
   out.model.ippe_template = {Eigen::Vector2d(-a, 0), Eigen::Vector2d(a, 0),
                              Eigen::Vector2d(-best_b, best_h), Eigen::Vector2d(best_b, best_h)};

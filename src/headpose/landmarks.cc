@@ -148,12 +148,9 @@ Result<std::shared_ptr<const LandmarkModel>> LandmarkModel::Load(const std::stri
 Landmarks LandmarkModel::Fit(const cv::Mat& gray, const FaceBox& box) const {
   CV_Assert(gray.type() == CV_8UC1);
   dlib::cv_image<unsigned char> img(gray);
-  const dlib::drectangle r(box.left(), box.top(), box.left() + box.w - 1, box.top() + box.h - 1);
-  const dlib::full_object_detection shape =
-      impl_->predictor(img, dlib::rectangle(static_cast<long>(std::lround(r.left())),
-                                            static_cast<long>(std::lround(r.top())),
-                                            static_cast<long>(std::lround(r.right())),
-                                            static_cast<long>(std::lround(r.bottom()))));
+  const dlib::rectangle r(std::lround(box.left()), std::lround(box.top()),
+                          std::lround(box.left() + box.w - 1), std::lround(box.top() + box.h - 1));
+  const dlib::full_object_detection shape = impl_->predictor(img, r);
   Landmarks out;
   for (int i = 0; i < kNumLandmarks; ++i) {
     out[i] = {static_cast<double>(shape.part(i).x()), static_cast<double>(shape.part(i).y())};

@@ -279,8 +279,6 @@ const FaceModel& DefaultFaceModel() {
   return model;
 }
 
-BoxMapping DefaultBlazeFaceMapping() { return DefaultFaceModel().blazeface_mapping; }
-BoxMapping DefaultCropMapping() { return DefaultFaceModel().crop_mapping; }
 
 Result<FaceModel> LoadFaceModel(const std::string& path) {
   std::ifstream in(path);

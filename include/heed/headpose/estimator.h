@@ -64,13 +64,15 @@ class HeadPoseEstimator {
 
   // One image (BGR, BGRA or grayscale). `camera` overrides the default intrinsics.
   FrameResult Process(const cv::Mat& image, const CameraIntrinsics* camera = nullptr);
+  // The first half of Process: the box and the landmarks, no pose (has_landmarks says whether
+  // they were found; ok stays false).
+  FrameResult Locate(const cv::Mat& image);
   // Forgets the previous frame's box (a new video or image folder).
   void Reset();
-  // Raw detections of the configured detector (detect mode), in pixels.
-  std::vector<FaceBox> DetectFaces(const cv::Mat& image);
 
  private:
   HeadPoseEstimator();
+  std::vector<FaceBox> DetectHog(const cv::Mat& gray);  // downscaled to hog_max_side_px
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -52,10 +52,6 @@ KeypointBoxMapping FitKeypointBoxMapping(const std::vector<FaceBox>& source,
 struct FaceBox;
 FaceBox WithLandmarkKeypoints(const FaceBox& box, const std::array<Point2, 68>& landmarks);
 
-// Fitted on ../shared/data/aflw2000_dev (heed headpose fit): the medians of dlib HOG boxes
-// against BlazeFace boxes and against whole-image head crops of the same faces.
-BoxMapping DefaultBlazeFaceMapping();
-BoxMapping DefaultCropMapping();
 
 // Median offset and scale that map `source` boxes onto `target` (dlib HOG) boxes of the same
 // faces. Needs at least one pair.
