@@ -8,6 +8,7 @@
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/io/kitti.h"
 #include "heed/io/output_dir.h"
 #include "heed/perception/kitti_lidar.h"
 #include "heed/tracking/kitti.h"
@@ -46,15 +47,9 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
   ctx.runs.emplace_back(kt, [ka]() {
     std::vector<std::string> seqs = ka->seqs;
     if (seqs.empty()) {
-      std::error_code ec;
-      for (const auto& e :
-           std::filesystem::directory_iterator(std::filesystem::path(ka->dir) / "label_02", ec)) {
-        if (e.path().extension() == ".txt") seqs.push_back(e.path().stem().string());
-      }
-      std::sort(seqs.begin(), seqs.end());
-      if (seqs.empty()) {
-        return ReportError(IoError(ka->dir + "/label_02: no sequences found"));
-      }
+      auto all = io::ListKittiSequences(ka->dir);
+      if (!all.ok()) return ReportError(all.status());
+      seqs = std::move(*all);
     }
     nlohmann::json j = {{"seed", ka->options.seed},
                         {"ospa_c_m", ka->options.ospa_c_m},
@@ -119,13 +114,9 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
   ctx.runs.emplace_back(kl, [la]() {
     std::vector<std::string> seqs = la->seqs;
     if (seqs.empty()) {
-      std::error_code ec;
-      for (const auto& e :
-           std::filesystem::directory_iterator(std::filesystem::path(la->dir) / "label_02", ec)) {
-        if (e.path().extension() == ".txt") seqs.push_back(e.path().stem().string());
-      }
-      std::sort(seqs.begin(), seqs.end());
-      if (seqs.empty()) return ReportError(IoError(la->dir + "/label_02: no sequences found"));
+      auto all = io::ListKittiSequences(la->dir);
+      if (!all.ok()) return ReportError(all.status());
+      seqs = std::move(*all);
     }
     auto r = perception::EvalKittiLocalisation(la->dir, seqs, la->options);
     if (!r.ok()) return ReportError(r.status());

@@ -2,7 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -95,6 +97,42 @@ Result<std::vector<KittiObject>> ReadKittiLabels(const std::string& path) {
     out.push_back(o);
   }
   return out;
+}
+
+ObjectClass KittiObjectClass(const std::string& type) {
+  if (type == "Pedestrian" || type.rfind("Person", 0) == 0) return ObjectClass::kPedestrian;
+  if (type == "Cyclist") return ObjectClass::kCyclist;
+  return ObjectClass::kVehicle;
+}
+
+Result<std::vector<Eigen::Matrix<double, 3, 4>>> ReadKittiPoses(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return IoError(path + ": cannot open");
+  std::vector<Eigen::Matrix<double, 3, 4>> poses;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    Eigen::Matrix<double, 3, 4> m;
+    for (int i = 0; i < 12; ++i) ss >> m(i / 4, i % 4);
+    if (!ss || !m.allFinite()) return InvalidInput(fmt::format("{}:{}: expected 12 numbers", path, n));
+    poses.push_back(m);
+  }
+  return poses;
+}
+
+Result<std::vector<std::string>> ListKittiSequences(const std::string& kitti_dir) {
+  std::vector<std::string> seqs;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(
+           std::filesystem::path(kitti_dir) / "label_02", ec)) {
+    if (e.path().extension() == ".txt") seqs.push_back(e.path().stem().string());
+  }
+  std::sort(seqs.begin(), seqs.end());
+  if (seqs.empty()) return IoError(kitti_dir + "/label_02: no sequences found");
+  return seqs;
 }
 
 }  // namespace heed::io

@@ -16,22 +16,6 @@ namespace heed::perception {
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-std::string ClassName(ObjectClass c) {
-  switch (c) {
-    case ObjectClass::kPedestrian:
-      return "pedestrian";
-    case ObjectClass::kCyclist:
-      return "cyclist";
-    default:
-      return "vehicle";
-  }
-}
-
-ObjectClass KittiClass(const std::string& type) {
-  if (type == "Pedestrian" || type.rfind("Person", 0) == 0) return ObjectClass::kPedestrian;
-  if (type == "Cyclist") return ObjectClass::kCyclist;
-  return ObjectClass::kVehicle;
-}
 }  // namespace
 
 std::vector<Eigen::Vector3d> SynthesiseScan(const std::vector<KittiObject>& objects,
@@ -167,7 +151,7 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
         b.y1 = o.y1;
         b.x2 = o.x2;
         b.y2 = o.y2;
-        b.cls = KittiClass(o.type);
+        b.cls = io::KittiObjectClass(o.type);
         // KITTI's finer vehicle types, as a detector with truck / bus classes would give.
         if (o.type == "Van") b.length_m = 5.0, b.width_m = 1.9;
         if (o.type == "Truck") b.length_m = 10.0, b.width_m = 2.5;
@@ -185,7 +169,7 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
         const KittiObject& o = objects[k];
         const Eigen::Vector2d truth(o.Z, -o.X);
         if (o.occluded != 0 || o.truncated > 0.0 || truth.norm() > options.max_range_m) continue;
-        const std::string cls = ClassName(KittiClass(o.type));
+        const std::string cls = ObjectClassName(io::KittiObjectClass(o.type));
         for (Errors* e : {&all, &by_class[cls], &by_seq[seq]}) {
           ++e->objects;
           if ((*res)[k].ok) {

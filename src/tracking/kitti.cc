@@ -25,21 +25,13 @@ struct LabelRow {
   double X, Y, Z;
 };
 
-const char* kClassNames[3] = {"vehicle", "pedestrian", "cyclist"};
-
-int ClassOf(const std::string& type) {
-  if (type == "Pedestrian" || type.rfind("Person", 0) == 0) return 1;
-  if (type == "Cyclist") return 2;
-  return 0;  // Car, Van, Truck, Tram, Misc
-}
-
 Result<std::vector<LabelRow>> ReadLabels(const std::string& path) {
   auto objects = io::ReadKittiLabels(path);
   if (!objects.ok()) return objects.status();
   std::vector<LabelRow> rows;
   rows.reserve(objects->size());
   for (const io::KittiObject& o : *objects) {
-    rows.push_back({o.frame, o.track, ClassOf(o.type), o.X, o.Y, o.Z});
+    rows.push_back({o.frame, o.track, static_cast<int>(io::KittiObjectClass(o.type)), o.X, o.Y, o.Z});
   }
   return rows;
 }
@@ -50,23 +42,11 @@ struct Pose {
 };
 
 Result<std::vector<Pose>> ReadPoses(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return IoError(path + ": cannot open");
+  auto m = io::ReadKittiPoses(path);
+  if (!m.ok()) return m.status();
   std::vector<Pose> poses;
-  std::string line;
-  size_t n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    std::istringstream ss(line);
-    double v[12];
-    for (double& x : v) ss >> x;
-    if (!ss) return InvalidInput(fmt::format("{}:{}: expected 12 numbers", path, n));
-    Pose p;
-    p.R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
-    p.t << v[3], v[7], v[11];
-    poses.push_back(p);
-  }
+  poses.reserve(m->size());
+  for (const auto& rt : *m) poses.push_back({rt.leftCols<3>(), rt.col(3)});
   return poses;
 }
 
@@ -204,7 +184,7 @@ Result<KittiSummary> EvalKittiSequence(const std::string& kitti_dir, const std::
     }
     sc.id_switches = switches[static_cast<size_t>(c)].switches();
     if (c < 3) {
-      s.per_class[kClassNames[c]] = sc;
+      s.per_class[ObjectClassName(static_cast<ObjectClass>(c))] = sc;
     } else {
       s.overall = sc;
     }

@@ -1,4 +1,4 @@
-// Readers for the KITTI tracking benchmark's files: calib/SEQ.txt and label_02/SEQ.txt.
+// Readers for the KITTI tracking benchmark's files: calib/, label_02/ and poses/ SEQ.txt.
 #pragma once
 
 #include <Eigen/Dense>
@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "heed/core/drive.h"
 #include "heed/core/status.h"
 #include "heed/perception/lidar_camera.h"
 
@@ -38,5 +39,15 @@ struct KittiObject {
 
 // label_02/SEQ.txt without the DontCare rows.
 Result<std::vector<KittiObject>> ReadKittiLabels(const std::string& path);
+
+// KITTI types to heed's classes: Pedestrian, Person* -> pedestrian, Cyclist -> cyclist,
+// everything else (Car, Van, Truck, Tram, Misc) -> vehicle.
+ObjectClass KittiObjectClass(const std::string& type);
+
+// poses/SEQ.txt: one row-major 3x4 [R|t] per frame (camera of that frame in frame 0's camera).
+Result<std::vector<Eigen::Matrix<double, 3, 4>>> ReadKittiPoses(const std::string& path);
+
+// The sequences of a KITTI tracking folder: the stems of label_02/*.txt, sorted.
+Result<std::vector<std::string>> ListKittiSequences(const std::string& kitti_dir);
 
 }  // namespace heed::io
