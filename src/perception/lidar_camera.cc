@@ -218,9 +218,16 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
     vehicle.push_back(v);
   }
   const Eigen::Vector2d sensor = vehicle_from_lidar.block<2, 1>(0, 3);
-  // Pixels and depths per camera.
+  const Eigen::Matrix4d lidar_from_vehicle = vehicle_from_lidar.inverse();
+  // Pixels and depths, for the cameras that have boxes; per camera the inverse of its
+  // projection's left 3x3 (pixel rays for the ground-contact cue).
   std::vector<std::vector<Eigen::Vector3d>> pix(cameras.size());
+  std::vector<Eigen::Matrix3d> ray_from_pixel(cameras.size());
+  std::vector<bool> used(cameras.size(), false);
+  for (const Box2D& b : boxes) used[static_cast<size_t>(b.camera)] = true;
   for (size_t c = 0; c < cameras.size(); ++c) {
+    if (!used[c]) continue;
+    ray_from_pixel[c] = cameras[c].image_from_lidar.leftCols<3>().inverse();
     pix[c].resize(keep.size());
     for (size_t k = 0; k < keep.size(); ++k) {
       const Eigen::Vector4d p = cloud[keep[k]].homogeneous();
@@ -260,10 +267,9 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
     std::optional<Eigen::Vector2d> contact;
     if (options.ground_contact_cue) {
       const CameraModel& cam = cameras[static_cast<size_t>(b.camera)];
-      const Eigen::Matrix3d a = cam.image_from_lidar.leftCols<3>();
       const Eigen::Vector3d off = cam.image_from_lidar.col(3);
       const Eigen::Vector3d pix((b.x1 + b.x2) / 2, b.y2, 1.0);
-      const Eigen::Matrix3d ai = a.inverse();
+      const Eigen::Matrix3d& ai = ray_from_pixel[static_cast<size_t>(b.camera)];
       // Lidar points on the pixel's ray: X(l) = l * ai * pix - ai * off.
       const Eigen::Vector3d d = ai * pix, o0 = -ai * off;
       const Eigen::Vector4d dv = vehicle_from_lidar * Eigen::Vector4d(d.x(), d.y(), d.z(), 0.0);
@@ -324,7 +330,6 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
     if (options.size_from_box && (left_free || right_free)) {
       double top = options.ground_z_m;
       for (int j : *pick) top = std::max(top, pts[static_cast<size_t>(j)].z());
-      const Eigen::Matrix4d lidar_from_vehicle = vehicle_from_lidar.inverse();
       double best_cost = std::numeric_limits<double>::infinity();
       for (double fl = 0.7; fl <= 1.5 + 1e-9; fl += 0.025) {
         for (double fw = 0.8; fw <= 1.3 + 1e-9; fw += 0.05) {
