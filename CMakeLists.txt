@@ -31,6 +31,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # The core library: no ROS, no CLI.
 add_library(heed_lib
   src/core/csv.cc
+  src/core/memory.cc
   src/core/drive.cc
   src/core/geometry.cc
   src/core/time.cc
@@ -120,6 +121,7 @@ if(HEED_BUILD_TESTS)
   add_executable(heed_tests
     src/core/angles_test.cc
     src/core/csv_test.cc
+    src/core/memory_test.cc
     src/core/geometry_test.cc
     src/core/time_test.cc
     src/attention/cascade_test.cc

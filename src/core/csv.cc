@@ -1,10 +1,14 @@
 #include "heed/core/csv.h"
 
-#include <cerrno>
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cstdint>
 #include <cstring>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <fmt/format.h>
 
@@ -41,7 +45,7 @@ Status CsvReader::OpenFile(const std::string& path) {
   if (file_ == nullptr) {
     return IoError(fmt::format("{}: cannot open ({})", path, std::strerror(errno)));
   }
-  buf_.resize(kChunk);
+  buf_.resize(kChunk + kPad);
   std::fseek(file_, 0, SEEK_END);
   file_size_ = static_cast<size_t>(std::max(0L, std::ftell(file_)));
   std::fseek(file_, 0, SEEK_SET);
@@ -64,7 +68,8 @@ Result<std::unique_ptr<CsvReader>> CsvReader::Open(const std::string& path) {
   for (auto f : r->fields_) r->header_.emplace_back(Trim(f));
   for (size_t i = 0; i < r->header_.size(); ++i) {
     if (r->header_[i].empty()) {
-      return InvalidInput(fmt::format("{}:{}: header column {} has no name", path, r->line_, i + 1));
+      return InvalidInput(
+          fmt::format("{}:{}: header column {} has no name", path, r->line_, i + 1));
     }
   }
   return r;
@@ -133,8 +138,8 @@ bool CsvReader::ReadLine(std::string_view* line) {
       begin_ = 0;
       end_ = rest;
     }
-    if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);  // a very long line
-    const size_t got = std::fread(buf_.data() + end_, 1, buf_.size() - end_, file_);
+    if (end_ == capacity()) buf_.resize(capacity() * 2 + kPad);  // a very long line
+    const size_t got = std::fread(buf_.data() + end_, 1, capacity() - end_, file_);
     end_ += got;
     if (got == 0) {
       if (std::ferror(file_)) {
@@ -154,7 +159,8 @@ bool CsvReader::SplitFields(std::string_view line) {
   const char* const end = p + line.size();
   if (std::memchr(p, '"', line.size()) == nullptr) {
     while (true) {
-      const char* comma = static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(end - p)));
+      const char* comma =
+          static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(end - p)));
       if (comma == nullptr) {
         fields_.emplace_back(p, static_cast<size_t>(end - p));
         return true;
@@ -200,26 +206,118 @@ bool CsvReader::SplitFields(std::string_view line) {
   return true;
 }
 
+bool CsvReader::SplitRow(std::string_view line) {
+  if (!SplitFields(line)) return false;
+  if (fields_.size() != header_.size()) {
+    status_ = InvalidInput(fmt::format("{}:{}: row has {} fields, header has {} (truncated row?)",
+                                       path_, line_, fields_.size(), header_.size()));
+    return false;
+  }
+  return true;
+}
+
 bool CsvReader::Next() {
   if (!status_.ok()) return false;
   std::string_view line;
   while (ReadLine(&line)) {
     if (Trim(line).empty()) continue;
     row_bytes_ = line.size() + 1;
-    if (!SplitFields(line)) return false;
-    if (fields_.size() != header_.size()) {
-      status_ = InvalidInput(fmt::format("{}:{}: row has {} fields, header has {} (truncated row?)",
-                                         path_, line_, fields_.size(), header_.size()));
-      return false;
+    return SplitRow(line);
+  }
+  return false;
+}
+
+namespace {
+
+// Parses field [p, e) by its plan entry; false unless the whole field is a plain value.
+inline bool ParseField(RowPlan::Field f, const char* p, const char* e, PlannedRow* row) {
+  switch (f.kind) {
+    case RowPlan::Kind::kDouble:
+      return ScanDecimalPadded(p, e, &row->d[f.slot]) == e;
+    case RowPlan::Kind::kInt:
+      return ScanInteger(p, e, &row->i[f.slot]) == e;
+    case RowPlan::Kind::kText:
+      row->s[f.slot] = std::string_view(p, static_cast<size_t>(e - p));
+      return true;
+    case RowPlan::Kind::kSkip:
+      return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool CsvReader::ParsePlanned(std::string_view line, const RowPlan& plan, PlannedRow* row) {
+  const char* p = line.data();
+  const char* end = p + line.size();
+  if (end > p && end[-1] == '\r') --end;
+  const size_t n = plan.fields.size();
+  const size_t len = static_cast<size_t>(end - p);
+#if defined(__SSE2__)
+  // Lines up to 64 bytes: the field boundaries first, from one vector compare per 16 bytes (the
+  // buffer is padded), so that each field's parse does not wait for the one before it.
+  if (len <= 64 && n > 0) {
+    uint64_t commas = 0, quotes = 0;
+    const __m128i comma = _mm_set1_epi8(','), quote = _mm_set1_epi8('"');
+    for (size_t off = 0; off < len; off += 16) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + off));
+      commas |=
+          static_cast<uint64_t>(static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, comma))))
+          << off;
+      quotes |=
+          static_cast<uint64_t>(static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, quote))))
+          << off;
     }
-    return true;
+    const uint64_t valid = len == 64 ? ~uint64_t{0} : (uint64_t{1} << len) - 1;
+    commas &= valid;
+    if ((quotes & valid) != 0) return false;  // quoted: the general splitter unquotes
+    const char* fs = p;
+    bool ok = true;
+    for (size_t k = 0; k + 1 < n; ++k) {
+      if (commas == 0) return false;  // too few fields
+      const char* fe = p + __builtin_ctzll(commas);
+      commas &= commas - 1;
+      ok &= ParseField(plan.fields[k], fs, fe, row);
+      fs = fe + 1;
+    }
+    if (commas != 0) return false;  // too many fields
+    return ok && ParseField(plan.fields[n - 1], fs, end, row);
+  }
+#endif
+  for (size_t k = 0; k < n; ++k) {
+    const RowPlan::Field f = plan.fields[k];
+    const char* fe = p;
+    while (fe < end && *fe != ',' && *fe != '"') ++fe;
+    if (fe < end && *fe == '"') return false;
+    if ((k + 1 < n) != (fe < end)) return false;  // too few or too many fields
+    if (!ParseField(f, p, fe, row)) return false;
+    p = fe + 1;
+  }
+  return true;
+}
+
+bool CsvReader::NextPlanned(const RowPlan& plan, PlannedRow* row, bool* fast) {
+  if (!status_.ok()) return false;
+  std::string_view line;
+  while (ReadLine(&line)) {
+    if (line.empty() || ((line.front() == ' ' || line.front() == '\t' || line.front() == '\r') &&
+                         Trim(line).empty())) {
+      continue;
+    }
+    row_bytes_ = line.size() + 1;
+    if (plan.fields.size() == header_.size() && ParsePlanned(line, plan, row)) {
+      *fast = true;
+      return true;
+    }
+    *fast = false;
+    return SplitRow(line);
   }
   return false;
 }
 
 Status CsvReader::RowError(int col, const std::string& message) const {
-  return InvalidInput(
-      fmt::format("{}:{}: column '{}': {}", path_, line_, header_[static_cast<size_t>(col)], message));
+  return InvalidInput(fmt::format("{}:{}: column '{}': {}", path_, line_,
+                                  header_[static_cast<size_t>(col)], message));
 }
 
 Status CsvReader::RowError(const std::string& message) const {

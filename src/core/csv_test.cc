@@ -1,12 +1,11 @@
 #include "heed/core/csv.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
 #include <random>
-
-#include <fmt/format.h>
 
 #include "src/testing/test_util.h"
 
@@ -17,7 +16,8 @@ using testing::ScratchDir;
 
 TEST(CsvTest, ColumnsByNameAndFields) {
   ScratchDir dir;
-  const auto p = dir.Write("a.csv", "t, yaw_deg ,extra\r\n1.5,2,x\r\n\r\n2.5,-3e1,\"q,\"\"z\"\"\"\n");
+  const auto p =
+      dir.Write("a.csv", "t, yaw_deg ,extra\r\n1.5,2,x\r\n\r\n2.5,-3e1,\"q,\"\"z\"\"\"\n");
   auto r = CsvReader::Open(p);
   ASSERT_TRUE(r) << r.status().message();
   CsvReader& c = **r;
@@ -109,9 +109,9 @@ namespace {
 // The fast path must give the same bits as std::from_chars wherever it answers.
 TEST(CsvTest, FastDecimalMatchesFromChars) {
   std::mt19937_64 rng(3);
-  std::vector<std::string> inputs = {"0",         "-0",      "1600000000.0333", "12345678",
-                                     "123456789", "0.1",     "-24.054",         "999999999999999",
-                                     "1.",        ".5",      "00000000.25",     "1234567812345678"};
+  std::vector<std::string> inputs = {"0",         "-0",  "1600000000.0333", "12345678",
+                                     "123456789", "0.1", "-24.054",         "999999999999999",
+                                     "1.",        ".5",  "00000000.25",     "1234567812345678"};
   for (int i = 0; i < 20000; ++i) {
     const double v = std::uniform_real_distribution<double>(-1e9, 2e9)(rng);
     inputs.push_back(fmt::format("{:.{}f}", v, static_cast<int>(rng() % 7)));
@@ -128,8 +128,134 @@ TEST(CsvTest, FastDecimalMatchesFromChars) {
   }
   EXPECT_GT(fast, inputs.size() * 9 / 10);
   double x = 0;
-  EXPECT_FALSE(FastDecimal("1e5", "1e5" + 3, &x));          // exponents: slow path
+  EXPECT_FALSE(FastDecimal("1e5", "1e5" + 3, &x));  // exponents: slow path
   EXPECT_FALSE(FastDecimal("1234567812345678", "1234567812345678" + 16, &x));  // 16 digits
+}
+
+}  // namespace
+}  // namespace heed
+
+namespace heed {
+namespace {
+
+// The SWAR parser reads past `end` (into padding): it must ignore whatever lies there and give
+// exactly ScanDecimal's answer (value bits and stop position) for every input.
+TEST(CsvTest, ScanDecimalPaddedMatchesScanDecimal) {
+  std::mt19937_64 rng(5);
+  std::vector<std::string> inputs = {"",
+                                     "-",
+                                     ".",
+                                     "1.",
+                                     ".5",
+                                     "-0",
+                                     "0",
+                                     "12345678",
+                                     "1234567",
+                                     "-1.760",
+                                     "123456789.5",
+                                     "1600000000.0333",
+                                     "999999999999999",
+                                     "1234567812345678",
+                                     "1.2.3",
+                                     "1e5",
+                                     " 1",
+                                     "+1",
+                                     "-.5",
+                                     "00000000.25",
+                                     "7.",
+                                     "-12345678.1234567",
+                                     "0.000000000000001"};
+  const char alphabet[] = "0123456789.-,e ";
+  for (int i = 0; i < 50000; ++i) {
+    std::string s;
+    const int len = static_cast<int>(rng() % 20);
+    for (int k = 0; k < len; ++k) s.push_back(alphabet[rng() % (i % 2 == 0 ? 11 : 15)]);
+    inputs.push_back(s);
+    const double v = std::uniform_real_distribution<double>(-1e6, 2e9)(rng);
+    inputs.push_back(fmt::format("{:.{}f}", v, static_cast<int>(rng() % 8)));
+  }
+  for (const std::string& s : inputs) {
+    for (const char* tail : {"", ",", "99999999", "\n123", ".5"}) {
+      std::string buf = s + tail + std::string(16, '7');  // digits in the padding, too
+      const char* p = buf.data();
+      const char* end = p + s.size();
+      double a = -1, b = -1;
+      const char* ra = ScanDecimal(p, end, &a);
+      const char* rb = ScanDecimalPadded(p, end, &b);
+      ASSERT_EQ(ra == nullptr, rb == nullptr) << "'" << s << "' + '" << tail << "'";
+      if (ra == nullptr) continue;
+      EXPECT_EQ(ra - p, rb - p) << s;
+      EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0) << s << " " << a << " " << b;
+    }
+  }
+}
+
+// NextPlanned: plain rows in one pass; anything else through the general path with the same
+// values and the same errors as Next().
+TEST(CsvTest, NextPlannedFastAndGeneralPaths) {
+  ScratchDir dir;
+  const std::string long_row = "9," + std::string(70, '1') + ",x,1.5\n";  // > 64 bytes
+  const auto path = dir.Write("p.csv",
+                              "t,v,name,w\n"
+                              "1.5,-2.25,car,3\n"
+                              "2,1e1,bus,4\n"                   // exponent: general path
+                              "\r\n"                            // blank: skipped
+                              "3,\"4\",\"a,b\",5\r\n"           // quoted: general path
+                              "4,,van,6\n"                      // empty number: general path
+                                  + long_row + "5,6.5,ped,7");  // last line without a newline
+  auto r = CsvReader::Open(path);
+  ASSERT_TRUE(r) << r.status().message();
+  CsvReader& c = **r;
+  RowPlan plan(c.header().size());
+  plan.Set(0, RowPlan::Kind::kDouble, 0);
+  plan.Set(1, RowPlan::Kind::kDouble, 1);
+  plan.Set(2, RowPlan::Kind::kText, 0);
+  plan.Set(3, RowPlan::Kind::kInt, 0);
+  PlannedRow row;
+  bool fast = false;
+  struct Want {
+    bool fast;
+    size_t line;
+    double t;
+  };
+  const Want want[] = {{true, 2, 1.5}, {false, 3, 2}, {false, 5, 3},
+                       {false, 6, 4},  {false, 7, 9}, {true, 8, 5}};
+  for (const Want& w : want) {
+    ASSERT_TRUE(c.NextPlanned(plan, &row, &fast)) << c.status().message();
+    EXPECT_EQ(fast, w.fast) << w.line;
+    EXPECT_EQ(c.line(), w.line);
+    if (fast) {
+      EXPECT_EQ(row.d[0], w.t);
+    } else {
+      EXPECT_EQ(*c.Double(0), w.t);
+    }
+  }
+  // The first row's values and the last row's.
+  EXPECT_EQ(row.d[1], 6.5);
+  EXPECT_EQ(row.s[0], "ped");
+  EXPECT_EQ(row.i[0], 7);
+  EXPECT_FALSE(c.NextPlanned(plan, &row, &fast));
+  EXPECT_TRUE(c.status().ok());
+
+  // Too few and too many fields: the same message as Next().
+  for (const char* bad : {"t,v\n1,2\n3\n", "t,v\n1,2\n3,4,5\n"}) {
+    const auto p2 = dir.Write("bad.csv", bad);
+    auto a = CsvReader::Open(p2);
+    auto b = CsvReader::Open(p2);
+    ASSERT_TRUE(a && b);
+    RowPlan pl((*a)->header().size());
+    pl.Set(0, RowPlan::Kind::kDouble, 0);
+    pl.Set(1, RowPlan::Kind::kDouble, 1);
+    ASSERT_TRUE((*a)->NextPlanned(pl, &row, &fast));
+    EXPECT_TRUE(fast);
+    ASSERT_TRUE((*b)->Next());
+    EXPECT_FALSE((*a)->NextPlanned(pl, &row, &fast));
+    EXPECT_FALSE((*b)->Next());
+    EXPECT_FALSE((*a)->status().ok());
+    EXPECT_EQ((*a)->status().message(), (*b)->status().message());
+    EXPECT_NE((*a)->status().message().find("bad.csv:3:"), std::string::npos)
+        << (*a)->status().message();
+  }
 }
 
 }  // namespace

@@ -1,20 +1,20 @@
 #include "heed/io/drive_folder.h"
 
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
-#include <thread>
 #include <future>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <optional>
 #include <set>
 #include <sstream>
-
-#include <fmt/format.h>
-#include <nlohmann/json.hpp>
-#include <yaml-cpp/yaml.h>
+#include <thread>
 
 #include "heed/core/csv.h"
 
@@ -169,8 +169,7 @@ Status CheckPartOrder(const CsvReader& header_reader, const std::vector<Part>& p
   double last = kNaN;
   for (size_t k = 0; k < infos.size(); ++k) {
     if (infos[k].rows == 0) continue;
-    if (!std::isnan(last) &&
-        (infos[k].first_t < last || (strictly && infos[k].first_t == last))) {
+    if (!std::isnan(last) && (infos[k].first_t < last || (strictly && infos[k].first_t == last))) {
       // Find the exact line: the first data row of part k.
       size_t line = LineAt(header_reader.path(), parts[k].begin);
       auto r = CsvReader::OpenRange(header_reader.path(), header_reader.header(), parts[k].begin,
@@ -181,9 +180,10 @@ Status CheckPartOrder(const CsvReader& header_reader, const std::vector<Part>& p
         return InvalidInput(fmt::format("{}:{}: column '{}': duplicate time {:.6f}",
                                         header_reader.path(), line, col, last));
       }
-      return InvalidInput(fmt::format("{}:{}: column '{}': time goes backwards ({:.6f} after "
-                                      "{:.6f}); rows must be sorted by time",
-                                      header_reader.path(), line, col, infos[k].first_t, last));
+      return InvalidInput(
+          fmt::format("{}:{}: column '{}': time goes backwards ({:.6f} after "
+                      "{:.6f}); rows must be sorted by time",
+                      header_reader.path(), line, col, infos[k].first_t, last));
     }
     last = infos[k].last_t;
   }
@@ -216,27 +216,46 @@ Result<HeadColumns> HeadColumnsOf(const CsvReader& r) {
 }
 
 // Parses every row of `r`, calling sink(sample, row_in_part).
+// Parses every row of `r`, calling sink(sample, row_in_part). Rows of plain numbers take the
+// one-pass path; any other row (empty field, exponent, nan, a typo) the general one, which also
+// words the error.
 template <typename Sink>
 Status ParseHeadRows(CsvReader& r, const HeadColumns& c, Sink&& sink, PartInfo* info) {
   const double nan = kNaN, one = 1.0;
+  using K = RowPlan::Kind;
+  RowPlan plan(r.header().size());
+  plan.Set(c.t, K::kDouble, 0);
+  plan.Set(c.yaw, K::kDouble, 1);
+  plan.Set(c.pitch, K::kDouble, 2);
+  plan.Set(c.roll, K::kDouble, 3);
+  plan.Set(c.confidence, K::kDouble, 4);
+  PlannedRow pr;
+  bool fast = false;
   Status err;
   double prev_t = kNaN;
   uint32_t row = 0;
-  while (r.Next()) {
+  while (r.NextPlanned(plan, &pr, &fast)) {
     HeadSample h;
-    if (!GetDouble(r, c.t, &h.t, &err)) return err;
-    if (!std::isfinite(h.t) || (row > 0 && !(h.t > prev_t))) {
-      return CheckTime(r, c.t, h.t, prev_t, row > 0, true);
-    }
-    if (!GetDouble(r, c.yaw, &h.yaw_deg, &err, &nan)) return err;  // empty = no estimate
-    if (c.pitch >= 0 && !GetDouble(r, c.pitch, &h.pitch_deg, &err, &nan)) return err;
-    if (c.roll >= 0 && !GetDouble(r, c.roll, &h.roll_deg, &err, &nan)) return err;
-    if (c.confidence >= 0) {
-      if (!GetDouble(r, c.confidence, &h.confidence, &err, &one)) return err;
-      if (std::isnan(h.confidence) || h.confidence < 0.0 || h.confidence > 1.0) {
-        return r.RowError(c.confidence,
-                          fmt::format("confidence {} is outside [0, 1]", h.confidence));
+    if (fast) {
+      h.t = pr.d[0];
+      h.yaw_deg = pr.d[1];
+      if (c.pitch >= 0) h.pitch_deg = pr.d[2];
+      if (c.roll >= 0) h.roll_deg = pr.d[3];
+      if (c.confidence >= 0) h.confidence = pr.d[4];
+    } else {
+      if (!GetDouble(r, c.t, &h.t, &err)) return err;
+      if (!std::isfinite(h.t) || (row > 0 && !(h.t > prev_t))) {
+        return CheckTime(r, c.t, h.t, prev_t, row > 0, true);
       }
+      if (!GetDouble(r, c.yaw, &h.yaw_deg, &err, &nan)) return err;  // empty = no estimate
+      if (c.pitch >= 0 && !GetDouble(r, c.pitch, &h.pitch_deg, &err, &nan)) return err;
+      if (c.roll >= 0 && !GetDouble(r, c.roll, &h.roll_deg, &err, &nan)) return err;
+      if (c.confidence >= 0 && !GetDouble(r, c.confidence, &h.confidence, &err, &one)) return err;
+    }
+    if (row > 0 && !(h.t > prev_t)) return CheckTime(r, c.t, h.t, prev_t, true, true);
+    if (c.confidence >= 0 &&
+        (std::isnan(h.confidence) || h.confidence < 0.0 || h.confidence > 1.0)) {
+      return r.RowError(c.confidence, fmt::format("confidence {} is outside [0, 1]", h.confidence));
     }
     if (row == 0) info->first_t = h.t;
     prev_t = h.t;
@@ -264,24 +283,43 @@ Result<EgoColumns> EgoColumnsOf(const CsvReader& r) {
   return c;
 }
 
-Status ParseEgoRows(CsvReader& r, const EgoColumns& c, std::vector<EgoPose>* out,
-                    PartInfo* info) {
+Status ParseEgoRows(CsvReader& r, const EgoColumns& c, std::vector<EgoPose>* out, PartInfo* info) {
   const double nan = kNaN;
+  using K = RowPlan::Kind;
+  RowPlan plan(r.header().size());
+  plan.Set(c.t, K::kDouble, 0);
+  plan.Set(c.x, K::kDouble, 1);
+  plan.Set(c.y, K::kDouble, 2);
+  plan.Set(c.heading, K::kDouble, 3);
+  plan.Set(c.speed, K::kDouble, 4);
+  PlannedRow pr;
+  bool fast = false;
   Status err;
-  while (r.Next()) {
+  while (r.NextPlanned(plan, &pr, &fast)) {
     ReserveRows(r, out);
     EgoPose e;
-    if (!GetDouble(r, c.t, &e.t, &err)) return err;
-    if (!std::isfinite(e.t) || (!out->empty() && !(e.t > out->back().t))) {
-      return CheckTime(r, c.t, e.t, out->empty() ? 0 : out->back().t, !out->empty(), true);
+    if (fast) {
+      e.t = pr.d[0];
+      e.x_m = pr.d[1];
+      e.y_m = pr.d[2];
+      e.heading_rad = pr.d[3];
+      if (c.speed >= 0) e.speed_mps = pr.d[4];
+    } else {
+      if (!GetDouble(r, c.t, &e.t, &err)) return err;
+      if (!std::isfinite(e.t) || (!out->empty() && !(e.t > out->back().t))) {
+        return CheckTime(r, c.t, e.t, out->empty() ? 0 : out->back().t, !out->empty(), true);
+      }
+      const int cols[3] = {c.x, c.y, c.heading};
+      double* dst[3] = {&e.x_m, &e.y_m, &e.heading_rad};
+      for (int i = 0; i < 3; ++i) {
+        if (!GetDouble(r, cols[i], dst[i], &err)) return err;
+        if (!std::isfinite(*dst[i])) return CheckFinite(r, cols[i], *dst[i]);
+      }
+      if (c.speed >= 0 && !GetDouble(r, c.speed, &e.speed_mps, &err, &nan)) return err;
     }
-    const int cols[3] = {c.x, c.y, c.heading};
-    double* dst[3] = {&e.x_m, &e.y_m, &e.heading_rad};
-    for (int i = 0; i < 3; ++i) {
-      if (!GetDouble(r, cols[i], dst[i], &err)) return err;
-      if (!std::isfinite(*dst[i])) return CheckFinite(r, cols[i], *dst[i]);
+    if (!out->empty() && !(e.t > out->back().t)) {
+      return CheckTime(r, c.t, e.t, out->back().t, true, true);
     }
-    if (c.speed >= 0 && !GetDouble(r, c.speed, &e.speed_mps, &err, &nan)) return err;
     out->push_back(e);
   }
   info->rows = out->size();
@@ -311,47 +349,69 @@ Result<ObjectColumns> ObjectColumnsOf(const CsvReader& r) {
   return c;
 }
 
-// Parses every row of `r`, calling sink(detection, row_in_part).
+// Parses every row of `r`, calling sink(detection, row_in_part); plain rows in one pass.
 template <typename Sink>
 Status ParseObjectRows(CsvReader& r, const ObjectColumns& c, Sink&& sink, PartInfo* info) {
   const double nan = kNaN;
   const long long no_id = -1;
+  using K = RowPlan::Kind;
+  RowPlan plan(r.header().size());
+  plan.Set(c.t, K::kDouble, 0);
+  plan.Set(c.x, K::kDouble, 1);
+  plan.Set(c.y, K::kDouble, 2);
+  plan.Set(c.width, K::kDouble, 3);
+  plan.Set(c.length, K::kDouble, 4);
+  plan.Set(c.id, K::kInt, 0);
+  plan.Set(c.cls, K::kText, 0);
+  PlannedRow pr;
+  bool fast = false;
   // Class names repeat: remember the last few to skip the lookup.
   struct Seen {
     std::string name;
     ObjectClass cls;
   };
   std::vector<Seen> seen;
+  auto class_of = [&](std::string_view name) {
+    const auto hit =
+        std::find_if(seen.begin(), seen.end(), [&](const Seen& e) { return e.name == name; });
+    if (hit != seen.end()) return hit->cls;
+    const ObjectClass cls = ParseObjectClass(name);
+    if (seen.size() < 16) seen.push_back({std::string(name), cls});
+    return cls;
+  };
   Status err;
   double prev_t = kNaN;
   uint32_t row = 0;
-  while (r.Next()) {
+  while (r.NextPlanned(plan, &pr, &fast)) {
     Detection d;
-    if (!GetDouble(r, c.t, &d.t, &err)) return err;
-    if (!std::isfinite(d.t) || d.t < prev_t) {
-      return CheckTime(r, c.t, d.t, prev_t, !std::isnan(prev_t), false);
-    }
-    const std::string_view name = r.Field(c.cls);
-    const auto hit = std::find_if(seen.begin(), seen.end(),
-                                  [&](const Seen& e) { return e.name == name; });
-    if (hit != seen.end()) {
-      d.cls = hit->cls;
+    if (fast) {
+      d.t = pr.d[0];
+      if (d.t < prev_t) return CheckTime(r, c.t, d.t, prev_t, true, false);
+      d.cls = class_of(pr.s[0]);
+      d.x_m = pr.d[1];
+      d.y_m = pr.d[2];
+      if (c.id >= 0) d.id = pr.i[0];
+      if (c.width >= 0) d.width_m = pr.d[3];
+      if (c.length >= 0) d.length_m = pr.d[4];
     } else {
-      d.cls = ParseObjectClass(name);
-      if (seen.size() < 16) seen.push_back({std::string(name), d.cls});
+      if (!GetDouble(r, c.t, &d.t, &err)) return err;
+      if (!std::isfinite(d.t) || d.t < prev_t) {
+        return CheckTime(r, c.t, d.t, prev_t, !std::isnan(prev_t), false);
+      }
+      d.cls = class_of(r.Field(c.cls));
+      if (!GetDouble(r, c.x, &d.x_m, &err)) return err;
+      if (!std::isfinite(d.x_m)) return CheckFinite(r, c.x, d.x_m);
+      if (!GetDouble(r, c.y, &d.y_m, &err)) return err;
+      if (!std::isfinite(d.y_m)) return CheckFinite(r, c.y, d.y_m);
+      if (c.id >= 0) {
+        auto id = r.Int(c.id, &no_id);
+        if (!id) return id.status();
+        d.id = *id;
+      }
+      if (c.width >= 0 && !GetDouble(r, c.width, &d.width_m, &err, &nan)) return err;
+      if (c.length >= 0 && !GetDouble(r, c.length, &d.length_m, &err, &nan)) return err;
     }
     if (d.cls == ObjectClass::kUnknown) ++info->unknown;
-    if (!GetDouble(r, c.x, &d.x_m, &err)) return err;
-    if (!std::isfinite(d.x_m)) return CheckFinite(r, c.x, d.x_m);
-    if (!GetDouble(r, c.y, &d.y_m, &err)) return err;
-    if (!std::isfinite(d.y_m)) return CheckFinite(r, c.y, d.y_m);
-    if (c.id >= 0) {
-      auto id = r.Int(c.id, &no_id);
-      if (!id) return id.status();
-      d.id = *id;
-    }
-    if (c.width >= 0 && !GetDouble(r, c.width, &d.width_m, &err, &nan)) return err;
-    if (c.length >= 0 && !GetDouble(r, c.length, &d.length_m, &err, &nan)) return err;
     if (std::isnan(info->first_t)) info->first_t = d.t;
     prev_t = d.t;
     sink(d, row++);
@@ -362,6 +422,12 @@ Status ParseObjectRows(CsvReader& r, const ObjectColumns& c, Sink&& sink, PartIn
 }
 
 }  // namespace
+
+size_t EstimateDataRows(const std::string& path) {
+  auto r = CsvReader::Open(path);
+  if (!r || !(*r)->Next() || (*r)->row_bytes() == 0) return 0;
+  return (*r)->file_size() / (*r)->row_bytes() * 11 / 10 + 16;
+}
 
 Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts_wanted,
                                     const HeadSink& sink) {
@@ -400,7 +466,7 @@ Result<std::vector<HeadSample>> ReadHeadCsv(const std::string& path) {
 }
 
 Result<StreamSummary> StreamObjectsCsv(const std::string& path, size_t parts_wanted,
-                                              const ObjectSink& sink) {
+                                       const ObjectSink& sink) {
   auto opened = CsvReader::Open(path);
   if (!opened) return opened.status();
   const CsvReader& r = **opened;
@@ -440,7 +506,9 @@ Result<std::vector<EgoPose>> ReadEgoCsv(const std::string& path) {
   const CsvReader& r = **opened;
   auto cols = EgoColumnsOf(r);
   if (!cols) return cols.status();
-  const std::vector<Part> parts = SplitRows(r, DefaultParts());
+  // One part: ego.csv is small (10 Hz), and parts would be copied into one vector at the end,
+  // touching twice the memory for a millisecond of parsing.
+  const std::vector<Part> parts = SplitRows(r, 1);
   std::vector<std::vector<EgoPose>> chunks(parts.size());
   std::vector<PartInfo> infos;
   HEED_RETURN_IF_ERROR(RunParts(r, parts, &infos, [&](CsvReader& pr, size_t k, PartInfo* info) {
@@ -614,7 +682,8 @@ namespace {
 // Line number of byte offset `pos` in `text` (1-based).
 size_t LineOf(const std::string& text, size_t pos) {
   pos = std::min(pos, text.size());
-  return 1 + static_cast<size_t>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n'));
+  return 1 +
+         static_cast<size_t>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n'));
 }
 
 Result<Polygon> ParseRing(const nlohmann::json& ring, const std::string& where) {
@@ -653,11 +722,13 @@ Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::
     std::string what = e.what();
     const auto p = what.find("syntax error");
     if (p != std::string::npos) what = what.substr(p);
-    return InvalidInput(fmt::format("{}:{}: malformed GeoJSON: {}", path, LineOf(text, e.byte), what));
+    return InvalidInput(
+        fmt::format("{}:{}: malformed GeoJSON: {}", path, LineOf(text, e.byte), what));
   }
   if (!j.is_object() || j.value("type", "") != "FeatureCollection" || !j.contains("features") ||
       !j["features"].is_array()) {
-    return InvalidInput(fmt::format("{}: expected a GeoJSON FeatureCollection with 'features'", path));
+    return InvalidInput(
+        fmt::format("{}: expected a GeoJSON FeatureCollection with 'features'", path));
   }
   std::vector<Site> sites;
   std::set<std::string> names;
@@ -673,7 +744,8 @@ Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::
     Site s;
     s.name = f["properties"]["name"].get<std::string>();
     if (s.name.empty() || s.name.find_first_of("/,\n\"") != std::string::npos) {
-      return InvalidInput(where0 + ": properties.name must be non-empty and free of / , \" and newlines");
+      return InvalidInput(where0 +
+                          ": properties.name must be non-empty and free of / , \" and newlines");
     }
     const std::string where = fmt::format("{} ('{}')", where0, s.name);
     if (!names.insert(s.name).second) return InvalidInput(where + ": site name used twice");
@@ -712,7 +784,8 @@ Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::
     }
     sites.push_back(std::move(s));
   }
-  if (sites.empty()) return InvalidInput(fmt::format("{}: the FeatureCollection has no features", path));
+  if (sites.empty())
+    return InvalidInput(fmt::format("{}: the FeatureCollection has no features", path));
   return sites;
 }
 

@@ -27,12 +27,21 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   for (size_t k = 0; k < parts; ++k) {
     head_acc.emplace_back(index, meta->eye_point_m, no_head, options.gaze, false);
   }
+  // Reserved once (part 0 for the whole file, as the others are appended to it): growing and
+  // copying them would touch twice the memory, and fresh pages are costly (docs/benchmarks.md).
+  const std::string head_path = (dir / "head.csv").string();
+  const size_t head_hint = io::EstimateDataRows(head_path);
   std::vector<std::vector<double>> head_t(parts), head_y(parts);
+  for (size_t k = 0; k < parts; ++k) {
+    const size_t want = k == 0 ? head_hint : head_hint / parts * 5 / 4;
+    head_t[k].reserve(want);
+    head_y[k].reserve(want);
+  }
   // For Method::kHeed: the times of samples with a pitch, and of those looking down.
   const bool heed_method = options.method == attention::Method::kHeed;
   std::vector<std::vector<double>> pitched(parts), down(parts);
-  auto head_rows = io::StreamHeadCsv(
-      (dir / "head.csv").string(), parts, [&](size_t part, const HeadSample& h, uint32_t) {
+  auto head_rows =
+      io::StreamHeadCsv(head_path, parts, [&](size_t part, const HeadSample& h, uint32_t) {
         // Head samples per case are for audits (detections.csv) only: skip the cost otherwise.
         if (options.keep_detections) head_acc[part].AddHeadSample(h.t);
         if (heed_method && !std::isnan(h.pitch_deg)) {
@@ -89,8 +98,8 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   s.n_cases = index.cases().size();
   out.cases = attention::AssembleCaseResults(index, head_samples, std::move(metrics));
   if (heed_method) {
-    const attention::HeadContext ctx(std::move(down[0]), std::move(pitched[0]), conditioned,
-                                     *ego, options.evidence);
+    const attention::HeadContext ctx(std::move(down[0]), std::move(pitched[0]), conditioned, *ego,
+                                     options.evidence);
     attention::AddEvidence(*ego, ctx, options, &out.cases);
   }
   return out;

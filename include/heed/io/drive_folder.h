@@ -31,6 +31,9 @@ Result<StreamSummary> StreamObjectsCsv(const std::string& path, size_t parts,
 // The same for head.csv (an error when it has no data rows).
 using HeadSink = std::function<void(size_t part, const HeadSample& h, uint32_t row)>;
 Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts, const HeadSink& sink);
+// About how many data rows a CSV file has (file size over the length of its first data row,
+// plus 10 %), for reserving memory once; 0 when the file cannot be read (the parse reports it).
+size_t EstimateDataRows(const std::string& path);
 // `folder_name` is the default drive name.
 Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name);
 // drive.yaml of a folder, or the defaults when it has none (the folder must exist).

@@ -1,0 +1,73 @@
+#include "heed/core/memory.h"
+
+#include <cstdint>
+#include <cstdlib>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#include <sys/mman.h>
+#include <unistd.h>
+#endif
+
+namespace heed {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+#else
+constexpr bool kSanitized = false;
+#endif
+
+// The gap below the first huge-page boundary, kept allocated (and untouched) for the process's
+// life so that later blocks start inside the marked stretch. Reachable, so not a leak.
+void* g_filler = nullptr;
+
+}  // namespace
+
+HeapSummary PrepareHeap(const HeapOptions& options) {
+  HeapSummary s;
+#if defined(__GLIBC__)
+  if (kSanitized) return s;
+  // Large blocks from the heap (not mmap), kept there when freed; one arena for all threads.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  mallopt(M_ARENA_MAX, 1);
+  s.tuned = true;
+  if (!options.huge_pages || options.huge_page_pool_mib == 0) return s;
+  constexpr uintptr_t kHuge = uintptr_t{2} << 20;
+  const size_t pool = options.huge_page_pool_mib << 20;
+  mallopt(M_TOP_PAD, static_cast<int>(pool));
+  const auto brk0 = reinterpret_cast<uintptr_t>(sbrk(0));
+  void* probe = std::malloc(1 << 20);  // grows the heap by the pad
+  const auto brk1 = reinterpret_cast<uintptr_t>(sbrk(0));
+  const auto p = reinterpret_cast<uintptr_t>(probe);
+  mallopt(M_TOP_PAD, 128 << 10);  // back to glibc's default growth step
+  // Only when the block came from the top of the main heap (it may start in the old top, below
+  // brk0) and the heap grew by the pad.
+  if (probe == nullptr || p >= brk1 || brk1 - p < pool || brk1 - brk0 < pool / 2) {
+    std::free(probe);
+    return s;
+  }
+  const uintptr_t start = (p + kHuge - 1) & ~(kHuge - 1);
+  if (start + kHuge > brk1 ||
+      madvise(reinterpret_cast<void*>(start), brk1 - start, MADV_HUGEPAGE) != 0) {
+    std::free(probe);
+    return s;
+  }
+  std::free(probe);  // merges back into the top of the heap, which starts at p again
+  if (start - p > 64) g_filler = std::malloc(start - p - 64);
+  s.huge_pages = true;
+  s.pool_bytes = brk1 - start;
+#else
+  (void)options;
+#endif
+  return s;
+}
+
+}  // namespace heed
