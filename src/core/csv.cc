@@ -245,6 +245,32 @@ inline bool ParseField(RowPlan::Field f, const char* p, const char* e, PlannedRo
   return false;
 }
 
+// The fields of line [p, end) whose commas are the set bits of `commas` (bit i = p[i]).
+inline bool FieldsByMask(const char* p, const char* end, uint64_t commas, const RowPlan& plan,
+                         PlannedRow* row) {
+  const size_t n = plan.fields.size();
+  if (n == 0) return false;
+  const char* fs = p;
+  bool ok = true;
+  for (size_t k = 0; k + 1 < n; ++k) {
+    if (commas == 0) return false;  // too few fields
+    const char* fe = p + __builtin_ctzll(commas);
+    commas &= commas - 1;
+    ok &= ParseField(plan.fields[k], fs, fe, row);
+    fs = fe + 1;
+  }
+  if (commas != 0) return false;  // too many fields
+  return ok && ParseField(plan.fields[n - 1], fs, end, row);
+}
+
+#if defined(__SSE2__)
+inline uint64_t ByteMask(__m128i v, char c, size_t off) {
+  return static_cast<uint64_t>(
+             static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, _mm_set1_epi8(c)))))
+         << off;
+}
+#endif
+
 }  // namespace
 
 bool CsvReader::ParsePlanned(std::string_view line, const RowPlan& plan, PlannedRow* row) {
@@ -271,17 +297,7 @@ bool CsvReader::ParsePlanned(std::string_view line, const RowPlan& plan, Planned
     const uint64_t valid = len == 64 ? ~uint64_t{0} : (uint64_t{1} << len) - 1;
     commas &= valid;
     if ((quotes & valid) != 0) return false;  // quoted: the general splitter unquotes
-    const char* fs = p;
-    bool ok = true;
-    for (size_t k = 0; k + 1 < n; ++k) {
-      if (commas == 0) return false;  // too few fields
-      const char* fe = p + __builtin_ctzll(commas);
-      commas &= commas - 1;
-      ok &= ParseField(plan.fields[k], fs, fe, row);
-      fs = fe + 1;
-    }
-    if (commas != 0) return false;  // too many fields
-    return ok && ParseField(plan.fields[n - 1], fs, end, row);
+    return FieldsByMask(p, end, commas, plan, row);
   }
 #endif
   for (size_t k = 0; k < n; ++k) {
@@ -298,6 +314,36 @@ bool CsvReader::ParsePlanned(std::string_view line, const RowPlan& plan, Planned
 
 bool CsvReader::NextPlanned(const RowPlan& plan, PlannedRow* row, bool* fast) {
   if (!status_.ok()) return false;
+#if defined(__SSE2__)
+  // The common case in one pass over the bytes: a non-blank line of less than 64 bytes without
+  // quotes, whole in the buffer; its newline and commas from the same vector compares.
+  if (offset_ < range_end_ && end_ - begin_ >= 64 && plan.fields.size() == header_.size()) {
+    const char* p = buf_.data() + begin_;
+    uint64_t commas = 0, quotes = 0, newlines = 0;
+    for (size_t off = 0; off < 64; off += 16) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + off));
+      commas |= ByteMask(v, ',', off);
+      quotes |= ByteMask(v, '"', off);
+      newlines |= ByteMask(v, '\n', off);
+    }
+    const size_t len = newlines != 0 ? static_cast<size_t>(__builtin_ctzll(newlines)) : 64;
+    if (len > 0 && len < 64 && p[0] != ' ' && p[0] != '\t' && p[0] != '\r' &&
+        (quotes & ((uint64_t{1} << len) - 1)) == 0) {
+      begin_ += len + 1;
+      offset_ += len + 1;
+      ++line_;
+      row_bytes_ = len + 1;
+      const char* end = p[len - 1] == '\r' ? p + len - 1 : p + len;
+      const uint64_t in_line = (uint64_t{1} << static_cast<size_t>(end - p)) - 1;
+      if (FieldsByMask(p, end, commas & in_line, plan, row)) {
+        *fast = true;
+        return true;
+      }
+      *fast = false;
+      return SplitRow(std::string_view(p, len));
+    }
+  }
+#endif
   std::string_view line;
   while (ReadLine(&line)) {
     if (line.empty() || ((line.front() == ' ' || line.front() == '\t' || line.front() == '\r') &&
