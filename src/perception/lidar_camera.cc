@@ -318,6 +318,43 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
       mean += bev.back();
     }
     mean /= static_cast<double>(bev.size());
+    std::vector<Eigen::Vector3d> object_pts;  // the chosen object, grown to the whole box
+    if (options.grow_to_full_box && options.box_shrink > 0) {
+      // The shrunk gate keeps background out but cuts the object's far ends; the object is the
+      // cluster of the points in the whole box that holds most of the chosen cluster.
+      std::vector<int> full;
+      for (size_t k = 0; k < keep.size(); ++k) {
+        const Eigen::Vector3d& q = pix[static_cast<size_t>(b.camera)][k];
+        if (q.z() < options.min_depth_m) continue;
+        if (q.x() >= b.x1 && q.x() <= b.x2 && q.y() >= b.y1 && q.y() <= b.y2) {
+          full.push_back(static_cast<int>(k));
+        }
+      }
+      std::vector<Eigen::Vector3d> fpts;
+      fpts.reserve(full.size());
+      for (int k : full) fpts.push_back(vehicle[static_cast<size_t>(k)]);
+      std::vector<char> chosen(keep.size(), 0);
+      for (int j : *pick) chosen[static_cast<size_t>(inside[static_cast<size_t>(j)])] = 1;
+      const auto fcl =
+          EuclideanClusters(fpts, options.cluster_tolerance_m, options.min_cluster_points);
+      size_t best_overlap = 0;
+      const std::vector<int>* grown = nullptr;
+      for (const auto& cl : fcl) {
+        size_t overlap = 0;
+        for (int j : cl) overlap += chosen[static_cast<size_t>(full[static_cast<size_t>(j)])];
+        if (overlap > best_overlap) {
+          best_overlap = overlap;
+          grown = &cl;
+        }
+      }
+      if (grown != nullptr && best_overlap * 2 >= pick->size()) {
+        bev.clear();
+        for (int j : *grown) {
+          bev.push_back(fpts[static_cast<size_t>(j)].head<2>());
+          object_pts.push_back(fpts[static_cast<size_t>(j)]);
+        }
+      }
+    }
     ClassSize prior = b.cls == ObjectClass::kPedestrian ? options.pedestrian
                       : b.cls == ObjectClass::kCyclist  ? options.cyclist
                                                         : options.vehicle;
@@ -330,6 +367,7 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
     if (options.size_from_box && (left_free || right_free)) {
       double top = options.ground_z_m;
       for (int j : *pick) top = std::max(top, pts[static_cast<size_t>(j)].z());
+      for (const Eigen::Vector3d& q : object_pts) top = std::max(top, q.z());
       double best_cost = std::numeric_limits<double>::infinity();
       for (double fl = 0.7; fl <= 1.5 + 1e-9; fl += 0.025) {
         for (double fw = 0.8; fw <= 1.3 + 1e-9; fw += 0.05) {

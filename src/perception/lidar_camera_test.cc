@@ -130,6 +130,40 @@ TEST(LocaliseBoxes, FindsAPedestrianInFrontOfAWall) {
   EXPECT_FALSE((*s)[0].failure.empty());
 }
 
+// The shrunk box gate cuts the far end of an oblique car's side; the shape is fitted to the
+// object grown over the whole box, so a car longer than the class size keeps its length.
+TEST(LocaliseBoxes, GrowsTheObjectToTheWholeBox) {
+  const CameraModel cam = ForwardCamera();
+  const Eigen::Vector2d c(12, 4), sensor(0, 0);
+  const double yaw = 0.5, l = 4.8, w = 1.8;
+  std::vector<Eigen::Vector3d> cloud;
+  for (double x = 2; x < 25; x += 0.3)
+    for (double y = -5; y < 10; y += 0.3) cloud.emplace_back(x, y, -1.7);
+  for (const Eigen::Vector2d& p : LShapePoints(c, yaw, l, w, sensor))
+    for (double z = -1.4; z < -0.3; z += 0.1) cloud.emplace_back(p.x(), p.y(), z);
+  const Eigen::Vector2d e1(std::cos(yaw), std::sin(yaw)), e2(-std::sin(yaw), std::cos(yaw));
+  std::vector<Eigen::Vector3d> corners;
+  for (double a : {-0.5, 0.5})
+    for (double b : {-0.5, 0.5})
+      for (double z : {-1.7, -0.3}) {
+        const Eigen::Vector2d q = c + e1 * (a * l) + e2 * (b * w);
+        corners.emplace_back(q.x(), q.y(), z);
+      }
+  const Box2D box = BoxAround(cam, corners, ObjectClass::kVehicle);
+  LocaliserOptions o;
+  o.ground_z_m = -1.7;
+  o.box_shrink = 0.2;
+  o.size_from_box = false;  // the lidar alone
+  o.vehicle = {4.2, 1.7};   // shorter than this car
+  auto grown = LocaliseBoxes(cloud, Eigen::Matrix4d::Identity(), {cam}, {box}, o);
+  ASSERT_TRUE(grown.ok() && (*grown)[0].ok);
+  EXPECT_NEAR(((*grown)[0].centre_m - c).norm(), 0.0, 0.08);
+  o.grow_to_full_box = false;
+  auto cut = LocaliseBoxes(cloud, Eigen::Matrix4d::Identity(), {cam}, {box}, o);
+  ASSERT_TRUE(cut.ok() && (*cut)[0].ok);
+  EXPECT_GT(((*cut)[0].centre_m - c).norm(), 0.2);  // completed to 4.2 m from a cut side
+}
+
 // Several cameras: a second camera looking 60 deg to the left sees a car the forward camera
 // cannot; its box is localised through that camera's calibration.
 TEST(LocaliseBoxes, SecondCameraLookingLeft) {
@@ -215,8 +249,8 @@ TEST(KittiLocalisation, GoldenOnTwoSequences) {
   ASSERT_TRUE(r.ok()) << r.status().message();
   EXPECT_GT(r->overall.objects, 40u);
   EXPECT_EQ(r->overall.localised, r->overall.objects);
-  EXPECT_GE(r->overall.fraction_within, 0.85);
-  EXPECT_LT(r->overall.median_error_m, 0.2);
+  EXPECT_GE(r->overall.fraction_within, 0.93);  // 95.5 % when written (63 of 66)
+  EXPECT_LT(r->overall.median_error_m, 0.15);
   // The L-shape completion beats the plain mean of the visible points by far.
   EXPECT_LT(r->overall.median_error_m, 0.5 * r->overall.mean_points_error_m);
 }

@@ -54,6 +54,9 @@ struct LocaliserOptions {
   // The box's bottom edge touches the ground: clusters far from the ground point seen through
   // its centre are less likely (Gaussian, sd = max(1 m, 15 % of the range)).
   bool ground_contact_cue = true;
+  // The shrunk gate keeps background out of the cluster choice but cuts the object's far ends:
+  // fit the shape to the cluster of the whole box's points that holds most of the chosen one.
+  bool grow_to_full_box = true;
   double size_prior_px = 8.0;  // pixels of edge mismatch worth a 100 % size deviation
   ClassSize vehicle{4.2, 1.7};
   ClassSize pedestrian{0.84, 0.66};  // KITTI means for pedestrians and cyclists
