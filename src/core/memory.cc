@@ -42,9 +42,13 @@ HeapSummary PrepareHeap(const HeapOptions& options) {
   if (!options.huge_pages || options.huge_page_pool_mib == 0) return s;
   constexpr uintptr_t kHuge = uintptr_t{2} << 20;
   const size_t pool = options.huge_page_pool_mib << 20;
+  // A small block grows the heap by the pad. malloc then writes the header of the new top just
+  // after the block: the marking starts at the first 2 MiB boundary past that header, because a
+  // range touched before it is marked stays in 4 KiB pages.
   mallopt(M_TOP_PAD, static_cast<int>(pool));
   const auto brk0 = reinterpret_cast<uintptr_t>(sbrk(0));
-  void* probe = std::malloc(1 << 20);  // grows the heap by the pad
+  constexpr size_t kProbe = 1 << 20;
+  void* probe = std::malloc(kProbe);
   const auto brk1 = reinterpret_cast<uintptr_t>(sbrk(0));
   const auto p = reinterpret_cast<uintptr_t>(probe);
   mallopt(M_TOP_PAD, 128 << 10);  // back to glibc's default growth step
@@ -54,14 +58,21 @@ HeapSummary PrepareHeap(const HeapOptions& options) {
     std::free(probe);
     return s;
   }
-  const uintptr_t start = (p + kHuge - 1) & ~(kHuge - 1);
+  const uintptr_t start = (p + kProbe + 4096 + kHuge - 1) & ~(kHuge - 1);
   if (start + kHuge > brk1 ||
       madvise(reinterpret_cast<void*>(start), brk1 - start, MADV_HUGEPAGE) != 0) {
     std::free(probe);
     return s;
   }
-  std::free(probe);  // merges back into the top of the heap, which starts at p again
-  if (start - p > 64) g_filler = std::malloc(start - p - 64);
+  // The probe becomes the filler: grown in place into the top of the heap to end just below the
+  // boundary (the top's header is then written below it too), and kept, so that later blocks
+  // start inside the marked stretch.
+  void* filler = std::realloc(probe, start - p - 64);
+  if (filler != probe) {  // moved: the layout is not what we expect; leave the marking
+    std::free(filler);
+    return s;
+  }
+  g_filler = filler;
   s.huge_pages = true;
   s.pool_bytes = brk1 - start;
 #else

@@ -77,7 +77,7 @@ struct Part {
 };
 
 // What a part saw, for the checks across part boundaries.
-struct PartInfo {
+struct alignas(64) PartInfo {  // one per thread: not sharing cache lines
   size_t rows = 0;
   size_t unknown = 0;
   double first_t = kNaN, last_t = kNaN;

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "heed/core/memory.h"
 #include "heed/io/drive_folder.h"
 
 namespace heed::pipeline {
@@ -21,8 +22,16 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   const unsigned hc = std::thread::hardware_concurrency();
   const size_t parts = hc == 0 ? 1 : std::min<size_t>(hc, 8);
   // head.csv streamed: step 1 of the conditioning and the head samples per case on the fly.
+  // The state of each part is written row by row on its own thread: every part's state is
+  // padded to whole cache lines, as side by side they shared lines and two threads ran slower
+  // than one (false sharing; docs/benchmarks.md).
   attention::ConditionedHead no_head;
-  std::vector<attention::CaseMetricsAccumulator> head_acc;
+  struct HeadPart {
+    std::vector<double> t, y;
+    std::vector<double> pitched, down;  // Method::kHeed: samples with a pitch, looking down
+  };
+  std::vector<CacheLinePadded<HeadPart>> head(parts);
+  std::vector<CacheLinePadded<attention::CaseMetricsAccumulator>> head_acc;
   head_acc.reserve(parts);
   for (size_t k = 0; k < parts; ++k) {
     head_acc.emplace_back(index, meta->eye_point_m, no_head, options.gaze, false);
@@ -31,59 +40,63 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   // copying them would touch twice the memory, and fresh pages are costly (docs/benchmarks.md).
   const std::string head_path = (dir / "head.csv").string();
   const size_t head_hint = io::EstimateDataRows(head_path);
-  std::vector<std::vector<double>> head_t(parts), head_y(parts);
   for (size_t k = 0; k < parts; ++k) {
     const size_t want = k == 0 ? head_hint : head_hint / parts * 5 / 4;
-    head_t[k].reserve(want);
-    head_y[k].reserve(want);
+    head[k].value.t.reserve(want);
+    head[k].value.y.reserve(want);
   }
-  // For Method::kHeed: the times of samples with a pitch, and of those looking down.
   const bool heed_method = options.method == attention::Method::kHeed;
-  std::vector<std::vector<double>> pitched(parts), down(parts);
   auto head_rows =
       io::StreamHeadCsv(head_path, parts, [&](size_t part, const HeadSample& h, uint32_t) {
+        HeadPart& hp = head[part].value;
         // Head samples per case are for audits (detections.csv) only: skip the cost otherwise.
-        if (options.keep_detections) head_acc[part].AddHeadSample(h.t);
+        if (options.keep_detections) head_acc[part].value.AddHeadSample(h.t);
         if (heed_method && !std::isnan(h.pitch_deg)) {
-          pitched[part].push_back(h.t);
-          if (h.pitch_deg < options.evidence.head_down_pitch_deg) down[part].push_back(h.t);
+          hp.pitched.push_back(h.t);
+          if (h.pitch_deg < options.evidence.head_down_pitch_deg) hp.down.push_back(h.t);
         }
         if (attention::KeptByStep1(h, options.head)) {
-          head_t[part].push_back(h.t);
-          head_y[part].push_back(h.yaw_deg);
+          hp.t.push_back(h.t);
+          hp.y.push_back(h.yaw_deg);
         }
       });
   if (!head_rows) return head_rows.status();
   size_t n_head = 0;
   for (size_t n : head_rows->rows_per_part) n_head += n;
+  HeadPart& h0 = head[0].value;
   for (size_t k = 1; k < parts; ++k) {
-    head_t[0].insert(head_t[0].end(), head_t[k].begin(), head_t[k].end());
-    head_y[0].insert(head_y[0].end(), head_y[k].begin(), head_y[k].end());
-    head_acc[0].Merge(std::move(head_acc[k]), 0);
-    pitched[0].insert(pitched[0].end(), pitched[k].begin(), pitched[k].end());
-    down[0].insert(down[0].end(), down[k].begin(), down[k].end());
+    const HeadPart& hk = head[k].value;
+    h0.t.insert(h0.t.end(), hk.t.begin(), hk.t.end());
+    h0.y.insert(h0.y.end(), hk.y.begin(), hk.y.end());
+    head_acc[0].value.Merge(std::move(head_acc[k].value), 0);
+    h0.pitched.insert(h0.pitched.end(), hk.pitched.begin(), hk.pitched.end());
+    h0.down.insert(h0.down.end(), hk.down.begin(), hk.down.end());
   }
-  const attention::ConditionedHead conditioned = attention::ConditionStep1Samples(
-      std::move(head_t[0]), std::move(head_y[0]), n_head, options.head);
+  std::vector<double>& pitched0 = h0.pitched;
+  std::vector<double>& down0 = h0.down;
+  const attention::ConditionedHead conditioned =
+      attention::ConditionStep1Samples(std::move(h0.t), std::move(h0.y), n_head, options.head);
   // objects.csv streamed into one accumulator per part of the file.
-  std::vector<attention::CaseMetricsAccumulator> acc;
+  std::vector<CacheLinePadded<attention::CaseMetricsAccumulator>> acc;
   acc.reserve(parts);
   for (size_t k = 0; k < parts; ++k) {
     acc.emplace_back(index, meta->eye_point_m, conditioned, options.gaze,
                      options.NeedsDetections());
   }
-  auto streamed = io::StreamObjectsCsv(
-      (dir / "objects.csv").string(), parts,
-      [&acc](size_t part, const Detection& d, uint32_t row) { acc[part].AddDetection(d, row); });
+  auto streamed = io::StreamObjectsCsv((dir / "objects.csv").string(), parts,
+                                       [&acc](size_t part, const Detection& d, uint32_t row) {
+                                         acc[part].value.AddDetection(d, row);
+                                       });
   if (!streamed) return streamed.status();
-  acc[0].Merge(std::move(head_acc[0]), 0);
+  attention::CaseMetricsAccumulator& acc0 = acc[0].value;
+  acc0.Merge(std::move(head_acc[0].value), 0);
   uint32_t offset = 0;
   for (size_t k = 1; k < streamed->rows_per_part.size(); ++k) {
     offset += static_cast<uint32_t>(streamed->rows_per_part[k - 1]);
-    acc[0].Merge(std::move(acc[k]), offset);
+    acc0.Merge(std::move(acc[k].value), offset);
   }
-  const std::vector<size_t> head_samples = acc[0].head_samples();
-  std::vector<attention::CaseMetricsResult> metrics = acc[0].Finish();
+  const std::vector<size_t> head_samples = acc0.head_samples();
+  std::vector<attention::CaseMetricsResult> metrics = acc0.Finish();
 
   attention::DriveAnalysis out;
   attention::DriveSummary& s = out.summary;
@@ -98,7 +111,7 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   s.n_cases = index.cases().size();
   out.cases = attention::AssembleCaseResults(index, head_samples, std::move(metrics));
   if (heed_method) {
-    const attention::HeadContext ctx(std::move(down[0]), std::move(pitched[0]), conditioned, *ego,
+    const attention::HeadContext ctx(std::move(down0), std::move(pitched0), conditioned, *ego,
                                      options.evidence);
     attention::AddEvidence(*ego, ctx, options, &out.cases);
   }

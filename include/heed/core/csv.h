@@ -200,7 +200,9 @@ struct PlannedRow {
   std::string_view s[RowPlan::kSlots];
 };
 
-class CsvReader {
+// Cache-line aligned: readers of consecutive parts of a file run on different threads and must
+// not share lines (false sharing; see CacheLinePadded in core/memory.h).
+class alignas(64) CsvReader {
  public:
   // Opens `path` and reads the header. Errors: missing file, empty file, empty header.
   static Result<std::unique_ptr<CsvReader>> Open(const std::string& path);

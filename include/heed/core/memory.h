@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstddef>
+#include <utility>
 
 namespace heed {
 
@@ -27,5 +28,15 @@ struct HeapSummary {
 // Call once at the start of main, before threads start. A no-op under AddressSanitizer (it
 // has its own allocator) and wherever the heap does not behave as glibc's main arena does.
 HeapSummary PrepareHeap(const HeapOptions& options = {});
+
+// A value alone on its cache lines: for per-thread state kept side by side in an array (vectors
+// of per-part accumulators), which would otherwise share lines between threads (false sharing).
+template <typename T>
+struct alignas(64) CacheLinePadded {
+  template <typename... Args>
+  explicit CacheLinePadded(Args&&... args) : value(std::forward<Args>(args)...) {}
+  CacheLinePadded() = default;
+  T value;
+};
 
 }  // namespace heed
