@@ -9,6 +9,7 @@
 #include <random>
 
 #include "heed/attention/analysis.h"
+#include "heed/core/memory.h"
 #include "heed/attention/conditioning.h"
 #include "heed/attention/gaze.h"
 #include "heed/io/drive_folder.h"
@@ -129,4 +130,12 @@ void BM_StageConditionHead(benchmark::State& state) {
 BENCHMARK(BM_StageConditionHead)->Unit(benchmark::kMillisecond);
 
 }  // namespace
-BENCHMARK_MAIN();
+// The heap set up as the heed CLI sets it (core/memory.h), so stages measure what heed runs.
+int main(int argc, char** argv) {
+  heed::PrepareHeap();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "heed/core/csv.h"
+#include "heed/core/memory.h"
 
 namespace heed::io {
 namespace fs = std::filesystem;
@@ -454,14 +455,14 @@ Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts_wanted
 }
 
 Result<std::vector<HeadSample>> ReadHeadCsv(const std::string& path) {
-  std::vector<std::vector<HeadSample>> chunks(DefaultParts());
+  std::vector<CacheLinePadded<std::vector<HeadSample>>> chunks(DefaultParts());
   auto s = StreamHeadCsv(path, chunks.size(), [&](size_t part, const HeadSample& h, uint32_t) {
-    chunks[part].push_back(h);
+    chunks[part].value.push_back(h);
   });
   if (!s) return s.status();
   std::vector<HeadSample> out;
   out.reserve(std::accumulate(s->rows_per_part.begin(), s->rows_per_part.end(), size_t{0}));
-  for (const auto& c : chunks) out.insert(out.end(), c.begin(), c.end());
+  for (const auto& c : chunks) out.insert(out.end(), c.value.begin(), c.value.end());
   return out;
 }
 
@@ -488,14 +489,14 @@ Result<StreamSummary> StreamObjectsCsv(const std::string& path, size_t parts_wan
 }
 
 Result<std::vector<Detection>> ReadObjectsCsv(const std::string& path, size_t* unknown_rows) {
-  std::vector<std::vector<Detection>> chunks(DefaultParts());
+  std::vector<CacheLinePadded<std::vector<Detection>>> chunks(DefaultParts());
   auto s = StreamObjectsCsv(path, chunks.size(), [&](size_t part, const Detection& d, uint32_t) {
-    chunks[part].push_back(d);
+    chunks[part].value.push_back(d);
   });
   if (!s) return s.status();
   std::vector<Detection> out;
   out.reserve(std::accumulate(s->rows_per_part.begin(), s->rows_per_part.end(), size_t{0}));
-  for (const auto& c : chunks) out.insert(out.end(), c.begin(), c.end());
+  for (const auto& c : chunks) out.insert(out.end(), c.value.begin(), c.value.end());
   if (unknown_rows != nullptr) *unknown_rows = s->unknown_rows;
   return out;
 }
