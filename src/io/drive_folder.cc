@@ -223,13 +223,8 @@ Result<HeadColumns> HeadColumnsOf(const CsvReader& r) {
 template <typename Sink>
 Status ParseHeadRows(CsvReader& r, const HeadColumns& c, Sink&& sink, PartInfo* info) {
   const double nan = kNaN, one = 1.0;
-  using K = RowPlan::Kind;
-  RowPlan plan(r.header().size());
-  plan.Set(c.t, K::kDouble, 0);
-  plan.Set(c.yaw, K::kDouble, 1);
-  plan.Set(c.pitch, K::kDouble, 2);
-  plan.Set(c.roll, K::kDouble, 3);
-  plan.Set(c.confidence, K::kDouble, 4);
+  const RowPlan plan =
+      RowPlan::Doubles(r.header().size(), {c.t, c.yaw, c.pitch, c.roll, c.confidence});
   PlannedRow pr;
   bool fast = false;
   Status err;
@@ -286,13 +281,7 @@ Result<EgoColumns> EgoColumnsOf(const CsvReader& r) {
 
 Status ParseEgoRows(CsvReader& r, const EgoColumns& c, std::vector<EgoPose>* out, PartInfo* info) {
   const double nan = kNaN;
-  using K = RowPlan::Kind;
-  RowPlan plan(r.header().size());
-  plan.Set(c.t, K::kDouble, 0);
-  plan.Set(c.x, K::kDouble, 1);
-  plan.Set(c.y, K::kDouble, 2);
-  plan.Set(c.heading, K::kDouble, 3);
-  plan.Set(c.speed, K::kDouble, 4);
+  const RowPlan plan = RowPlan::Doubles(r.header().size(), {c.t, c.x, c.y, c.heading, c.speed});
   PlannedRow pr;
   bool fast = false;
   Status err;
@@ -355,15 +344,9 @@ template <typename Sink>
 Status ParseObjectRows(CsvReader& r, const ObjectColumns& c, Sink&& sink, PartInfo* info) {
   const double nan = kNaN;
   const long long no_id = -1;
-  using K = RowPlan::Kind;
-  RowPlan plan(r.header().size());
-  plan.Set(c.t, K::kDouble, 0);
-  plan.Set(c.x, K::kDouble, 1);
-  plan.Set(c.y, K::kDouble, 2);
-  plan.Set(c.width, K::kDouble, 3);
-  plan.Set(c.length, K::kDouble, 4);
-  plan.Set(c.id, K::kInt, 0);
-  plan.Set(c.cls, K::kText, 0);
+  RowPlan plan = RowPlan::Doubles(r.header().size(), {c.t, c.x, c.y, c.width, c.length});
+  plan.Set(c.id, RowPlan::Kind::kInt, 0);
+  plan.Set(c.cls, RowPlan::Kind::kText, 0);
   PlannedRow pr;
   bool fast = false;
   // Class names repeat: remember the last few to skip the lookup.

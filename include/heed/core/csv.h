@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -18,6 +19,8 @@ namespace heed {
 // over an exact power of ten, so one IEEE division gives the correctly rounded double, the same
 // bits as std::from_chars. Returns false for anything else (exponents, long mantissas, nan).
 namespace csv_internal {
+inline constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                    1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
 // Eight ASCII digits at p (which must have 8 readable bytes): SWAR check and value.
 inline bool EightDigits(const char* p, uint64_t* value) {
   uint64_t v;
@@ -37,8 +40,6 @@ inline bool EightDigits(const char* p, uint64_t* value) {
 // p and returns the pointer just after it, or nullptr when the text there is not one (then the
 // full parser decides). Stops at the first byte that cannot continue the number.
 inline const char* ScanDecimal(const char* p, const char* end, double* out) {
-  static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
-                                      1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
   bool neg = false;
   if (p < end && *p == '-') {
     neg = true;
@@ -68,7 +69,7 @@ inline const char* ScanDecimal(const char* p, const char* end, double* out) {
   }
   if (digits == 0 || digits > 15) return nullptr;
   double v = static_cast<double>(mant);
-  if (frac > 0) v /= kPow10[frac];
+  if (frac > 0) v /= csv_internal::kPow10[frac];
   *out = neg ? -v : v;
   return p;
 }
@@ -89,8 +90,6 @@ inline uint64_t RunValue(uint64_t x, int n) {
 inline const char* ScanDecimalPadded(const char* p, const char* end, double* out) {
   static constexpr uint64_t kIntPow10[] = {1,      10,      100,      1000,     10000,
                                            100000, 1000000, 10000000, 100000000};
-  static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
-                                      1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
   constexpr uint64_t kHigh = 0x8080808080808080ull;
   bool neg = false;
   if (p < end && *p == '-') {
@@ -150,7 +149,7 @@ inline const char* ScanDecimalPadded(const char* p, const char* end, double* out
   }
   if (digits == 0) return nullptr;
   double v = static_cast<double>(mant);
-  if (frac > 0) v /= kPow10[frac];
+  if (frac > 0) v /= csv_internal::kPow10[frac];
   *out = neg ? -v : v;
   return p;
 }
@@ -186,6 +185,13 @@ struct RowPlan {
   };
   static constexpr int kSlots = 8;
   explicit RowPlan(size_t columns) : fields(columns) {}
+  // A plan of doubles: columns[i] (ignored when negative) into slot i.
+  static RowPlan Doubles(size_t columns, std::initializer_list<int> doubles) {
+    RowPlan plan(columns);
+    uint8_t slot = 0;
+    for (int col : doubles) plan.Set(col, Kind::kDouble, slot++);
+    return plan;
+  }
   // Column `col` (ignored when negative) is parsed as `kind` into output slot `slot`.
   void Set(int col, Kind kind, uint8_t slot) {
     if (col >= 0) fields[static_cast<size_t>(col)] = {kind, slot};
