@@ -94,7 +94,7 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
     return 0;
   });
   struct LocArgs {
-    std::string dir, json;
+    std::string dir, json, errors_csv;
     std::vector<std::string> seqs;
     perception::LocalisationEvalOptions options;
   };
@@ -111,6 +111,9 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
       ->capture_default_str();
   kl->add_option("--seed", la->options.seed, "Random seed")->capture_default_str();
   kl->add_option("--json", la->json, "Write the figures as JSON");
+  kl->add_option("--errors-csv", la->errors_csv,
+                 "Write every scored object (sequence, frame, track, type, size, range, error) "
+                 "as CSV");
   ctx.runs.emplace_back(kl, [la]() {
     std::vector<std::string> seqs = la->seqs;
     if (seqs.empty()) {
@@ -153,6 +156,20 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
                1e3 * r->seconds_per_frame);
     if (!la->json.empty()) {
       if (const Status st = io::WriteFileAtomically(la->json, j.dump(2) + "\n"); !st.ok()) {
+        return ReportError(st);
+      }
+    }
+    if (!la->errors_csv.empty()) {
+      std::string csv =
+          "sequence,frame,track,type,range_m,length_m,width_m,height_m,ry_rad,localised,"
+          "error_m,error_x_m,error_y_m,points\n";
+      for (const perception::LocalisedRecord& x : r->records) {
+        csv += fmt::format(
+            "{},{},{},{},{:.3f},{:.2f},{:.2f},{:.2f},{:.3f},{},{:.3f},{:.3f},{:.3f},{}\n",
+            x.sequence, x.frame, x.track, x.type, x.range_m, x.length_m, x.width_m, x.height_m,
+            x.ry_rad, x.localised ? 1 : 0, x.error_m, x.error_x_m, x.error_y_m, x.points);
+      }
+      if (const Status st = io::WriteFileAtomically(la->errors_csv, csv); !st.ok()) {
         return ReportError(st);
       }
     }

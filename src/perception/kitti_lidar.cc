@@ -170,6 +170,16 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
         const Eigen::Vector2d truth(o.Z, -o.X);
         if (o.occluded != 0 || o.truncated > 0.0 || truth.norm() > options.max_range_m) continue;
         const std::string cls = ObjectClassName(io::KittiObjectClass(o.type));
+        const LocalisedObject& lo_k = (*res)[k];
+        LocalisedRecord rec{seq, frame, o.track, o.type, truth.norm(),
+                            o.l, o.w,   o.h,     o.ry,   lo_k.ok};
+        if (lo_k.ok) {
+          rec.error_m = (lo_k.centre_m - truth).norm();
+          rec.error_x_m = lo_k.centre_m.x() - truth.x();
+          rec.error_y_m = lo_k.centre_m.y() - truth.y();
+          rec.points = lo_k.points;
+        }
+        out.records.push_back(std::move(rec));
         for (Errors* e : {&all, &by_class[cls], &by_seq[seq]}) {
           ++e->objects;
           if ((*res)[k].ok) {

@@ -253,6 +253,16 @@ TEST(KittiLocalisation, GoldenOnTwoSequences) {
   EXPECT_LT(r->overall.median_error_m, 0.15);
   // The L-shape completion beats the plain mean of the visible points by far.
   EXPECT_LT(r->overall.median_error_m, 0.5 * r->overall.mean_points_error_m);
+  // One record per scored object, agreeing with the score.
+  ASSERT_EQ(r->records.size(), r->overall.objects);
+  size_t within = 0;
+  for (const LocalisedRecord& x : r->records) {
+    EXPECT_TRUE(x.sequence == "0002" || x.sequence == "0013") << x.sequence;
+    EXPECT_LE(x.range_m, o.max_range_m);
+    EXPECT_NEAR(x.error_m, std::hypot(x.error_x_m, x.error_y_m), 1e-9);
+    within += x.localised && x.error_m <= o.pass_m ? 1 : 0;
+  }
+  EXPECT_EQ(within, r->overall.within);
 }
 
 }  // namespace

@@ -57,7 +57,23 @@ struct LocalisationScore {
   double mean_points_error_m = 0.0;  // the plain mean of the cluster's points, for comparison
 };
 
+// One scored object: where the localiser is weak, object by object (heed eval kitti-localisation
+// --errors-csv).
+struct LocalisedRecord {
+  std::string sequence;
+  int frame = 0;
+  int64_t track = -1;
+  std::string type;  // KITTI type (Car, Van, Pedestrian, ...)
+  double range_m = 0.0;
+  double length_m = 0.0, width_m = 0.0, height_m = 0.0, ry_rad = 0.0;  // the label's box
+  bool localised = false;
+  double error_m = 0.0;                     // bird's-eye distance to the box centre
+  double error_x_m = 0.0, error_y_m = 0.0;  // vehicle frame: + ahead / + left of the truth
+  int points = 0;                           // in the chosen object
+};
+
 struct LocalisationEval {
+  std::vector<LocalisedRecord> records;  // every scored object, in sequence and frame order
   LocalisationScore overall;
   std::map<std::string, LocalisationScore> per_class;
   std::map<std::string, LocalisationScore> per_sequence;
