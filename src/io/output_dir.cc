@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 
 #include <fmt/format.h>
@@ -47,11 +49,18 @@ Status WriteFileAtomically(const std::string& path, const std::string& content) 
   std::error_code ec;
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) {
+      const std::string why = std::strerror(errno);
+      const fs::path dir = final_path.parent_path().empty() ? "." : final_path.parent_path();
+      return IoError(fs::is_directory(dir, ec)
+                         ? fmt::format("{}: cannot create ({})", path, why)
+                         : fmt::format("{}: folder {} does not exist", path, dir.string()));
+    }
     out << content;
     out.close();
     if (!out) {
       fs::remove(tmp, ec);
-      return IoError(fmt::format("{}: write failed", path));
+      return IoError(fmt::format("{}: write failed (disk full?)", path));
     }
   }
   fs::rename(tmp, final_path, ec);
