@@ -11,6 +11,7 @@
 #include <string>
 
 #include "heed/cli/commands.h"
+#include "heed/core/memory.h"
 
 namespace heed::cli {
 
@@ -69,6 +70,17 @@ int RunCli(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+  // The heap set up for bulk data (core/memory.h), before any thread starts, where it was
+  // measured to help (docs/benchmarks.md): analyze and demo with huge pages (1 h: 1 425 -> ~200
+  // page faults); report with the malloc settings only (10 h: 1.45 -> 1.02 s; huge pages there
+  // added 30 % peak memory for no time). Not the head-pose commands: their OpenCV threads ran
+  // 15-20 % slower with one shared arena.
+  const std::string command = argc > 1 ? argv[1] : "";
+  if (command == "analyze" || command == "demo" || command == "report") {
+    HeapOptions heap;
+    heap.huge_pages = command != "report" && std::getenv("HEED_NO_HUGE_PAGES") == nullptr;
+    PrepareHeap(heap);
   }
   for (const auto& run : ctx.runs) {
     if (run.first->parsed() && run.first->get_subcommands().empty()) return run.second();

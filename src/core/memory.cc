@@ -28,9 +28,7 @@ constexpr bool kSanitized = false;
 // life so that later blocks start inside the marked stretch. Reachable, so not a leak.
 void* g_filler = nullptr;
 
-}  // namespace
-
-HeapSummary PrepareHeap(const HeapOptions& options) {
+HeapSummary PrepareHeapOnce(const HeapOptions& options) {
   HeapSummary s;
 #if defined(__GLIBC__)
   if (kSanitized) return s;
@@ -79,6 +77,17 @@ HeapSummary PrepareHeap(const HeapOptions& options) {
   (void)options;
 #endif
   return s;
+}
+
+}  // namespace
+
+HeapSummary PrepareHeap(const HeapOptions& options) {
+  static bool done = false;  // once per process (main thread, before threads start)
+  static HeapSummary first;
+  if (done) return first;
+  done = true;
+  first = PrepareHeapOnce(options);
+  return first;
 }
 
 }  // namespace heed

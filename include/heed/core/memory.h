@@ -1,4 +1,4 @@
-// Process-wide heap settings for commands that read large files (analyze, report, demo, ...).
+// Process-wide heap settings for commands that stream large files (heed analyze, demo, report).
 //
 // On the virtual machines heed is measured on, a page fault costs 2-10 us, and a 1-hour drive
 // touches ~6 MiB of fresh heap (ego poses, head samples, conditioned series): ~1 500 faults,
@@ -25,8 +25,9 @@ struct HeapSummary {
   size_t pool_bytes = 0;
 };
 
-// Call once at the start of main, before threads start. A no-op under AddressSanitizer (it
-// has its own allocator) and wherever the heap does not behave as glibc's main arena does.
+// Call at the start of a command, before threads start; later calls return the first call's
+// summary. A no-op under AddressSanitizer (it has its own allocator) and wherever the heap
+// does not behave as glibc's main arena does.
 HeapSummary PrepareHeap(const HeapOptions& options = {});
 
 // A value alone on its cache lines: for per-thread state kept side by side in an array (vectors
