@@ -131,24 +131,40 @@ bool CsvReader::ReadLine(std::string_view* line) {
       ++line_;
       return true;
     }
-    // Move the partial line to the front and refill.
-    const size_t rest = end_ - begin_;
-    if (begin_ > 0) {
-      std::memmove(buf_.data(), buf_.data() + begin_, rest);
-      begin_ = 0;
-      end_ = rest;
-    }
-    if (end_ == capacity()) buf_.resize(capacity() * 2 + kPad);  // a very long line
-    const size_t got = std::fread(buf_.data() + end_, 1, capacity() - end_, file_);
-    end_ += got;
-    if (got == 0) {
-      if (std::ferror(file_)) {
-        status_ = IoError(fmt::format("{}: read error after line {}", path_, line_));
-        return false;
-      }
-      eof_ = true;
-    }
+    if (!Refill()) return false;
   }
+}
+
+bool CsvReader::Refill() {
+  // Move the partial line to the front and read on.
+  const size_t rest = end_ - begin_;
+  if (begin_ > 0) {
+    std::memmove(buf_.data(), buf_.data() + begin_, rest);
+    begin_ = 0;
+    end_ = rest;
+  }
+  if (end_ == capacity()) buf_.resize(capacity() * 2 + kPad);  // a very long line
+  const size_t got = std::fread(buf_.data() + end_, 1, capacity() - end_, file_);
+  end_ += got;
+  if (got == 0) {
+    if (std::ferror(file_)) {
+      status_ = IoError(fmt::format("{}: read error after line {}", path_, line_));
+      return false;
+    }
+    eof_ = true;
+  }
+  return true;
+}
+
+size_t CsvReader::EstimateRemainingRows() {
+  const char* nl = nullptr;
+  while (true) {
+    nl = static_cast<const char*>(std::memchr(buf_.data() + begin_, '\n', end_ - begin_));
+    if (nl != nullptr || eof_ || !Refill()) break;
+  }
+  if (nl == nullptr) return 0;
+  const size_t len = static_cast<size_t>(nl - (buf_.data() + begin_)) + 1;
+  return (std::min(file_size_, range_end_) - offset_) / len * 11 / 10 + 16;
 }
 
 bool CsvReader::SplitFields(std::string_view line) {
@@ -273,33 +289,13 @@ inline uint64_t ByteMask(__m128i v, char c, size_t off) {
 
 }  // namespace
 
+// Lines the one-pass path of NextPlanned does not take (64 bytes or longer, or near the end of
+// the buffer): the fields found byte by byte.
 bool CsvReader::ParsePlanned(std::string_view line, const RowPlan& plan, PlannedRow* row) {
   const char* p = line.data();
   const char* end = p + line.size();
   if (end > p && end[-1] == '\r') --end;
   const size_t n = plan.fields.size();
-  const size_t len = static_cast<size_t>(end - p);
-#if defined(__SSE2__)
-  // Lines up to 64 bytes: the field boundaries first, from one vector compare per 16 bytes (the
-  // buffer is padded), so that each field's parse does not wait for the one before it.
-  if (len <= 64 && n > 0) {
-    uint64_t commas = 0, quotes = 0;
-    const __m128i comma = _mm_set1_epi8(','), quote = _mm_set1_epi8('"');
-    for (size_t off = 0; off < len; off += 16) {
-      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + off));
-      commas |=
-          static_cast<uint64_t>(static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, comma))))
-          << off;
-      quotes |=
-          static_cast<uint64_t>(static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, quote))))
-          << off;
-    }
-    const uint64_t valid = len == 64 ? ~uint64_t{0} : (uint64_t{1} << len) - 1;
-    commas &= valid;
-    if ((quotes & valid) != 0) return false;  // quoted: the general splitter unquotes
-    return FieldsByMask(p, end, commas, plan, row);
-  }
-#endif
   for (size_t k = 0; k < n; ++k) {
     const RowPlan::Field f = plan.fields[k];
     const char* fe = p;

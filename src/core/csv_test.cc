@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -256,6 +257,42 @@ TEST(CsvTest, NextPlannedFastAndGeneralPaths) {
     EXPECT_NE((*a)->status().message().find("bad.csv:3:"), std::string::npos)
         << (*a)->status().message();
   }
+}
+
+}  // namespace
+}  // namespace heed
+
+namespace heed {
+namespace {
+
+// The row estimate for reserving: close to the truth, and it reads ahead without consuming.
+TEST(CsvTest, EstimateRemainingRowsConsumesNothing) {
+  ScratchDir dir;
+  std::string s = "t,v\n";
+  // Rows of one length (the estimate is from the next line's length).
+  for (int i = 0; i < 50000; ++i) s += fmt::format("{:.4f},{:09.3f}\n", 1.6e9 + i, 0.5 * i);
+  const auto path = dir.Write("rows.csv", s);
+  auto r = CsvReader::Open(path);
+  ASSERT_TRUE(r);
+  const size_t est = (*r)->EstimateRemainingRows();
+  EXPECT_GE(est, 50000u);
+  EXPECT_LE(est, 50000u * 12 / 10 + 16);
+  ASSERT_TRUE((*r)->Next());
+  EXPECT_EQ(*(*r)->Double(0), 1.6e9);
+  EXPECT_EQ((*r)->line(), 2u);
+  // A part of the file: the estimate is of the part, and a fresh range reader reads ahead.
+  const size_t half = s.find('\n', s.size() / 2) + 1;
+  auto part = CsvReader::OpenRange(path, (*r)->header(), half, s.size(), 0);
+  ASSERT_TRUE(part);
+  const size_t rows_after = static_cast<size_t>(std::count(s.begin() + half, s.end(), '\n'));
+  const size_t pe = (*part)->EstimateRemainingRows();
+  EXPECT_GE(pe, rows_after * 9 / 10);
+  EXPECT_LE(pe, rows_after * 12 / 10 + 16);
+  ASSERT_TRUE((*part)->Next());
+  EXPECT_NE((*part)->Field(0), "");
+  while ((*r)->Next()) {
+  }
+  EXPECT_EQ((*r)->EstimateRemainingRows(), 0u);  // at the end
 }
 
 }  // namespace

@@ -57,12 +57,6 @@ inline bool GetDouble(const CsvReader& r, int col, double* out, Status* error,
   return true;
 }
 
-// Reserves room for the rows of a file once the first row shows their typical length.
-template <typename T>
-void ReserveRows(const CsvReader& r, std::vector<T>* v) {
-  if (v->empty() && r.row_bytes() > 0) v->reserve(r.file_size() / r.row_bytes() * 11 / 10 + 16);
-}
-
 Status NoRows(const CsvReader& r) {
   return InvalidInput(fmt::format("{}: no data rows after the header", r.path()));
 }
@@ -285,8 +279,8 @@ Status ParseEgoRows(CsvReader& r, const EgoColumns& c, std::vector<EgoPose>* out
   PlannedRow pr;
   bool fast = false;
   Status err;
+  out->reserve(r.EstimateRemainingRows());  // once: growing would touch twice the memory
   while (r.NextPlanned(plan, &pr, &fast)) {
-    ReserveRows(r, out);
     EgoPose e;
     if (fast) {
       e.t = pr.d[0];
@@ -407,19 +401,15 @@ Status ParseObjectRows(CsvReader& r, const ObjectColumns& c, Sink&& sink, PartIn
 
 }  // namespace
 
-size_t EstimateDataRows(const std::string& path) {
-  auto r = CsvReader::Open(path);
-  if (!r || !(*r)->Next() || (*r)->row_bytes() == 0) return 0;
-  return (*r)->file_size() / (*r)->row_bytes() * 11 / 10 + 16;
-}
-
 Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts_wanted,
-                                    const HeadSink& sink) {
+                                    const HeadSink& sink,
+                                    const std::function<void(size_t)>& on_rows_estimate) {
   auto opened = CsvReader::Open(path);
   if (!opened) return opened.status();
-  const CsvReader& r = **opened;
+  CsvReader& r = **opened;
   auto cols = HeadColumnsOf(r);
   if (!cols) return cols.status();
+  if (on_rows_estimate) on_rows_estimate(r.EstimateRemainingRows());
   const std::vector<Part> parts = SplitRows(r, parts_wanted == 0 ? DefaultParts() : parts_wanted);
   std::vector<PartInfo> infos;
   HEED_RETURN_IF_ERROR(RunParts(r, parts, &infos, [&](CsvReader& pr, size_t k, PartInfo* info) {

@@ -36,18 +36,20 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   for (size_t k = 0; k < parts; ++k) {
     head_acc.emplace_back(index, meta->eye_point_m, no_head, options.gaze, false);
   }
+  const std::string head_path = (dir / "head.csv").string();
   // Reserved once (part 0 for the whole file, as the others are appended to it): growing and
   // copying them would touch twice the memory, and fresh pages are costly (docs/benchmarks.md).
-  const std::string head_path = (dir / "head.csv").string();
-  const size_t head_hint = io::EstimateDataRows(head_path);
-  for (size_t k = 0; k < parts; ++k) {
-    const size_t want = k == 0 ? head_hint : head_hint / parts * 5 / 4;
-    head[k].value.t.reserve(want);
-    head[k].value.y.reserve(want);
-  }
+  auto reserve = [&](size_t rows) {
+    for (size_t k = 0; k < parts; ++k) {
+      const size_t want = k == 0 ? rows : rows / parts * 5 / 4;
+      head[k].value.t.reserve(want);
+      head[k].value.y.reserve(want);
+    }
+  };
   const bool heed_method = options.method == attention::Method::kHeed;
-  auto head_rows =
-      io::StreamHeadCsv(head_path, parts, [&](size_t part, const HeadSample& h, uint32_t) {
+  auto head_rows = io::StreamHeadCsv(
+      head_path, parts,
+      [&](size_t part, const HeadSample& h, uint32_t) {
         HeadPart& hp = head[part].value;
         // Head samples per case are for audits (detections.csv) only: skip the cost otherwise.
         if (options.keep_detections) head_acc[part].value.AddHeadSample(h.t);
@@ -59,7 +61,8 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
           hp.t.push_back(h.t);
           hp.y.push_back(h.yaw_deg);
         }
-      });
+      },
+      reserve);
   if (!head_rows) return head_rows.status();
   size_t n_head = 0;
   for (size_t n : head_rows->rows_per_part) n_head += n;
@@ -72,8 +75,6 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
     h0.pitched.insert(h0.pitched.end(), hk.pitched.begin(), hk.pitched.end());
     h0.down.insert(h0.down.end(), hk.down.begin(), hk.down.end());
   }
-  std::vector<double>& pitched0 = h0.pitched;
-  std::vector<double>& down0 = h0.down;
   const attention::ConditionedHead conditioned =
       attention::ConditionStep1Samples(std::move(h0.t), std::move(h0.y), n_head, options.head);
   // objects.csv streamed into one accumulator per part of the file.
@@ -111,7 +112,7 @@ Result<attention::DriveAnalysis> AnalyzeDriveFolder(const std::string& folder,
   s.n_cases = index.cases().size();
   out.cases = attention::AssembleCaseResults(index, head_samples, std::move(metrics));
   if (heed_method) {
-    const attention::HeadContext ctx(std::move(down0), std::move(pitched0), conditioned, *ego,
+    const attention::HeadContext ctx(std::move(h0.down), std::move(h0.pitched), conditioned, *ego,
                                      options.evidence);
     attention::AddEvidence(*ego, ctx, options, &out.cases);
   }

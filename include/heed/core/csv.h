@@ -255,7 +255,9 @@ class alignas(64) CsvReader {
   // File size in bytes and the length of the current row: a row count estimate for reserve().
   size_t file_size() const { return file_size_; }
   size_t row_bytes() const { return row_bytes_; }
-
+  // About how many rows follow (the bytes left over the length of the next line, plus 10 %),
+  // for reserving memory once; reads ahead into the buffer but consumes nothing. 0 at the end.
+  size_t EstimateRemainingRows();
   // Parses field `col` as a finite or non-finite double. Empty fields are an error unless
   // `empty_value` is given (pass a pointer to the value to use).
   Result<double> Double(int col, const double* empty_value = nullptr) const;
@@ -269,6 +271,7 @@ class alignas(64) CsvReader {
   CsvReader() = default;
   Status OpenFile(const std::string& path);  // opens, sizes, allocates the buffer
   bool ReadLine(std::string_view* line);     // next physical line without the newline
+  bool Refill();  // reads on behind the unread bytes; false on a read error
   bool SplitFields(std::string_view line);
   // SplitFields plus the field-count check of a data row.
   bool SplitRow(std::string_view line);

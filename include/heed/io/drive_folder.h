@@ -28,12 +28,11 @@ struct StreamSummary {
 using ObjectSink = std::function<void(size_t part, const Detection& d, uint32_t row)>;
 Result<StreamSummary> StreamObjectsCsv(const std::string& path, size_t parts,
                                        const ObjectSink& sink);
-// The same for head.csv (an error when it has no data rows).
+// The same for head.csv (an error when it has no data rows). `on_rows_estimate`, when given, is
+// called once before the parts start with about how many rows the file has (for reserving).
 using HeadSink = std::function<void(size_t part, const HeadSample& h, uint32_t row)>;
-Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts, const HeadSink& sink);
-// About how many data rows a CSV file has (file size over the length of its first data row,
-// plus 10 %), for reserving memory once; 0 when the file cannot be read (the parse reports it).
-size_t EstimateDataRows(const std::string& path);
+Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts, const HeadSink& sink,
+                                    const std::function<void(size_t)>& on_rows_estimate = {});
 // `folder_name` is the default drive name.
 Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name);
 // drive.yaml of a folder, or the defaults when it has none (the folder must exist).
