@@ -242,12 +242,19 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
     LocalisedObject& o = out[i];
     o.cls = b.cls;
     const double sx = options.box_shrink * (b.x2 - b.x1), sy = options.box_shrink * (b.y2 - b.y1);
-    std::vector<int> inside;
+    // Points in the shrunk gate (`inside`) and, to grow the chosen object, in the whole box
+    // (`full`; `inside_at[j]` is where inside[j] stands in it), from one pass over the cloud.
+    const bool grow = options.grow_to_full_box && options.box_shrink > 0;
+    std::vector<int> inside, full, inside_at;
     for (size_t k = 0; k < keep.size(); ++k) {
       const Eigen::Vector3d& q = pix[static_cast<size_t>(b.camera)][k];
       if (q.z() < options.min_depth_m) continue;
+      if (grow && q.x() >= b.x1 && q.x() <= b.x2 && q.y() >= b.y1 && q.y() <= b.y2) {
+        full.push_back(static_cast<int>(k));
+      }
       if (q.x() >= b.x1 + sx && q.x() <= b.x2 - sx && q.y() >= b.y1 + sy && q.y() <= b.y2 - sy) {
         inside.push_back(static_cast<int>(k));
+        if (grow) inside_at.push_back(static_cast<int>(full.size()) - 1);
       }
     }
     if (inside.empty()) {
@@ -319,29 +326,21 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
     }
     mean /= static_cast<double>(bev.size());
     std::vector<Eigen::Vector3d> object_pts;  // the chosen object, grown to the whole box
-    if (options.grow_to_full_box && options.box_shrink > 0) {
+    if (grow) {
       // The shrunk gate keeps background out but cuts the object's far ends; the object is the
       // cluster of the points in the whole box that holds most of the chosen cluster.
-      std::vector<int> full;
-      for (size_t k = 0; k < keep.size(); ++k) {
-        const Eigen::Vector3d& q = pix[static_cast<size_t>(b.camera)][k];
-        if (q.z() < options.min_depth_m) continue;
-        if (q.x() >= b.x1 && q.x() <= b.x2 && q.y() >= b.y1 && q.y() <= b.y2) {
-          full.push_back(static_cast<int>(k));
-        }
-      }
       std::vector<Eigen::Vector3d> fpts;
       fpts.reserve(full.size());
       for (int k : full) fpts.push_back(vehicle[static_cast<size_t>(k)]);
-      std::vector<char> chosen(keep.size(), 0);
-      for (int j : *pick) chosen[static_cast<size_t>(inside[static_cast<size_t>(j)])] = 1;
+      std::vector<char> chosen(full.size(), 0);
+      for (int j : *pick) chosen[static_cast<size_t>(inside_at[static_cast<size_t>(j)])] = 1;
       const auto fcl =
           EuclideanClusters(fpts, options.cluster_tolerance_m, options.min_cluster_points);
       size_t best_overlap = 0;
       const std::vector<int>* grown = nullptr;
       for (const auto& cl : fcl) {
         size_t overlap = 0;
-        for (int j : cl) overlap += chosen[static_cast<size_t>(full[static_cast<size_t>(j)])];
+        for (int j : cl) overlap += chosen[static_cast<size_t>(j)];
         if (overlap > best_overlap) {
           best_overlap = overlap;
           grown = &cl;
