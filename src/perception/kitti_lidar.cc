@@ -87,25 +87,27 @@ std::string LocalisationEvalOptions::Validate() const {
 }
 
 namespace {
-struct Errors {
-  std::vector<double> centre, mean;
-  size_t objects = 0, localised = 0;
-};
-
-LocalisationScore Score(Errors e, double pass) {
+// The score of the records for which `in(record)` holds.
+template <typename Pred>
+LocalisationScore Score(const std::vector<LocalisedRecord>& records, double pass, Pred&& in) {
   LocalisationScore s;
-  s.objects = e.objects;
-  s.localised = e.localised;
-  for (double x : e.centre) s.within += x <= pass ? 1 : 0;
+  std::vector<double> errors;
+  double points_error = 0;
+  for (const LocalisedRecord& r : records) {
+    if (!in(r)) continue;
+    ++s.objects;
+    if (!r.localised) continue;
+    ++s.localised;
+    errors.push_back(r.error_m);
+    points_error += r.points_mean_error_m;
+    s.within += r.error_m <= pass ? 1 : 0;
+  }
   s.fraction_within = s.objects > 0 ? static_cast<double>(s.within) / s.objects : 0.0;
-  if (!e.centre.empty()) {
-    std::sort(e.centre.begin(), e.centre.end());
-    s.median_error_m = e.centre[e.centre.size() / 2];
-    s.p95_error_m =
-        e.centre[std::min(e.centre.size() - 1, static_cast<size_t>(0.95 * e.centre.size()))];
-    double m = 0;
-    for (double x : e.mean) m += x;
-    s.mean_points_error_m = m / e.mean.size();
+  if (!errors.empty()) {
+    std::sort(errors.begin(), errors.end());
+    s.median_error_m = errors[errors.size() / 2];
+    s.p95_error_m = errors[std::min(errors.size() - 1, static_cast<size_t>(0.95 * errors.size()))];
+    s.mean_points_error_m = points_error / static_cast<double>(errors.size());
   }
   return s;
 }
@@ -116,8 +118,6 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
                                                const LocalisationEvalOptions& options) {
   if (std::string e = options.Validate(); !e.empty()) return InvalidInput("localisation: " + e);
   if (sequences.empty()) return InvalidInput("localisation: no sequences");
-  Errors all;
-  std::map<std::string, Errors> by_class, by_seq;
   LocalisationEval out;
   double seconds = 0;
   for (const std::string& seq : sequences) {
@@ -169,31 +169,42 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
         const KittiObject& o = objects[k];
         const Eigen::Vector2d truth(o.Z, -o.X);
         if (o.occluded != 0 || o.truncated > 0.0 || truth.norm() > options.max_range_m) continue;
-        const std::string cls = ObjectClassName(io::KittiObjectClass(o.type));
         const LocalisedObject& lo_k = (*res)[k];
-        LocalisedRecord rec{seq, frame, o.track, o.type, truth.norm(),
-                            o.l, o.w,   o.h,     o.ry,   lo_k.ok};
+        LocalisedRecord rec{.sequence = seq,
+                            .frame = frame,
+                            .track = o.track,
+                            .type = o.type,
+                            .range_m = truth.norm(),
+                            .length_m = o.l,
+                            .width_m = o.w,
+                            .height_m = o.h,
+                            .ry_rad = o.ry,
+                            .localised = lo_k.ok};
         if (lo_k.ok) {
           rec.error_m = (lo_k.centre_m - truth).norm();
           rec.error_x_m = lo_k.centre_m.x() - truth.x();
           rec.error_y_m = lo_k.centre_m.y() - truth.y();
           rec.points = lo_k.points;
+          rec.points_mean_error_m = (lo_k.points_mean_m - truth).norm();
         }
         out.records.push_back(std::move(rec));
-        for (Errors* e : {&all, &by_class[cls], &by_seq[seq]}) {
-          ++e->objects;
-          if ((*res)[k].ok) {
-            ++e->localised;
-            e->centre.push_back(((*res)[k].centre_m - truth).norm());
-            e->mean.push_back(((*res)[k].points_mean_m - truth).norm());
-          }
-        }
       }
     }
   }
-  out.overall = Score(all, options.pass_m);
-  for (auto& [k, e] : by_class) out.per_class[k] = Score(e, options.pass_m);
-  for (auto& [k, e] : by_seq) out.per_sequence[k] = Score(e, options.pass_m);
+  const double pass = options.pass_m;
+  out.overall = Score(out.records, pass, [](const LocalisedRecord&) { return true; });
+  for (const LocalisedRecord& r : out.records) {
+    const std::string cls = ObjectClassName(io::KittiObjectClass(r.type));
+    if (!out.per_class.contains(cls)) {
+      out.per_class[cls] = Score(out.records, pass, [&](const LocalisedRecord& x) {
+        return ObjectClassName(io::KittiObjectClass(x.type)) == cls;
+      });
+    }
+    if (!out.per_sequence.contains(r.sequence)) {
+      out.per_sequence[r.sequence] = Score(
+          out.records, pass, [&](const LocalisedRecord& x) { return x.sequence == r.sequence; });
+    }
+  }
   out.seconds_per_frame = out.frames > 0 ? seconds / out.frames : 0.0;
   return out;
 }

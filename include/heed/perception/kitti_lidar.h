@@ -70,6 +70,7 @@ struct LocalisedRecord {
   double error_m = 0.0;                     // bird's-eye distance to the box centre
   double error_x_m = 0.0, error_y_m = 0.0;  // vehicle frame: + ahead / + left of the truth
   int points = 0;                           // in the chosen object
+  double points_mean_error_m = 0.0;         // of the plain mean of the chosen object's points
 };
 
 struct LocalisationEval {
