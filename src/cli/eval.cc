@@ -45,12 +45,9 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
   kt->add_option("--seed", ka->options.seed, "Random seed")->capture_default_str();
   kt->add_option("--json", ka->json, "Write the figures as JSON");
   ctx.runs.emplace_back(kt, [ka]() {
-    std::vector<std::string> seqs = ka->seqs;
-    if (seqs.empty()) {
-      auto all = io::ListKittiSequences(ka->dir);
-      if (!all.ok()) return ReportError(all.status());
-      seqs = std::move(*all);
-    }
+    auto listed = io::KittiSequencesOrAll(ka->dir, ka->seqs);
+    if (!listed.ok()) return ReportError(listed.status());
+    const std::vector<std::string> seqs = std::move(*listed);
     nlohmann::json j = {{"seed", ka->options.seed},
                         {"ospa_c_m", ka->options.ospa_c_m},
                         {"ospa_p", ka->options.ospa_p},
@@ -115,12 +112,9 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
                  "Write every scored object (sequence, frame, track, type, size, range, error) "
                  "as CSV");
   ctx.runs.emplace_back(kl, [la]() {
-    std::vector<std::string> seqs = la->seqs;
-    if (seqs.empty()) {
-      auto all = io::ListKittiSequences(la->dir);
-      if (!all.ok()) return ReportError(all.status());
-      seqs = std::move(*all);
-    }
+    auto listed = io::KittiSequencesOrAll(la->dir, la->seqs);
+    if (!listed.ok()) return ReportError(listed.status());
+    const std::vector<std::string> seqs = std::move(*listed);
     auto r = perception::EvalKittiLocalisation(la->dir, seqs, la->options);
     if (!r.ok()) return ReportError(r.status());
     auto score = [&](const perception::LocalisationScore& s) {

@@ -9,6 +9,26 @@
 #include <sstream>
 
 namespace heed::io {
+namespace {
+
+// Calls fn(line_stream, line_number) for every non-empty line of `path`; stops at its first
+// error. The KITTI text files (calib, labels, poses) are all read this way.
+template <typename Fn>
+Status ForEachLine(const std::string& path, Fn&& fn) {
+  std::ifstream in(path);
+  if (!in) return IoError(path + ": cannot open");
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    HEED_RETURN_IF_ERROR(fn(ss, n));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
 
 Eigen::Matrix4d KittiCalib::VehicleFromVelo() const {
   Eigen::Matrix4d m;
@@ -27,15 +47,9 @@ perception::CameraModel KittiCalib::Camera2() const {
 }
 
 Result<KittiCalib> ReadKittiCalib(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return IoError(path + ": cannot open");
   KittiCalib k;
   bool have_p2 = false, have_r0 = false, have_tr = false;
-  std::string line;
-  size_t n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    std::istringstream ss(line);
+  HEED_RETURN_IF_ERROR(ForEachLine(path, [&](std::istringstream& ss, size_t n) -> Status {
     std::string key;
     ss >> key;
     std::vector<double> v;
@@ -65,7 +79,8 @@ Result<KittiCalib> ReadKittiCalib(const std::string& path) {
       for (int i = 0; i < 12; ++i) k.cam_from_velo(i / 4, i % 4) = v[static_cast<size_t>(i)];
       have_tr = true;
     }
-  }
+    return Status::Ok();
+  }));
   if (!have_p2 || !have_r0 || !have_tr) {
     return InvalidInput(path + ": missing " +
                         (!have_p2   ? "P2"
@@ -76,26 +91,20 @@ Result<KittiCalib> ReadKittiCalib(const std::string& path) {
 }
 
 Result<std::vector<KittiObject>> ReadKittiLabels(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return IoError(path + ": cannot open");
   std::vector<KittiObject> out;
-  std::string line;
-  size_t n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    std::istringstream ss(line);
+  HEED_RETURN_IF_ERROR(ForEachLine(path, [&](std::istringstream& ss, size_t n) -> Status {
     KittiObject o;
     double alpha = 0;
     ss >> o.frame >> o.track >> o.type >> o.truncated >> o.occluded >> alpha >> o.x1 >> o.y1 >>
         o.x2 >> o.y2 >> o.h >> o.w >> o.l >> o.X >> o.Y >> o.Z >> o.ry;
     if (!ss) return InvalidInput(fmt::format("{}:{}: not a KITTI label row (17 fields)", path, n));
-    if (o.type == "DontCare") continue;
+    if (o.type == "DontCare") return Status::Ok();
     if (!out.empty() && o.frame < out.back().frame) {
       return InvalidInput(fmt::format("{}:{}: frames go backwards", path, n));
     }
     out.push_back(o);
-  }
+    return Status::Ok();
+  }));
   return out;
 }
 
@@ -106,33 +115,34 @@ ObjectClass KittiObjectClass(const std::string& type) {
 }
 
 Result<std::vector<Eigen::Matrix<double, 3, 4>>> ReadKittiPoses(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return IoError(path + ": cannot open");
   std::vector<Eigen::Matrix<double, 3, 4>> poses;
-  std::string line;
-  size_t n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    std::istringstream ss(line);
+  HEED_RETURN_IF_ERROR(ForEachLine(path, [&](std::istringstream& ss, size_t n) -> Status {
     Eigen::Matrix<double, 3, 4> m;
     for (int i = 0; i < 12; ++i) ss >> m(i / 4, i % 4);
-    if (!ss || !m.allFinite()) return InvalidInput(fmt::format("{}:{}: expected 12 numbers", path, n));
+    if (!ss || !m.allFinite())
+      return InvalidInput(fmt::format("{}:{}: expected 12 numbers", path, n));
     poses.push_back(m);
-  }
+    return Status::Ok();
+  }));
   return poses;
 }
 
 Result<std::vector<std::string>> ListKittiSequences(const std::string& kitti_dir) {
   std::vector<std::string> seqs;
   std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(
-           std::filesystem::path(kitti_dir) / "label_02", ec)) {
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::filesystem::path(kitti_dir) / "label_02", ec)) {
     if (e.path().extension() == ".txt") seqs.push_back(e.path().stem().string());
   }
   std::sort(seqs.begin(), seqs.end());
   if (seqs.empty()) return IoError(kitti_dir + "/label_02: no sequences found");
   return seqs;
+}
+
+Result<std::vector<std::string>> KittiSequencesOrAll(const std::string& kitti_dir,
+                                                     const std::vector<std::string>& requested) {
+  if (!requested.empty()) return requested;
+  return ListKittiSequences(kitti_dir);
 }
 
 }  // namespace heed::io

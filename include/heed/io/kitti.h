@@ -49,5 +49,8 @@ Result<std::vector<Eigen::Matrix<double, 3, 4>>> ReadKittiPoses(const std::strin
 
 // The sequences of a KITTI tracking folder: the stems of label_02/*.txt, sorted.
 Result<std::vector<std::string>> ListKittiSequences(const std::string& kitti_dir);
+// `requested` when it names any, else every sequence (ListKittiSequences).
+Result<std::vector<std::string>> KittiSequencesOrAll(const std::string& kitti_dir,
+                                                     const std::vector<std::string>& requested);
 
 }  // namespace heed::io
