@@ -227,7 +227,8 @@ Status ParseHeadRows(CsvReader& r, const HeadColumns& c, Sink&& sink, PartInfo* 
   while (r.NextPlanned(plan, &pr, &fast)) {
     HeadSample h;
     if (fast) {
-      h.t = pr.d[0];
+      h.t = pr.d[0];  // plain decimals are finite; only the order is left to check
+      if (row > 0 && !(h.t > prev_t)) return CheckTime(r, c.t, h.t, prev_t, true, true);
       h.yaw_deg = pr.d[1];
       if (c.pitch >= 0) h.pitch_deg = pr.d[2];
       if (c.roll >= 0) h.roll_deg = pr.d[3];
@@ -242,7 +243,6 @@ Status ParseHeadRows(CsvReader& r, const HeadColumns& c, Sink&& sink, PartInfo* 
       if (c.roll >= 0 && !GetDouble(r, c.roll, &h.roll_deg, &err, &nan)) return err;
       if (c.confidence >= 0 && !GetDouble(r, c.confidence, &h.confidence, &err, &one)) return err;
     }
-    if (row > 0 && !(h.t > prev_t)) return CheckTime(r, c.t, h.t, prev_t, true, true);
     if (c.confidence >= 0 &&
         (std::isnan(h.confidence) || h.confidence < 0.0 || h.confidence > 1.0)) {
       return r.RowError(c.confidence, fmt::format("confidence {} is outside [0, 1]", h.confidence));
@@ -283,7 +283,10 @@ Status ParseEgoRows(CsvReader& r, const EgoColumns& c, std::vector<EgoPose>* out
   while (r.NextPlanned(plan, &pr, &fast)) {
     EgoPose e;
     if (fast) {
-      e.t = pr.d[0];
+      e.t = pr.d[0];  // plain decimals are finite; only the order is left to check
+      if (!out->empty() && !(e.t > out->back().t)) {
+        return CheckTime(r, c.t, e.t, out->back().t, true, true);
+      }
       e.x_m = pr.d[1];
       e.y_m = pr.d[2];
       e.heading_rad = pr.d[3];
@@ -300,9 +303,6 @@ Status ParseEgoRows(CsvReader& r, const EgoColumns& c, std::vector<EgoPose>* out
         if (!std::isfinite(*dst[i])) return CheckFinite(r, cols[i], *dst[i]);
       }
       if (c.speed >= 0 && !GetDouble(r, c.speed, &e.speed_mps, &err, &nan)) return err;
-    }
-    if (!out->empty() && !(e.t > out->back().t)) {
-      return CheckTime(r, c.t, e.t, out->back().t, true, true);
     }
     out->push_back(e);
   }
