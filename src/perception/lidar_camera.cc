@@ -6,6 +6,7 @@
 #include <nanoflann.hpp>
 #include <numbers>
 #include <optional>
+#include <string>
 
 namespace heed::perception {
 
@@ -185,6 +186,197 @@ bool ProjectedColumns(const Rectangle& r, double z0, double z1,
   }
   return true;
 }
+
+// One box's points, as sorted indices into the kept (vehicle-frame) points.
+struct BoxObject {
+  std::vector<int> full;                        // in the whole box
+  std::vector<int> inside;                      // in the shrunk gate
+  std::vector<std::vector<int>> clusters;       // of `inside`
+  std::vector<double> scores;                   // how well each cluster explains the box
+  std::vector<std::vector<int>> full_clusters;  // of `full`, made when first needed
+  bool full_clustered = false;
+  int pick = -1;            // into clusters
+  std::vector<int> object;  // the chosen cluster grown over the whole box
+  std::string failure;
+};
+
+size_t CountCommon(const std::vector<int>& a, const std::vector<int>& b) {
+  size_t n = 0;
+  for (size_t i = 0, j = 0; i < a.size() && j < b.size();) {
+    if (a[i] < b[j]) {
+      ++i;
+    } else if (b[j] < a[i]) {
+      ++j;
+    } else {
+      ++n, ++i, ++j;
+    }
+  }
+  return n;
+}
+
+bool Holds(const std::vector<int>& sorted, int k) {
+  return std::binary_search(sorted.begin(), sorted.end(), k);
+}
+
+std::vector<Eigen::Vector3d> Gather(const std::vector<Eigen::Vector3d>& points,
+                                    const std::vector<int>& at) {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(at.size());
+  for (int k : at) out.push_back(points[static_cast<size_t>(k)]);
+  return out;
+}
+
+// Clusters of `at` (indices into `points`), as sorted indices into `points`.
+std::vector<std::vector<int>> ClustersOf(const std::vector<Eigen::Vector3d>& points,
+                                         const std::vector<int>& at,
+                                         const LocaliserOptions& options) {
+  auto clusters = EuclideanClusters(Gather(points, at), options.cluster_tolerance_m,
+                                    options.min_cluster_points);
+  for (auto& cl : clusters) {
+    for (int& j : cl) j = at[static_cast<size_t>(j)];  // `at` is sorted, so cl stays sorted
+  }
+  return clusters;
+}
+
+// The points in the whole box and in its shrunk gate, in one pass.
+void GateBox(const Box2D& b, const std::vector<Eigen::Vector3d>& pix,
+             const LocaliserOptions& options, BoxObject* w) {
+  const double sx = options.box_shrink * (b.x2 - b.x1), sy = options.box_shrink * (b.y2 - b.y1);
+  for (size_t k = 0; k < pix.size(); ++k) {
+    const Eigen::Vector3d& q = pix[k];
+    if (q.z() < options.min_depth_m) continue;
+    if (q.x() >= b.x1 && q.x() <= b.x2 && q.y() >= b.y1 && q.y() <= b.y2) {
+      w->full.push_back(static_cast<int>(k));
+      if (q.x() >= b.x1 + sx && q.x() <= b.x2 - sx && q.y() >= b.y1 + sy && q.y() <= b.y2 - sy) {
+        w->inside.push_back(static_cast<int>(k));
+      }
+    }
+  }
+}
+
+// Where the box's bottom centre meets the ground (bird's eye, vehicle frame).
+std::optional<Eigen::Vector2d> GroundContact(const Box2D& b, const CameraModel& cam,
+                                             const Eigen::Matrix3d& ray_from_pixel,
+                                             const Eigen::Matrix4d& vehicle_from_lidar,
+                                             double ground_z_m) {
+  const Eigen::Vector3d off = cam.image_from_lidar.col(3);
+  const Eigen::Vector3d px((b.x1 + b.x2) / 2, b.y2, 1.0);
+  // Lidar points on the pixel's ray: X(l) = l * ai * px - ai * off.
+  const Eigen::Vector3d d = ray_from_pixel * px, o0 = -ray_from_pixel * off;
+  const Eigen::Vector4d dv = vehicle_from_lidar * Eigen::Vector4d(d.x(), d.y(), d.z(), 0.0);
+  const Eigen::Vector4d ov = vehicle_from_lidar * o0.homogeneous();
+  if (std::abs(dv.z()) <= 1e-12) return std::nullopt;
+  const double l = (ground_z_m - ov.z()) / dv.z();
+  if (l <= 0) return std::nullopt;
+  return Eigen::Vector2d(ov.x() + l * dv.x(), ov.y() + l * dv.y());
+}
+
+// How well each cluster explains the box: overlap of its image extent with the box, times the
+// square root of its size, times the ground-contact plausibility.
+void ScoreClusters(const Box2D& b, const std::vector<Eigen::Vector3d>& pix,
+                   const std::vector<Eigen::Vector3d>& vehicle,
+                   const std::optional<Eigen::Vector2d>& contact, BoxObject* w) {
+  const double box_area = (b.x2 - b.x1) * (b.y2 - b.y1);
+  w->scores.clear();
+  for (const auto& cl : w->clusters) {
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    for (int k : cl) {
+      const Eigen::Vector3d& q = pix[static_cast<size_t>(k)];
+      x0 = std::min(x0, q.x());
+      y0 = std::min(y0, q.y());
+      x1 = std::max(x1, q.x());
+      y1 = std::max(y1, q.y());
+    }
+    const double ix = std::max(0.0, std::min(x1, b.x2) - std::max(x0, b.x1));
+    const double iy = std::max(0.0, std::min(y1, b.y2) - std::max(y0, b.y1));
+    const double inter = ix * iy;
+    const double uni = box_area + (x1 - x0) * (y1 - y0) - inter;
+    double score = (uni > 0 ? inter / uni : 0.0) * std::sqrt(static_cast<double>(cl.size()));
+    if (contact) {
+      double dmin = 1e300;
+      for (int k : cl) {
+        dmin = std::min(dmin, (vehicle[static_cast<size_t>(k)].head<2>() - *contact).norm());
+      }
+      const double sd = std::max(1.0, 0.15 * contact->norm());
+      score *= std::exp(-0.5 * dmin * dmin / (sd * sd)) + 1e-6;
+    }
+    w->scores.push_back(score);
+  }
+}
+
+// Picks the best-scoring cluster not excluded and grows it: the shrunk gate keeps background out
+// but cuts the object's far ends, so the object is the cluster of the whole box's points that
+// holds most of the chosen one. Returns false, changing nothing, if every cluster is excluded.
+bool PickCluster(const std::vector<Eigen::Vector3d>& vehicle, const LocaliserOptions& options,
+                 const std::vector<char>& excluded, BoxObject* w) {
+  int pick = -1;
+  for (size_t c = 0; c < w->clusters.size(); ++c) {
+    if (!excluded.empty() && excluded[c]) continue;
+    if (pick < 0 || w->scores[c] > w->scores[static_cast<size_t>(pick)]) pick = static_cast<int>(c);
+  }
+  if (pick < 0) return false;
+  w->pick = pick;
+  const std::vector<int>& chosen = w->clusters[static_cast<size_t>(pick)];
+  w->object = chosen;
+  if (!options.grow_to_full_box || options.box_shrink <= 0) return true;
+  if (!w->full_clustered) {
+    w->full_clusters = ClustersOf(vehicle, w->full, options);
+    w->full_clustered = true;
+  }
+  size_t best_overlap = 0;
+  const std::vector<int>* grown = nullptr;
+  for (const auto& cl : w->full_clusters) {
+    const size_t overlap = CountCommon(cl, chosen);
+    if (overlap > best_overlap) {
+      best_overlap = overlap;
+      grown = &cl;
+    }
+  }
+  if (grown != nullptr && best_overlap * 2 >= chosen.size()) w->object = *grown;
+  return true;
+}
+
+// Boxes whose objects share points. Each object's points outside the other box are its own. A
+// box whose object has (almost) none sees the other's object, in front of its own: it takes its
+// best cluster that the other object does not hold and that lies farther than that object's
+// nearest point; if there is none it keeps what it saw. (Two objects that both have points of
+// their own keep theirs: splitting the shared points by the nearer own points was tried and
+// changed nothing on KITTI.)
+void ResolveOverlaps(const std::vector<Eigen::Vector3d>& vehicle, const LocaliserOptions& options,
+                     std::vector<BoxObject>* work) {
+  auto owns = [&](const BoxObject& a, const BoxObject& b) {
+    size_t own = 0;
+    for (int k : a.object) own += Holds(b.full, k) ? 0 : 1;
+    return own >=
+           std::max<size_t>(static_cast<size_t>(options.min_cluster_points), a.object.size() / 5);
+  };
+  for (size_t i = 0; i < work->size(); ++i) {
+    for (size_t j = i + 1; j < work->size(); ++j) {
+      BoxObject& a = (*work)[i];
+      BoxObject& b = (*work)[j];
+      if (a.pick < 0 || b.pick < 0 || CountCommon(a.object, b.object) == 0) continue;
+      const bool a_own = owns(a, b), b_own = owns(b, a);
+      if (a_own != b_own) {
+        BoxObject& seer = a_own ? b : a;
+        const BoxObject& seen = a_own ? a : b;
+        // Its own object is hidden behind the one it sees: farther than that one's nearest point.
+        double seen_near = std::numeric_limits<double>::infinity();
+        for (int k : seen.object) {
+          seen_near = std::min(seen_near, vehicle[static_cast<size_t>(k)].head<2>().norm());
+        }
+        std::vector<char> excluded(seer.clusters.size(), 0);
+        for (size_t c = 0; c < seer.clusters.size(); ++c) {
+          const std::vector<int>& cl = seer.clusters[c];
+          double range = 0;
+          for (int k : cl) range += vehicle[static_cast<size_t>(k)].head<2>().norm();
+          range /= static_cast<double>(cl.size());
+          excluded[c] = CountCommon(cl, seen.object) * 2 > cl.size() || range <= seen_near;
+        }
+        PickCluster(vehicle, options, excluded, &seer);  // none left: it keeps what it saw
+      }
+    }
+  }
+}
 }  // namespace
 
 Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vector3d>& cloud,
@@ -236,124 +428,56 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
       pix[c][k] = {q.x() / q.z(), q.y() / q.z(), q.z() > 0 ? depth : -1.0};
     }
   }
+  // Phase 1, per box: gate the points, cluster, pick the cluster that best explains the box and
+  // grow it over the whole box.
+  std::vector<BoxObject> work(boxes.size());
+  for (size_t i = 0; i < boxes.size(); ++i) {
+    const Box2D& b = boxes[i];
+    BoxObject& w = work[i];
+    const std::vector<Eigen::Vector3d>& bpix = pix[static_cast<size_t>(b.camera)];
+    GateBox(b, bpix, options, &w);
+    if (w.inside.empty()) {
+      w.failure = "no lidar points in the box";
+      continue;
+    }
+    w.clusters = ClustersOf(vehicle, w.inside, options);
+    if (w.clusters.empty()) {
+      w.failure = "no cluster of enough points in the box";
+      continue;
+    }
+    std::optional<Eigen::Vector2d> contact;
+    if (options.ground_contact_cue) {
+      contact = GroundContact(b, cameras[static_cast<size_t>(b.camera)],
+                              ray_from_pixel[static_cast<size_t>(b.camera)], vehicle_from_lidar,
+                              options.ground_z_m);
+    }
+    ScoreClusters(b, bpix, vehicle, contact, &w);
+    PickCluster(vehicle, options, {}, &w);
+  }
+  // Phase 2: a box that sees the object in front of its own takes its own.
+  if (options.resolve_overlaps) ResolveOverlaps(vehicle, options, &work);
+
   std::vector<LocalisedObject> out(boxes.size());
   for (size_t i = 0; i < boxes.size(); ++i) {
     const Box2D& b = boxes[i];
+    const BoxObject& w = work[i];
     LocalisedObject& o = out[i];
     o.cls = b.cls;
-    const double sx = options.box_shrink * (b.x2 - b.x1), sy = options.box_shrink * (b.y2 - b.y1);
-    // Points in the shrunk gate (`inside`) and, to grow the chosen object, in the whole box
-    // (`full`; `inside_at[j]` is where inside[j] stands in it), from one pass over the cloud.
-    const bool grow = options.grow_to_full_box && options.box_shrink > 0;
-    std::vector<int> inside, full, inside_at;
-    for (size_t k = 0; k < keep.size(); ++k) {
-      const Eigen::Vector3d& q = pix[static_cast<size_t>(b.camera)][k];
-      if (q.z() < options.min_depth_m) continue;
-      if (grow && q.x() >= b.x1 && q.x() <= b.x2 && q.y() >= b.y1 && q.y() <= b.y2) {
-        full.push_back(static_cast<int>(k));
-      }
-      if (q.x() >= b.x1 + sx && q.x() <= b.x2 - sx && q.y() >= b.y1 + sy && q.y() <= b.y2 - sy) {
-        inside.push_back(static_cast<int>(k));
-        if (grow) inside_at.push_back(static_cast<int>(full.size()) - 1);
-      }
-    }
-    if (inside.empty()) {
-      o.failure = "no lidar points in the box";
+    if (w.pick < 0 || w.object.empty()) {
+      o.failure = w.failure.empty() ? "no cluster of enough points in the box" : w.failure;
       continue;
-    }
-    std::vector<Eigen::Vector3d> pts;
-    pts.reserve(inside.size());
-    for (int k : inside) pts.push_back(vehicle[static_cast<size_t>(k)]);
-    const auto clusters =
-        EuclideanClusters(pts, options.cluster_tolerance_m, options.min_cluster_points);
-    if (clusters.empty()) {
-      o.failure = "no cluster of enough points in the box";
-      continue;
-    }
-    // Where the box's bottom centre meets the ground (bird's eye, vehicle frame).
-    std::optional<Eigen::Vector2d> contact;
-    if (options.ground_contact_cue) {
-      const CameraModel& cam = cameras[static_cast<size_t>(b.camera)];
-      const Eigen::Vector3d off = cam.image_from_lidar.col(3);
-      const Eigen::Vector3d pix((b.x1 + b.x2) / 2, b.y2, 1.0);
-      const Eigen::Matrix3d& ai = ray_from_pixel[static_cast<size_t>(b.camera)];
-      // Lidar points on the pixel's ray: X(l) = l * ai * pix - ai * off.
-      const Eigen::Vector3d d = ai * pix, o0 = -ai * off;
-      const Eigen::Vector4d dv = vehicle_from_lidar * Eigen::Vector4d(d.x(), d.y(), d.z(), 0.0);
-      const Eigen::Vector4d ov = vehicle_from_lidar * o0.homogeneous();
-      if (std::abs(dv.z()) > 1e-12) {
-        const double l = (options.ground_z_m - ov.z()) / dv.z();
-        if (l > 0) contact = Eigen::Vector2d(ov.x() + l * dv.x(), ov.y() + l * dv.y());
-      }
-    }
-    // The cluster that best explains the box: overlap of its image extent with the box, times
-    // the square root of its size, times the ground-contact plausibility.
-    double best = -1;
-    const std::vector<int>* pick = nullptr;
-    const double box_area = (b.x2 - b.x1) * (b.y2 - b.y1);
-    for (const auto& cl : clusters) {
-      double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-      for (int j : cl) {
-        const Eigen::Vector3d& q =
-            pix[static_cast<size_t>(b.camera)][static_cast<size_t>(inside[static_cast<size_t>(j)])];
-        x0 = std::min(x0, q.x());
-        y0 = std::min(y0, q.y());
-        x1 = std::max(x1, q.x());
-        y1 = std::max(y1, q.y());
-      }
-      const double ix = std::max(0.0, std::min(x1, b.x2) - std::max(x0, b.x1));
-      const double iy = std::max(0.0, std::min(y1, b.y2) - std::max(y0, b.y1));
-      const double inter = ix * iy;
-      const double uni = box_area + (x1 - x0) * (y1 - y0) - inter;
-      double score = (uni > 0 ? inter / uni : 0.0) * std::sqrt(static_cast<double>(cl.size()));
-      if (contact) {
-        double dmin = 1e300;
-        for (int j : cl)
-          dmin = std::min(dmin, (pts[static_cast<size_t>(j)].head<2>() - *contact).norm());
-        const double sd = std::max(1.0, 0.15 * contact->norm());
-        score *= std::exp(-0.5 * dmin * dmin / (sd * sd)) + 1e-6;
-      }
-      if (score > best) {
-        best = score;
-        pick = &cl;
-      }
     }
     std::vector<Eigen::Vector2d> bev;
+    bev.reserve(w.object.size());
+    double top = options.ground_z_m;
+    for (int k : w.object) {
+      bev.push_back(vehicle[static_cast<size_t>(k)].head<2>());
+      top = std::max(top, vehicle[static_cast<size_t>(k)].z());
+    }
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-    for (int j : *pick) {
-      bev.push_back(pts[static_cast<size_t>(j)].head<2>());
-      mean += bev.back();
-    }
-    mean /= static_cast<double>(bev.size());
-    std::vector<Eigen::Vector3d> object_pts;  // the chosen object, grown to the whole box
-    if (grow) {
-      // The shrunk gate keeps background out but cuts the object's far ends; the object is the
-      // cluster of the points in the whole box that holds most of the chosen cluster.
-      std::vector<Eigen::Vector3d> fpts;
-      fpts.reserve(full.size());
-      for (int k : full) fpts.push_back(vehicle[static_cast<size_t>(k)]);
-      std::vector<char> chosen(full.size(), 0);
-      for (int j : *pick) chosen[static_cast<size_t>(inside_at[static_cast<size_t>(j)])] = 1;
-      const auto fcl =
-          EuclideanClusters(fpts, options.cluster_tolerance_m, options.min_cluster_points);
-      size_t best_overlap = 0;
-      const std::vector<int>* grown = nullptr;
-      for (const auto& cl : fcl) {
-        size_t overlap = 0;
-        for (int j : cl) overlap += chosen[static_cast<size_t>(j)];
-        if (overlap > best_overlap) {
-          best_overlap = overlap;
-          grown = &cl;
-        }
-      }
-      if (grown != nullptr && best_overlap * 2 >= pick->size()) {
-        bev.clear();
-        for (int j : *grown) {
-          bev.push_back(fpts[static_cast<size_t>(j)].head<2>());
-          object_pts.push_back(fpts[static_cast<size_t>(j)]);
-        }
-      }
-    }
+    for (int k : w.clusters[static_cast<size_t>(w.pick)])
+      mean += vehicle[static_cast<size_t>(k)].head<2>();
+    mean /= static_cast<double>(w.clusters[static_cast<size_t>(w.pick)].size());
     ClassSize prior = b.cls == ObjectClass::kPedestrian ? options.pedestrian
                       : b.cls == ObjectClass::kCyclist  ? options.cyclist
                                                         : options.vehicle;
@@ -364,9 +488,6 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
     // Edges at the image border are cut by it and say nothing about the size.
     const bool left_free = b.x1 > 2, right_free = cam.width <= 0 || b.x2 < cam.width - 3;
     if (options.size_from_box && (left_free || right_free)) {
-      double top = options.ground_z_m;
-      for (int j : *pick) top = std::max(top, pts[static_cast<size_t>(j)].z());
-      for (const Eigen::Vector3d& q : object_pts) top = std::max(top, q.z());
       double best_cost = std::numeric_limits<double>::infinity();
       for (double fl = 0.7; fl <= 1.5 + 1e-9; fl += 0.025) {
         for (double fw = 0.8; fw <= 1.3 + 1e-9; fw += 0.05) {

@@ -208,6 +208,80 @@ TEST(LocaliseBoxes, SecondCameraLookingLeft) {
   EXPECT_FALSE((*wrong)[0].ok);
 }
 
+// A scan ray-cast by SynthesiseScan in a calibration where the lidar frame is the vehicle frame
+// and camera 2 looks along x: pedestrians as boxes standing on the ground (z = -1.73).
+struct PedestrianScene {
+  io::KittiCalib calib;
+  std::vector<KittiObject> objects;
+  PedestrianScene() {
+    calib.cam_from_velo << 0, -1, 0, 0, 0, 0, -1, 0, 1, 0, 0, 0, 0, 0, 0, 1;
+    calib.P2 << 721.5, 0, 609.6, 0, 0, 721.5, 172.9, 0, 0, 0, 1, 0;
+  }
+  // Centre (x ahead, y left) in the vehicle frame; l along x, w along y.
+  void Add(double x, double y, double l, double w) {
+    KittiObject o;
+    o.type = "Pedestrian";
+    o.X = -y;
+    o.Y = 1.73;  // bottom on the ground, rectified camera frame (y down)
+    o.Z = x;
+    o.l = l;
+    o.w = w;
+    o.h = 1.75;
+    o.ry = -std::numbers::pi / 2;  // the box's length along the vehicle's x
+    objects.push_back(o);
+  }
+  // The 2D box of object i: its 3D box projected, widened by `pad` of its width on each side
+  // (a detector's box around arms and legs).
+  Box2D BoxOf(size_t i, double pad) const {
+    const KittiObject& o = objects[i];
+    std::vector<Eigen::Vector3d> corners;
+    for (double a : {-0.5, 0.5})
+      for (double b : {-0.5, 0.5})
+        for (double z : {-1.73, -1.73 + o.h})
+          corners.emplace_back(o.Z + a * o.l, -o.X + b * o.w, z);
+    Box2D box = BoxAround(calib.Camera2(), corners, ObjectClass::kPedestrian);
+    const double grow = pad * (box.x2 - box.x1);
+    box.x1 -= grow;
+    box.x2 += grow;
+    return box;
+  }
+  Result<std::vector<LocalisedObject>> Localise(const std::vector<Box2D>& boxes, bool resolve,
+                                                bool ground_cue = true) const {
+    ScanOptions scan;
+    scan.range_noise_sd_m = 0.01;
+    const auto cloud = SynthesiseScan(objects, calib, 1.73, scan, 7);
+    LocaliserOptions o;
+    o.ground_z_m = -1.73;
+    o.resolve_overlaps = resolve;
+    o.ground_contact_cue = ground_cue;
+    return LocaliseBoxes(cloud, calib.VehicleFromVelo(), {calib.Camera2()}, boxes, o);
+  }
+  double Error(const std::vector<LocalisedObject>& r, size_t i) const {
+    return (r[i].centre_m - Eigen::Vector2d(objects[i].Z, -objects[i].X)).norm();
+  }
+};
+
+// A far pedestrian mostly hidden behind a near one: the far box holds more of the near one than
+// of its own; it takes its own (farther) cluster, and the near one keeps its. (Without the
+// ground-contact cue, as for a box whose bottom edge is hidden or off the ground.)
+TEST(LocaliseBoxes, ABoxThatSeesTheObjectInFrontTakesItsOwn) {
+  PedestrianScene s;
+  s.Add(8.0, 0.5, 0.6, 0.6);    // near
+  s.Add(16.0, 0.55, 0.6, 0.6);  // far, a quarter of it visible right of the near one
+  const std::vector<Box2D> boxes = {s.BoxOf(0, 0.2), s.BoxOf(1, 0.2)};
+  ASSERT_GT(boxes[1].x2, boxes[0].x2);  // the far box sticks out on the right
+  ASSERT_LT(boxes[1].x1, boxes[0].x2);  // and overlaps the near one
+  auto on = s.Localise(boxes, true, false);
+  ASSERT_TRUE(on.ok()) << on.status().message();
+  ASSERT_TRUE((*on)[0].ok && (*on)[1].ok);
+  EXPECT_LT(s.Error(*on, 0), 0.3);
+  EXPECT_LT(s.Error(*on, 1), 0.3);
+  auto off = s.Localise(boxes, false, false);
+  ASSERT_TRUE(off.ok() && (*off)[1].ok);
+  EXPECT_GT(s.Error(*off, 1), 5.0);  // without: the far box reports the near pedestrian
+  EXPECT_LT(s.Error(*off, 0), 0.3);
+}
+
 TEST(LocaliseBoxes, badarg) {
   const CameraModel cam = ForwardCamera();
   Box2D b;

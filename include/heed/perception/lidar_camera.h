@@ -57,6 +57,9 @@ struct LocaliserOptions {
   // The shrunk gate keeps background out of the cluster choice but cuts the object's far ends:
   // fit the shape to the cluster of the whole box's points that holds most of the chosen one.
   bool grow_to_full_box = true;
+  // A box whose object is (almost) all inside another box, shared with that box's object, sees
+  // the object in front of its own: it takes its best cluster farther than that object.
+  bool resolve_overlaps = true;
   double size_prior_px = 8.0;  // pixels of edge mismatch worth a 100 % size deviation
   ClassSize vehicle{4.2, 1.7};
   ClassSize pedestrian{0.84, 0.66};  // KITTI means for pedestrians and cyclists
