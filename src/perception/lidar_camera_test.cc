@@ -323,7 +323,7 @@ TEST(KittiLocalisation, GoldenOnTwoSequences) {
   ASSERT_TRUE(r.ok()) << r.status().message();
   EXPECT_GT(r->overall.objects, 40u);
   EXPECT_EQ(r->overall.localised, r->overall.objects);
-  EXPECT_GE(r->overall.fraction_within, 0.93);  // 95.5 % when written (63 of 66)
+  EXPECT_GE(r->overall.fraction_within, 0.96);  // 97.0 % when written (64 of 66)
   EXPECT_LT(r->overall.median_error_m, 0.15);
   // The L-shape completion beats the plain mean of the visible points by far.
   EXPECT_LT(r->overall.median_error_m, 0.5 * r->overall.mean_points_error_m);
