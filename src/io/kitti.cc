@@ -145,4 +145,31 @@ Result<std::vector<std::string>> KittiSequencesOrAll(const std::string& kitti_di
   return ListKittiSequences(kitti_dir);
 }
 
+Result<std::vector<Eigen::Vector3d>> ReadKittiVelodyne(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    return IoError(path + ": cannot open" +
+                   (std::filesystem::exists(path) ? "" : " (no such file)"));
+  }
+  in.seekg(0, std::ios::end);
+  const auto bytes = static_cast<long long>(in.tellg());
+  in.seekg(0);
+  if (bytes <= 0) return InvalidInput(path + ": empty point cloud (0 bytes)");
+  if (bytes % 16 != 0) {
+    return InvalidInput(
+        fmt::format("{}: truncated point cloud: {} bytes is not a whole number of 16-byte points "
+                    "(float32 x, y, z, reflectance); the last {} bytes are cut",
+                    path, bytes, bytes % 16));
+  }
+  std::vector<float> raw(static_cast<size_t>(bytes / 4));
+  if (!in.read(reinterpret_cast<char*>(raw.data()), bytes)) {
+    return IoError(path + ": read failed");
+  }
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(raw.size() / 4);
+  for (size_t i = 0; i + 3 < raw.size(); i += 4)
+    points.emplace_back(raw[i], raw[i + 1], raw[i + 2]);
+  return points;
+}
+
 }  // namespace heed::io

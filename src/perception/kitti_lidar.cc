@@ -153,9 +153,10 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
         b.y2 = o.y2;
         b.cls = io::KittiObjectClass(o.type);
         // KITTI's finer vehicle types, as a detector with truck / bus classes would give.
-        if (o.type == "Van") b.length_m = 5.0, b.width_m = 1.9;
-        if (o.type == "Truck") b.length_m = 10.0, b.width_m = 2.5;
-        if (o.type == "Tram") b.length_m = 15.0, b.width_m = 2.6;
+        if (const auto size = FinerVehicleSize(o.type)) {
+          b.length_m = size->length_m;
+          b.width_m = size->width_m;
+        }
         boxes.push_back(b);
       }
       LocaliserOptions lo = options.localiser;

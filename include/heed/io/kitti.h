@@ -47,6 +47,11 @@ ObjectClass KittiObjectClass(const std::string& type);
 // poses/SEQ.txt: one row-major 3x4 [R|t] per frame (camera of that frame in frame 0's camera).
 Result<std::vector<Eigen::Matrix<double, 3, 4>>> ReadKittiPoses(const std::string& path);
 
+// A KITTI velodyne scan (velodyne_points/data/NNNNNNNNNN.bin, object/velodyne/NNNNNN.bin):
+// float32 x, y, z, reflectance per point, little-endian, lidar frame. An empty or truncated file
+// is an error naming it.
+Result<std::vector<Eigen::Vector3d>> ReadKittiVelodyne(const std::string& path);
+
 // The sequences of a KITTI tracking folder: the stems of label_02/*.txt, sorted.
 Result<std::vector<std::string>> ListKittiSequences(const std::string& kitti_dir);
 // `requested` when it names any, else every sequence (ListKittiSequences).

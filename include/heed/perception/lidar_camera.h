@@ -7,7 +7,9 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "heed/core/drive.h"
@@ -38,6 +40,11 @@ struct ClassSize {
   double length_m = 0.0;
   double width_m = 0.0;
 };
+
+// The typical size of a finer vehicle type a detector may name (van 5.0 x 1.9 m, truck 10 x 2.5,
+// bus 12 x 2.55, tram 15 x 2.6; case and blanks ignored), or nullopt: the vehicle class size
+// applies.
+std::optional<ClassSize> FinerVehicleSize(std::string_view type);
 
 struct LocaliserOptions {
   double cluster_tolerance_m = 0.4;  // neighbours closer than this join a cluster
