@@ -45,6 +45,7 @@ add_library(heed_lib
   src/attention/metrics.cc
   src/io/drive_folder.cc
   src/io/kitti.cc
+  src/io/boxes.cc
   src/perception/kitti_lidar.cc
   src/perception/lidar_camera.cc
   src/io/model_json.cc
@@ -101,6 +102,7 @@ add_library(heed_cli
   src/cli/report.cc
   src/cli/simulate.cc
   src/cli/track.cc
+  src/cli/localise.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 add_executable(heed apps/heed_main.cc)
@@ -132,6 +134,7 @@ if(HEED_BUILD_TESTS)
     src/attention/kmeans_test.cc
     src/attention/metrics_test.cc
     src/io/drive_folder_test.cc
+    src/io/boxes_test.cc
     src/io/model_json_test.cc
     src/sim/study_test.cc
     src/tracking/config_test.cc

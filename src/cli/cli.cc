@@ -54,6 +54,7 @@ int RunCli(int argc, char** argv) {
   RegisterReport(app, ctx);
   RegisterEval(app, ctx);
   RegisterTrack(app, ctx);
+  RegisterLocalise(app, ctx);
   // The head-pose commands live in a plugin (libheed_vision.so beside the executable) so that
   // OpenCV and dlib, with their ~250 shared libraries, are loaded only for them.
   if (argc > 1 && std::string(argv[1]) == "headpose") {

@@ -10,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include "heed/io/kitti.h"
+#include "heed/perception/kitti_lidar.h"
 #include "src/testing/test_util.h"
 
 namespace heed::cli {
@@ -534,6 +536,116 @@ TEST(CliHeadpose, badarg) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("no.csv"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// heed localise on real KITTI geometry: scans ray-cast from the labels of sequence 0013 (frames
+// 0-29) written as velodyne .bin files, the label boxes as BOXES.csv; the detections come back
+// near the box centres and feed heed track. Bad scans are errors naming the file.
+TEST(CliLocaliseTest, KittiScansToDetectionsToTracks) {
+  const std::string kitti = std::string(HEED_SOURCE_DIR) + "/../shared/data/kitti_tracking";
+  ASSERT_TRUE(fs::is_directory(kitti)) << "../shared/data/kitti_tracking is missing";
+  const std::string calib_path = kitti + "/calib/0013.txt";
+  auto calib = io::ReadKittiCalib(calib_path);
+  ASSERT_TRUE(calib.ok());
+  auto labels = io::ReadKittiLabels(kitti + "/label_02/0013.txt");
+  ASSERT_TRUE(labels.ok());
+  ScratchDir dir;
+  fs::create_directories(dir.Sub("velodyne"));
+  std::string boxes = "t,frame,class,x1,y1,x2,y2,score\n";
+  struct Truth {
+    int frame;
+    double x, y;
+    bool scored;
+  };
+  std::vector<Truth> truth;
+  const int frames = 30;
+  for (int f = 0; f < frames; ++f) {
+    std::vector<io::KittiObject> objects;
+    for (const io::KittiObject& o : *labels) {
+      if (o.frame == f) objects.push_back(o);
+    }
+    const auto cloud = perception::SynthesiseScan(objects, *calib, 1.65, {}, 11 + f);
+    std::string bin;
+    for (const Eigen::Vector3d& p : cloud) {
+      const float v[4] = {static_cast<float>(p.x()), static_cast<float>(p.y()),
+                          static_cast<float>(p.z()), 0.5f};
+      bin.append(reinterpret_cast<const char*>(v), sizeof(v));
+    }
+    dir.Write(fmt::format("velodyne/{:06d}.bin", f), bin);
+    for (const io::KittiObject& o : objects) {
+      boxes +=
+          fmt::format("{:.1f},{},{},{},{},{},{},0.9\n", 0.1 * f, f, o.type, o.x1, o.y1, o.x2, o.y2);
+      truth.push_back(
+          {f, o.Z, -o.X, o.occluded == 0 && o.truncated == 0 && std::hypot(o.X, o.Z) < 30});
+    }
+  }
+  const std::string in = dir.Write("boxes.csv", boxes);
+  const std::string out = dir.Sub("detections.csv");
+  RunResult r = RunHeed("localise " + in + " --calib " + calib_path + " --clouds " +
+                        dir.Sub("velodyne") + " --out " + out + " --ground-z -1.65");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("30 frames"), std::string::npos) << r.output;
+  // Each scored truth has a detection of its frame within 0.3 m (a few may miss).
+  std::vector<std::array<double, 3>> det;  // frame, x, y
+  {
+    std::istringstream ss(ReadFile(out));
+    std::string line;
+    std::getline(ss, line);
+    EXPECT_EQ(line, "t,class,x_m,y_m,frame,points");
+    while (std::getline(ss, line)) {
+      std::vector<std::string> f;
+      std::stringstream ls(line);
+      std::string x;
+      while (std::getline(ls, x, ',')) f.push_back(x);
+      ASSERT_EQ(f.size(), 6u) << line;
+      det.push_back({std::stod(f[4]), std::stod(f[2]), std::stod(f[3])});
+    }
+  }
+  size_t scored = 0, near = 0;
+  for (const Truth& t : truth) {
+    if (!t.scored) continue;
+    ++scored;
+    double best = 1e9;
+    for (const auto& d : det) {
+      if (static_cast<int>(d[0]) == t.frame)
+        best = std::min(best, std::hypot(d[1] - t.x, d[2] - t.y));
+    }
+    near += best <= 0.3 ? 1 : 0;
+  }
+  ASSERT_GT(scored, 50u);
+  EXPECT_GE(static_cast<double>(near) / static_cast<double>(scored), 0.9) << near << "/" << scored;
+  // The detections are heed track's input.
+  r = RunHeed("track -q " + out + " --out " + dir.Sub("objects.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_GT(Lines(ReadFile(dir.Sub("objects.csv"))), 30u);
+
+  // A truncated scan: the error names the file and the frame; nothing is written.
+  const std::string cut = dir.Sub("velodyne/000007.bin");
+  const std::string whole = ReadFile(cut);
+  dir.Write("velodyne/000007.bin", whole.substr(0, whole.size() - 5));
+  const std::string out2 = dir.Sub("d2.csv");
+  r = RunHeed("localise " + in + " --calib " + calib_path + " --clouds " + dir.Sub("velodyne") +
+              " --out " + out2);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("000007.bin: truncated"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("frame 7"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out2));
+  // A missing scan, a missing folder, a bad boxes file.
+  fs::remove(cut);
+  r = RunHeed("localise " + in + " --calib " + calib_path + " --clouds " + dir.Sub("velodyne") +
+              " --out " + out2);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("000007.bin: cannot open (no such file)"), std::string::npos) << r.output;
+  r = RunHeed("localise " + in + " --calib " + calib_path + " --clouds " + dir.Sub("nowhere") +
+              " --out " + out2);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("no such folder"), std::string::npos) << r.output;
+  const std::string bad = dir.Write("bad.csv", "t,frame,class,x1,y1,x2,y2\n0,0,car,5,1,nan,9\n");
+  r = RunHeed("localise " + bad + " --calib " + calib_path + " --clouds " + dir.Sub("velodyne") +
+              " --out " + out2);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("bad.csv:2"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out2));
 }
 
 }  // namespace

@@ -1,5 +1,10 @@
-// The CLI's mapping of errors to messages and exit codes (shared with the vision plugin).
+// The CLI's mapping of errors to messages and exit codes, and its progress lines (shared with the
+// vision plugin).
 #include <fmt/format.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
@@ -11,6 +16,25 @@ int ExitCode(const Status& s) { return static_cast<int>(s.code()); }
 int ReportError(const Status& s) {
   fmt::print(stderr, "heed: error: {}\n", s.message());
   return ExitCode(s);
+}
+
+std::function<void(size_t, size_t)> ProgressPrinter(bool quiet, const char* command,
+                                                    const char* what) {
+  if (quiet) return nullptr;
+  // On a terminal one line that updates itself; in a log a line every 10 %.
+  const bool tty = isatty(fileno(stderr)) != 0;
+  return [command, what, tty, last = size_t{0}](size_t done, size_t total) mutable {
+    const size_t step = std::max<size_t>(1, total / (tty ? 50 : 10));
+    if (done == total || done >= last + step) {
+      last = done;
+      if (tty) {
+        fmt::print(stderr, "\rheed {}: {} {}/{}{}", command, what, done, total,
+                   done == total ? "\n" : "");
+      } else {
+        fmt::print(stderr, "heed {}: {} {}/{}\n", command, what, done, total);
+      }
+    }
+  };
 }
 
 }  // namespace heed::cli

@@ -1,7 +1,6 @@
 // heed headpose: head pose from driver-camera images or video into head.csv; `eval` on
 // labelled faces; `fit` of the face model.
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -76,24 +75,6 @@ Result<FaceModel> LoadModel(const std::string& path) {
   return LoadFaceModel(path);
 }
 
-std::function<void(size_t, size_t)> ProgressPrinter(bool quiet, const char* what) {
-  if (quiet) return nullptr;
-  // On a terminal one line that updates itself; in a log a line every 10 %.
-  const bool tty = isatty(fileno(stderr)) != 0;
-  return [what, tty, last = size_t{0}](size_t done, size_t total) mutable {
-    const size_t step = std::max<size_t>(1, total / (tty ? 50 : 10));
-    if (done == total || done >= last + step) {
-      last = done;
-      if (tty) {
-        fmt::print(stderr, "\rheed headpose: {} {}/{}{}", what, done, total,
-                   done == total ? "\n" : "");
-      } else {
-        fmt::print(stderr, "heed headpose: {} {}/{}\n", what, done, total);
-      }
-    }
-  };
-}
-
 }  // namespace
 
 void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
@@ -158,8 +139,9 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
       if (!labels.ok()) return ReportError(labels.status());
       auto lm = LandmarkModel::Load(DefaultShapePredictorPath());
       if (!lm.ok()) return ReportError(lm.status());
-      auto r = FitFaceModelOnLabels(*labels, args->images, args->crops, *lm, FaceFitOptions{},
-                                    Threads(c.threads), ProgressPrinter(c.quiet, "boxes"));
+      auto r =
+          FitFaceModelOnLabels(*labels, args->images, args->crops, *lm, FaceFitOptions{},
+                               Threads(c.threads), ProgressPrinter(c.quiet, "headpose", "boxes"));
       if (!r.ok()) return ReportError(r.status());
       const Status st = SaveFaceModel(r->model, args->out);
       if (!st.ok()) return ReportError(st);
@@ -187,7 +169,7 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
       eo.folds = args->folds;
       eo.threads = Threads(c.threads);
       auto sum = EvaluateHeadPose(*labels, args->images, eo, *lm, *model,
-                                  ProgressPrinter(c.quiet, "images"));
+                                  ProgressPrinter(c.quiet, "headpose", "images"));
       if (!sum.ok()) return ReportError(sum.status());
       if (!args->json.empty()) {
         const Status st = io::WriteFileAtomically(args->json, EvalToJson(*sum).dump(1) + "\n");
@@ -226,7 +208,8 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
       }
       so.vehicle.neutral_yaw_deg = v;
     }
-    auto sum = ProcessSequence(args->input, so, *lm, *model, ProgressPrinter(c.quiet, "frames"));
+    auto sum = ProcessSequence(args->input, so, *lm, *model,
+                               ProgressPrinter(c.quiet, "headpose", "frames"));
     if (!sum.ok()) return ReportError(sum.status());
     const Status st = io::WriteFileAtomically(args->out, FormatHeadCsv(*sum));
     if (!st.ok()) return ReportError(st);

@@ -20,9 +20,15 @@ void RegisterDemo(CLI::App& app, CommandContext& ctx);
 void RegisterReport(CLI::App& app, CommandContext& ctx);
 void RegisterEval(CLI::App& app, CommandContext& ctx);
 void RegisterTrack(CLI::App& app, CommandContext& ctx);
+void RegisterLocalise(CLI::App& app, CommandContext& ctx);
 void RegisterHeadpose(CLI::App& app, CommandContext& ctx);
 
 // Prints "heed: error: MESSAGE" on stderr and returns the exit code.
 int ReportError(const Status& s);
+
+// Progress of `command` on stderr, "heed COMMAND: WHAT done/total": on a terminal one line that
+// updates itself, in a log a line every 10 %. Null when quiet.
+std::function<void(size_t, size_t)> ProgressPrinter(bool quiet, const char* command,
+                                                    const char* what);
 
 }  // namespace heed::cli
