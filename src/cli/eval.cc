@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -15,6 +16,40 @@
 #include "heed/tracking/vo_ma.h"
 
 namespace heed::cli {
+namespace {
+
+// Detections for `eval kitti-tracking --detections localised`: the kept objects' 2D boxes
+// localised in a scan ray-cast from all of the frame's labels (perception::LocaliseKittiFrame).
+Result<tracking::KittiDetector> LocalisingDetector(const std::string& dir, const std::string& seq,
+                                                   uint64_t seed) {
+  auto calib = io::ReadKittiCalib(dir + "/calib/" + seq + ".txt");
+  if (!calib.ok()) return calib.status();
+  auto labels = io::ReadKittiLabels(dir + "/label_02/" + seq + ".txt");
+  if (!labels.ok()) return labels.status();
+  auto by_frame = std::make_shared<std::map<int, std::vector<io::KittiObject>>>();
+  for (const io::KittiObject& o : *labels) (*by_frame)[o.frame].push_back(o);
+  return tracking::KittiDetector(
+      [by_frame, calib = *calib, seed](
+          int frame,
+          const std::vector<int64_t>& kept) -> Result<std::vector<tracking::KittiDetection>> {
+        std::vector<tracking::KittiDetection> out;
+        const auto it = by_frame->find(frame);
+        if (it == by_frame->end()) return out;
+        auto r = perception::LocaliseKittiFrame(it->second, calib, {}, {},
+                                                seed * 1000003 + static_cast<uint64_t>(frame));
+        if (!r.ok()) return r.status();
+        for (size_t k = 0; k < it->second.size(); ++k) {
+          const perception::LocalisedObject& o = r->objects[k];
+          if (!o.ok || std::find(kept.begin(), kept.end(), it->second[k].track) == kept.end()) {
+            continue;
+          }
+          out.push_back({static_cast<int>(o.cls), o.centre_m.x(), o.centre_m.y()});
+        }
+        return out;
+      });
+}
+
+}  // namespace
 
 void RegisterEval(CLI::App& app, CommandContext& ctx) {
   CLI::App* eval = app.add_subcommand("eval", "Evaluations on reference scenarios and data");
@@ -32,6 +67,7 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
     std::string dir;
     std::vector<std::string> seqs;
     std::string json;
+    std::string detections = "simulated";
     tracking::KittiOptions options;
   };
   auto ka = std::make_shared<KittiArgs>();
@@ -44,11 +80,21 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
   kt->add_option("--seq", ka->seqs, "Sequences (e.g. 0000 0001); default: every label_02 file");
   kt->add_option("--seed", ka->options.seed, "Random seed")->capture_default_str();
   kt->add_option("--json", ka->json, "Write the figures as JSON");
+  kt->add_option("--measurement-sd", ka->options.measurement_sd_m,
+                 "The filters' measurement noise, m (per axis)")
+      ->capture_default_str();
+  kt->add_option("--detections", ka->detections,
+                 "simulated: the kept truth + 0.2 m noise (the protocol); localised: the kept\n"
+                 "objects' 2D boxes localised in a lidar scan ray-cast from the frame's labels\n"
+                 "(as eval kitti-localisation; needs calib/), clutter as in the protocol")
+      ->check(CLI::IsMember({"simulated", "localised"}))
+      ->capture_default_str();
   ctx.runs.emplace_back(kt, [ka]() {
     auto listed = io::KittiSequencesOrAll(ka->dir, ka->seqs);
     if (!listed.ok()) return ReportError(listed.status());
     const std::vector<std::string> seqs = std::move(*listed);
     nlohmann::json j = {{"seed", ka->options.seed},
+                        {"detections", ka->detections},
                         {"ospa_c_m", ka->options.ospa_c_m},
                         {"ospa_p", ka->options.ospa_p},
                         {"sequences", nlohmann::json::object()}};
@@ -56,7 +102,13 @@ void RegisterEval(CLI::App& app, CommandContext& ctx) {
                "|card|", "idsw", "vehicle", "pedestr.", "cyclist");
     double sum = 0;
     for (const std::string& seq : seqs) {
-      auto r = tracking::EvalKittiSequence(ka->dir, seq, ka->options);
+      tracking::KittiOptions options = ka->options;
+      if (ka->detections == "localised") {
+        auto d = LocalisingDetector(ka->dir, seq, options.seed);
+        if (!d.ok()) return ReportError(d.status());
+        options.detector = std::move(*d);
+      }
+      auto r = tracking::EvalKittiSequence(ka->dir, seq, options);
       if (!r) return ReportError(r.status());
       auto cls = [&](const char* c) {
         const auto it = r->per_class.find(c);

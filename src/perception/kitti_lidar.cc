@@ -80,6 +80,41 @@ std::vector<Eigen::Vector3d> SynthesiseScan(const std::vector<KittiObject>& obje
   return points;
 }
 
+Result<KittiFrameLocalisation> LocaliseKittiFrame(const std::vector<KittiObject>& objects,
+                                                  const KittiCalib& calib, const ScanOptions& scan,
+                                                  const LocaliserOptions& localiser,
+                                                  uint64_t seed) {
+  std::vector<double> ys;
+  for (const KittiObject& o : objects) ys.push_back(o.Y);
+  std::nth_element(ys.begin(), ys.begin() + static_cast<long>(ys.size() / 2), ys.end());
+  const double ground_y = ys.empty() ? 1.65 : ys[ys.size() / 2];
+  const auto cloud = SynthesiseScan(objects, calib, ground_y, scan, seed);
+  std::vector<Box2D> boxes;
+  for (const KittiObject& o : objects) {
+    Box2D b;
+    b.x1 = o.x1;
+    b.y1 = o.y1;
+    b.x2 = o.x2;
+    b.y2 = o.y2;
+    b.cls = io::KittiObjectClass(o.type);
+    // KITTI's finer vehicle types, as a detector with truck / bus classes would give.
+    if (const auto size = FinerVehicleSize(o.type)) {
+      b.length_m = size->length_m;
+      b.width_m = size->width_m;
+    }
+    boxes.push_back(b);
+  }
+  LocaliserOptions lo = localiser;
+  lo.ground_z_m = -ground_y;
+  KittiFrameLocalisation out;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto res = LocaliseBoxes(cloud, calib.VehicleFromVelo(), {calib.Camera2()}, boxes, lo);
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!res.ok()) return res.status();
+  out.objects = std::move(*res);
+  return out;
+}
+
 std::string LocalisationEvalOptions::Validate() const {
   if (frame_step < 1) return "frame_step must be >= 1";
   if (!(max_range_m > 0) || !(pass_m > 0)) return "ranges must be positive";
@@ -125,8 +160,6 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
     if (!calib.ok()) return calib.status();
     auto labels = ReadKittiLabels(kitti_dir + "/label_02/" + seq + ".txt");
     if (!labels.ok()) return labels.status();
-    const std::vector<CameraModel> cameras = {calib->Camera2()};
-    const Eigen::Matrix4d vehicle_from_velo = calib->VehicleFromVelo();
     for (size_t i = 0; i < labels->size();) {
       const int frame = (*labels)[i].frame;
       size_t j = i;
@@ -138,39 +171,16 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
       std::vector<KittiObject> objects((*labels).begin() + static_cast<long>(i),
                                        (*labels).begin() + static_cast<long>(j));
       i = j;
-      std::vector<double> ys;
-      for (const KittiObject& o : objects) ys.push_back(o.Y);
-      std::nth_element(ys.begin(), ys.begin() + ys.size() / 2, ys.end());
-      const double ground_y = ys.empty() ? 1.65 : ys[ys.size() / 2];
-      const auto cloud = SynthesiseScan(objects, *calib, ground_y, options.scan,
-                                        options.seed * 1000003 + static_cast<uint64_t>(frame));
-      std::vector<Box2D> boxes;
-      for (const KittiObject& o : objects) {
-        Box2D b;
-        b.x1 = o.x1;
-        b.y1 = o.y1;
-        b.x2 = o.x2;
-        b.y2 = o.y2;
-        b.cls = io::KittiObjectClass(o.type);
-        // KITTI's finer vehicle types, as a detector with truck / bus classes would give.
-        if (const auto size = FinerVehicleSize(o.type)) {
-          b.length_m = size->length_m;
-          b.width_m = size->width_m;
-        }
-        boxes.push_back(b);
-      }
-      LocaliserOptions lo = options.localiser;
-      lo.ground_z_m = -ground_y;
-      const auto t0 = std::chrono::steady_clock::now();
-      auto res = LocaliseBoxes(cloud, vehicle_from_velo, cameras, boxes, lo);
-      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      auto res = LocaliseKittiFrame(objects, *calib, options.scan, options.localiser,
+                                    options.seed * 1000003 + static_cast<uint64_t>(frame));
       if (!res.ok()) return res.status().WithContext(fmt::format("{} frame {}", seq, frame));
+      seconds += res->seconds;
       ++out.frames;
       for (size_t k = 0; k < objects.size(); ++k) {
         const KittiObject& o = objects[k];
         const Eigen::Vector2d truth(o.Z, -o.X);
         if (o.occluded != 0 || o.truncated > 0.0 || truth.norm() > options.max_range_m) continue;
-        const LocalisedObject& lo_k = (*res)[k];
+        const LocalisedObject& lo_k = res->objects[k];
         LocalisedRecord rec{.sequence = seq,
                             .frame = frame,
                             .track = o.track,

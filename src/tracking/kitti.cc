@@ -31,7 +31,8 @@ Result<std::vector<LabelRow>> ReadLabels(const std::string& path) {
   std::vector<LabelRow> rows;
   rows.reserve(objects->size());
   for (const io::KittiObject& o : *objects) {
-    rows.push_back({o.frame, o.track, static_cast<int>(io::KittiObjectClass(o.type)), o.X, o.Y, o.Z});
+    rows.push_back(
+        {o.frame, o.track, static_cast<int>(io::KittiObjectClass(o.type)), o.X, o.Y, o.Z});
   }
   return rows;
 }
@@ -65,17 +66,16 @@ Vec2 WorldToVehicle(const Pose& p, const Vec2& w) {
   return {c.z(), -c.x()};
 }
 
-GmPhdOptions ClassOptions(int cls, double clutter_per_m2) {
+GmPhdOptions ClassOptions(double clutter_per_m2, double measurement_sd_m) {
   GmPhdOptions o;
   o.p_survival = 0.99;
   o.update.p_detect = 0.9;
-  o.update.R = Mat2::Identity() * 0.04;
+  o.update.R = Mat2::Identity() * measurement_sd_m * measurement_sd_m;
   o.update.clutter_intensity = clutter_per_m2;
   o.update.gate_sigma = 6.0;
   o.reduce.prune_threshold = 1e-4;
   o.reduce.merge_threshold = 4.0;
   o.reduce.max_components = 300;
-  (void)cls;
   return o;
 }
 
@@ -85,6 +85,7 @@ std::string KittiOptions::Validate() const {
   if (!(x_max_m > 0 && y_max_m > 0)) return "the region must be positive";
   if (!(p_keep > 0 && p_keep < 1)) return "p_keep must be in (0, 1)";
   if (!(ospa_c_m > 0 && ospa_p >= 1)) return "ospa cut-off > 0, order >= 1";
+  if (!(measurement_sd_m > 0)) return "measurement_sd_m must be > 0";
   return {};
 }
 
@@ -110,7 +111,7 @@ Result<KittiSummary> EvalKittiSequence(const std::string& kitti_dir, const std::
   const double sigma_a[3] = {2.0, 1.0, 2.0}, vel_sd[3] = {8.0, 1.5, 5.0};
   std::vector<GmPhdFilter> filters;
   for (int c = 0; c < 3; ++c) {
-    filters.emplace_back(ClassOptions(c, o.clutter_mean * class_share[c] / area),
+    filters.emplace_back(ClassOptions(o.clutter_mean * class_share[c] / area, o.measurement_sd_m),
                          std::make_shared<ConstantVelocity>(sigma_a[c]),
                          std::make_shared<AdaptiveBirth>(0.03, 0.3, vel_sd[c]));
   }
@@ -131,6 +132,7 @@ Result<KittiSummary> EvalKittiSequence(const std::string& kitti_dir, const std::
     std::vector<Eigen::Vector2d> truth[4];
     std::vector<int64_t> truth_ids[4];
     std::vector<Vec2> z[3];
+    std::vector<int64_t> kept;
     for (const LabelRow* r : by_frame[static_cast<size_t>(k)]) {
       const Vec2 v(r->Z, -r->X);
       if (!in_region(v)) continue;
@@ -140,7 +142,19 @@ Result<KittiSummary> EvalKittiSequence(const std::string& kitti_dir, const std::
       truth[3].push_back(w);
       truth_ids[3].push_back(r->track * 4 + r->cls);
       if (u01(rng) < o.p_keep) {
-        z[r->cls].push_back(VehicleToWorld(pose, v.x() + noise(rng), v.y() + noise(rng)));
+        if (o.detector) {
+          kept.push_back(r->track);
+        } else {
+          z[r->cls].push_back(VehicleToWorld(pose, v.x() + noise(rng), v.y() + noise(rng)));
+        }
+      }
+    }
+    if (o.detector && !kept.empty()) {
+      auto found = o.detector(k, kept);
+      if (!found.ok()) return found.status().WithContext(fmt::format("{} frame {}", seq, k));
+      for (const KittiDetection& d : *found) {
+        if (d.cls < 0 || d.cls > 2 || !in_region(Vec2(d.x_m, d.y_m))) continue;
+        z[d.cls].push_back(VehicleToWorld(pose, d.x_m, d.y_m));
       }
     }
     for (int c = clutter(rng); c > 0; --c) {

@@ -37,6 +37,17 @@ std::vector<Eigen::Vector3d> SynthesiseScan(const std::vector<KittiObject>& obje
                                             const KittiCalib& calib, double ground_y_m,
                                             const ScanOptions& options, uint64_t seed);
 
+// One frame of the check: the scan synthesised from all of `objects` (one frame's labels) with
+// the ground at their median bottom height, and their 2D boxes localised in it (vans, trucks and
+// trams with their own size). One result per object, in order.
+struct KittiFrameLocalisation {
+  std::vector<LocalisedObject> objects;
+  double seconds = 0.0;  // LocaliseBoxes alone
+};
+Result<KittiFrameLocalisation> LocaliseKittiFrame(const std::vector<KittiObject>& objects,
+                                                  const KittiCalib& calib, const ScanOptions& scan,
+                                                  const LocaliserOptions& localiser, uint64_t seed);
+
 struct LocalisationEvalOptions {
   int frame_step = 10;        // every Nth frame of each sequence
   double max_range_m = 30.0;  // objects scored within this distance

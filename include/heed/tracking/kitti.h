@@ -6,12 +6,27 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "heed/core/status.h"
 
 namespace heed::tracking {
+
+// A detection in the vehicle frame (x ahead, y left); cls 0 vehicle, 1 pedestrian, 2 cyclist.
+struct KittiDetection {
+  int cls = 0;
+  double x_m = 0.0;
+  double y_m = 0.0;
+};
+
+// Detections of the truth objects of `frame` that the protocol kept (their track ids), in place
+// of truth + N(0, noise_sd_m): e.g. their 2D boxes localised in a lidar scan. Clutter is added
+// as usual; detections outside the region are dropped.
+using KittiDetector = std::function<Result<std::vector<KittiDetection>>(
+    int frame, const std::vector<int64_t>& kept_tracks)>;
 
 struct KittiOptions {
   uint64_t seed = 1;
@@ -19,10 +34,12 @@ struct KittiOptions {
   double y_max_m = 20.0;
   double p_keep = 0.9;
   double noise_sd_m = 0.2;
+  double measurement_sd_m = 0.2;  // the filters' measurement noise (R = sd^2 I)
   double clutter_mean = 2.0;
   double ospa_c_m = 5.0;
   double ospa_p = 1.0;
   double id_gate_m = 2.0;
+  KittiDetector detector;  // empty: truth + noise (the protocol)
   std::string Validate() const;
 };
 
@@ -31,7 +48,7 @@ struct TrackingScore {
   double mean_abs_cardinality_error = 0.0;  // over frames
   size_t id_switches = 0;
   size_t frames = 0;
-  size_t truth_objects = 0;                 // truth rows in the region
+  size_t truth_objects = 0;  // truth rows in the region
 };
 
 struct KittiSummary {
