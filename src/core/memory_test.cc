@@ -13,6 +13,7 @@
 namespace heed {
 namespace {
 
+#if !defined(__SANITIZE_ADDRESS__)
 // The VmFlags line of the mapping of /proc/self/smaps that contains `addr`.
 std::string VmFlagsOf(const void* addr) {
   std::ifstream in("/proc/self/smaps");
@@ -32,6 +33,7 @@ std::string VmFlagsOf(const void* addr) {
   }
   return {};
 }
+#endif
 
 TEST(MemoryTest, HeapBlocksComeFromTheHugePagePool) {
   const HeapSummary s = PrepareHeap();
