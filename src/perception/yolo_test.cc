@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "src/testing/test_util.h"
+#include "src/testing/tiny_yolo.h"
 
 namespace heed::perception {
 namespace {
@@ -60,6 +62,44 @@ TEST(Yolo, CocoClasses) {
   EXPECT_EQ(CocoToObjectClass(2), ObjectClass::kVehicle);
   EXPECT_EQ(CocoToObjectClass(7), ObjectClass::kVehicle);
   EXPECT_EQ(CocoToObjectClass(16), ObjectClass::kUnknown);
+}
+
+// The whole OpenCV DNN path on a real (tiny) Darknet model: load, letterbox, forward, decode, NMS,
+// back to image pixels. A 128 x 64 image is scaled by 1/4 into the top of the 32 x 32 input, so
+// the first cell (centre 4, 4) with the first anchor (10 x 14) is the box (-1, -3)-(9, 11) in the
+// network, (0, 0)-(36, 44) in the image after clamping; the next cell to the right 28-68.
+TEST(Yolo, TinyDarknetModelKnownBoxes) {
+  testing::ScratchDir dir;
+  const auto [cfg, weights] = testing::WriteTinyYolo(dir);
+  YoloOptions o;
+  o.cfg_path = cfg;
+  o.weights_path = weights;
+  o.input_size = 32;
+  auto det = YoloDetector::Create(o);
+  ASSERT_TRUE(det.ok()) << det.status().message();
+  const cv::Mat image(64, 128, CV_8UC3, cv::Scalar(40, 80, 120));
+  const std::vector<Detection2D> d = (*det)->Detect(image);
+  ASSERT_FALSE(d.empty());
+  auto has = [&](double x1, double y1, double x2, double y2) {
+    for (const Detection2D& x : d) {
+      if (std::abs(x.x1 - x1) < 0.5 && std::abs(x.y1 - y1) < 0.5 && std::abs(x.x2 - x2) < 0.5 &&
+          std::abs(x.y2 - y2) < 0.5) {
+        return true;
+      }
+    }
+    return false;
+  };
+  EXPECT_TRUE(has(0, 0, 36, 44));
+  EXPECT_TRUE(has(28, 0, 68, 44));
+  for (const Detection2D& x : d) {
+    EXPECT_EQ(x.class_id, 2);
+    EXPECT_GT(x.score, 0.99);
+    EXPECT_GE(x.x1, 0);
+    EXPECT_LE(x.x2, 128);
+    EXPECT_LE(x.y2, 64);
+  }
+  // An empty image gives nothing rather than a crash.
+  EXPECT_TRUE((*det)->Detect(cv::Mat()).empty());
 }
 
 TEST(Yolo, badarg) {
