@@ -108,7 +108,8 @@ target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 # The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).
-add_library(heed_vision SHARED src/cli/headpose.cc src/cli/errors.cc src/cli/vision_plugin.cc)
+add_library(heed_vision SHARED src/cli/headpose.cc src/cli/detect.cc src/cli/errors.cc
+  src/cli/vision_plugin.cc)
 target_link_libraries(heed_vision PRIVATE heed_headpose CLI11::CLI11)
 set_target_properties(heed_vision PROPERTIES CXX_VISIBILITY_PRESET hidden)
 add_dependencies(heed heed_vision)

@@ -31,7 +31,8 @@ Status LoadVisionPlugin(CLI::App& app, CommandContext& ctx) {
   void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (handle == nullptr) {
     const char* e = dlerror();
-    return IoError(path + ": cannot load the head-pose plugin: " + (e ? e : "unknown error"));
+    return IoError(
+        path + ": cannot load the vision plugin (headpose, detect): " + (e ? e : "unknown error"));
   }
   using Register = void (*)(CLI::App*, CommandContext*);
   auto reg = reinterpret_cast<Register>(dlsym(handle, "heed_register_vision"));
@@ -55,15 +56,22 @@ int RunCli(int argc, char** argv) {
   RegisterEval(app, ctx);
   RegisterTrack(app, ctx);
   RegisterLocalise(app, ctx);
-  // The head-pose commands live in a plugin (libheed_vision.so beside the executable) so that
-  // OpenCV and dlib, with their ~250 shared libraries, are loaded only for them.
-  if (argc > 1 && std::string(argv[1]) == "headpose") {
+  // The commands that need OpenCV and dlib (headpose, detect) live in a plugin
+  // (libheed_vision.so beside the executable) so that their ~250 shared libraries are loaded
+  // only for them.
+  const std::string first = argc > 1 ? argv[1] : "";
+  if (first == "headpose" || first == "detect") {
     const Status st = LoadVisionPlugin(app, ctx);
     if (!st.ok()) return ReportError(st);
   } else {
     app.add_subcommand("headpose",
                        "Head pose from driver-camera images or video into head.csv; `eval`, `fit`\n"
                        "(see heed headpose --help)")
+        ->allow_extras()
+        ->prefix_command();
+    app.add_subcommand("detect",
+                       "2D detection boxes on camera images with a YOLO model you supply, into\n"
+                       "BOXES.csv for `heed localise` (see heed detect --help)")
         ->allow_extras()
         ->prefix_command();
   }

@@ -13,6 +13,7 @@
 #include "heed/io/kitti.h"
 #include "heed/perception/kitti_lidar.h"
 #include "src/testing/test_util.h"
+#include "src/testing/tiny_yolo.h"
 
 namespace heed::cli {
 namespace {
@@ -510,8 +511,9 @@ TEST(CliHeadpose, MissingPluginIsAClearError) {
   while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
   const int status = pclose(p);
   EXPECT_EQ(WEXITSTATUS(status), 4);
-  EXPECT_NE(out.find("/nonexistent/libheed_vision.so: cannot load the head-pose plugin"),
-            std::string::npos)
+  EXPECT_NE(
+      out.find("/nonexistent/libheed_vision.so: cannot load the vision plugin (headpose, detect)"),
+      std::string::npos)
       << out;
 }
 
@@ -646,6 +648,55 @@ TEST(CliLocaliseTest, KittiScansToDetectionsToTracks) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("bad.csv:2"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out2));
+}
+
+// heed detect with a tiny real Darknet model (every cell a car, src/testing/tiny_yolo.h) on two
+// KITTI-named images: BOXES.csv with the known boxes, frames from the file names; bad input.
+TEST(CliDetectTest, TinyModelOnImagesToBoxesCsv) {
+  ScratchDir dir;
+  const auto [cfg, weights] = heed::testing::WriteTinyYolo(dir);
+  std::string ppm = "P6\n128 64\n255\n";
+  ppm.append(128 * 64 * 3, '\x50');
+  dir.Write("img/000003.ppm", ppm);
+  dir.Write("img/000005.ppm", ppm);
+  dir.Write("img/notes.txt", "not an image");
+  const std::string model =
+      " --yolo-cfg " + cfg + " --yolo-weights " + weights + " --input-size 32";
+  const std::string out = dir.Sub("boxes.csv");
+  RunResult r = RunHeed("detect " + dir.Sub("img") + model + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 images"), std::string::npos) << r.output;
+  const std::string csv = ReadFile(out);
+  EXPECT_EQ(csv.rfind("t,frame,class,x1,y1,x2,y2,score\n", 0), 0u) << csv;
+  EXPECT_NE(csv.find("\n0.300000,3,car,0.0,0.0,36.0,44.0,1.000\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\n0.500000,5,car,28.0,0.0,68.0,44.0,1.000\n"), std::string::npos) << csv;
+  EXPECT_EQ(csv.find(",person,"), std::string::npos);
+  // --names: the model's class 2 needs a third name.
+  const std::string names = dir.Write("two.names", "person\nbicycle\n");
+  r = RunHeed("detect " + dir.Sub("img") + model + " --names " + names + " --out " +
+              dir.Sub("n.csv"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("class id 2 but " + names + " has 2 names"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("n.csv")));
+  // An unreadable image: named, nothing written.
+  dir.Write("img/000004.png", "garbage, not a PNG");
+  r = RunHeed("detect " + dir.Sub("img") + model + " --out " + dir.Sub("b.csv"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("000004.png: cannot read the image"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("b.csv")));
+  // No model; a folder without images; a missing folder.
+  r = RunHeed("detect " + dir.Sub("img") + " --out " + dir.Sub("b.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("no 2D detector model configured"), std::string::npos) << r.output;
+  fs::create_directories(dir.Sub("empty"));
+  r = RunHeed("detect " + dir.Sub("empty") + model + " --out " + dir.Sub("b.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("no images"), std::string::npos) << r.output;
+  r = RunHeed("detect " + dir.Sub("nowhere") + model + " --out " + dir.Sub("b.csv"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("no such folder"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("b.csv")));
 }
 
 }  // namespace

@@ -16,13 +16,15 @@ ObjectClass ParseObjectClass(std::string_view name) {
     if (c == ' ' || c == '\t' || c == '\r') continue;
     s.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
   }
-  static constexpr std::array<std::pair<std::string_view, ObjectClass>, 13> kNames = {{
+  static constexpr std::array<std::pair<std::string_view, ObjectClass>, 15> kNames = {{
       {"vehicle", ObjectClass::kVehicle},
       {"car", ObjectClass::kVehicle},
       {"van", ObjectClass::kVehicle},
       {"truck", ObjectClass::kVehicle},
       {"bus", ObjectClass::kVehicle},
       {"tram", ObjectClass::kVehicle},
+      {"motorcycle", ObjectClass::kVehicle},  // COCO's, as perception::CocoToObjectClass
+      {"motorbike", ObjectClass::kVehicle},
       {"pedestrian", ObjectClass::kPedestrian},
       {"person", ObjectClass::kPedestrian},
       {"person_sitting", ObjectClass::kPedestrian},

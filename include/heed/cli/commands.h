@@ -22,6 +22,7 @@ void RegisterEval(CLI::App& app, CommandContext& ctx);
 void RegisterTrack(CLI::App& app, CommandContext& ctx);
 void RegisterLocalise(CLI::App& app, CommandContext& ctx);
 void RegisterHeadpose(CLI::App& app, CommandContext& ctx);
+void RegisterDetect(CLI::App& app, CommandContext& ctx);  // vision plugin
 
 // Prints "heed: error: MESSAGE" on stderr and returns the exit code.
 int ReportError(const Status& s);
