@@ -210,8 +210,9 @@ struct BoxObject {
   std::vector<double> scores;                   // how well each cluster explains the box
   std::vector<std::vector<int>> full_clusters;  // of `full`, made when first needed
   bool full_clustered = false;
-  int pick = -1;            // into clusters
-  std::vector<int> object;  // the chosen cluster grown over the whole box
+  std::optional<Eigen::Vector2d> contact;  // the ground under the box's bottom edge
+  int pick = -1;                           // into clusters
+  std::vector<int> object;                 // the chosen cluster grown over the whole box
   std::string failure;
 };
 
@@ -354,9 +355,10 @@ bool PickCluster(const std::vector<Eigen::Vector3d>& vehicle, const LocaliserOpt
 // Boxes whose objects share points. Each object's points outside the other box are its own. A
 // box whose object has (almost) none sees the other's object, in front of its own: it takes its
 // best cluster that the other object does not hold and that lies farther than that object's
-// nearest point; if there is none it keeps what it saw. (Two objects that both have points of
-// their own keep theirs: splitting the shared points by the nearer own points was tried and
-// changed nothing on KITTI.)
+// nearest point. If there is none, it fails as hidden when its bottom edge meets the ground well
+// behind the object it sees; else (two boxes on one object) it keeps what it saw. (Two objects that
+// both have points of their own keep theirs: splitting the shared points by the nearer own points
+// was tried and changed nothing on KITTI.)
 void ResolveOverlaps(const std::vector<Eigen::Vector3d>& vehicle, const LocaliserOptions& options,
                      std::vector<BoxObject>* work) {
   auto owns = [&](const BoxObject& a, const BoxObject& b) {
@@ -387,7 +389,16 @@ void ResolveOverlaps(const std::vector<Eigen::Vector3d>& vehicle, const Localise
           range /= static_cast<double>(cl.size());
           excluded[c] = CountCommon(cl, seen.object) * 2 > cl.size() || range <= seen_near;
         }
-        PickCluster(vehicle, options, excluded, &seer);  // none left: it keeps what it saw
+        if (!PickCluster(vehicle, options, excluded, &seer) && seer.contact) {
+          // Nothing of its own. If its bottom edge stands well behind the object it sees, its
+          // object is hidden; else the two boxes are on one object and it keeps it.
+          const double contact_range = seer.contact->norm();
+          if (seen_near < contact_range - std::max(2.0, 0.2 * contact_range)) {
+            seer.pick = -1;
+            seer.object.clear();
+            seer.failure = "hidden behind the object of another box";
+          }
+        }
       }
     }
   }
@@ -467,6 +478,7 @@ Result<std::vector<LocalisedObject>> LocaliseBoxes(const std::vector<Eigen::Vect
                               options.ground_z_m);
     }
     ScoreClusters(b, bpix, vehicle, contact, &w);
+    w.contact = contact;
     PickCluster(vehicle, options, {}, &w);
   }
   // Phase 2: a box that sees the object in front of its own takes its own.

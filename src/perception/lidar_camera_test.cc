@@ -282,6 +282,31 @@ TEST(LocaliseBoxes, ABoxThatSeesTheObjectInFrontTakesItsOwn) {
   EXPECT_LT(s.Error(*off, 0), 0.3);
 }
 
+// A far pedestrian wholly behind a near one has no points of its own: it is reported hidden, not
+// at the near one's place. The same box given twice is one object: both keep it.
+TEST(LocaliseBoxes, AWhollyHiddenObjectIsNotLocalisedAtItsOccluder) {
+  PedestrianScene s;
+  s.Add(8.0, 0.5, 0.6, 0.6);
+  s.Add(20.0, 1.25, 0.6, 0.6);  // straight behind, its box inside the near one's
+  Box2D far = s.BoxOf(1, 0.0);
+  const Box2D near = s.BoxOf(0, 0.0);
+  ASSERT_GT(far.x1, near.x1);
+  ASSERT_LT(far.x2, near.x2);
+  auto r = s.Localise({near, far}, true);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ASSERT_TRUE((*r)[0].ok);
+  EXPECT_LT(s.Error(*r, 0), 0.3);
+  EXPECT_FALSE((*r)[1].ok);
+  EXPECT_NE((*r)[1].failure.find("hidden"), std::string::npos) << (*r)[1].failure;
+  auto off = s.Localise({near, far}, false);
+  ASSERT_TRUE(off.ok() && (*off)[1].ok);
+  EXPECT_GT(s.Error(*off, 1), 10.0);  // without: the near pedestrian's place
+  auto twice = s.Localise({near, near}, true);
+  ASSERT_TRUE(twice.ok() && (*twice)[0].ok && (*twice)[1].ok);
+  EXPECT_LT(s.Error(*twice, 0), 0.3);
+  EXPECT_NEAR(((*twice)[0].centre_m - (*twice)[1].centre_m).norm(), 0.0, 1e-9);
+}
+
 TEST(LocaliseBoxes, badarg) {
   const CameraModel cam = ForwardCamera();
   Box2D b;

@@ -65,7 +65,8 @@ struct LocaliserOptions {
   // fit the shape to the cluster of the whole box's points that holds most of the chosen one.
   bool grow_to_full_box = true;
   // A box whose object is (almost) all inside another box, shared with that box's object, sees
-  // the object in front of its own: it takes its best cluster farther than that object.
+  // the object in front of its own: it takes its best cluster farther than that object, or, with
+  // none and its bottom edge on the ground well behind that object, fails as hidden.
   bool resolve_overlaps = true;
   double size_prior_px = 8.0;  // pixels of edge mismatch worth a 100 % size deviation
   ClassSize vehicle{4.2, 1.7};
