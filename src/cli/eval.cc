@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -24,26 +23,18 @@ Result<tracking::KittiDetector> LocalisingDetector(const std::string& dir, const
                                                    uint64_t seed) {
   auto calib = io::ReadKittiCalib(dir + "/calib/" + seq + ".txt");
   if (!calib.ok()) return calib.status();
-  auto labels = io::ReadKittiLabels(dir + "/label_02/" + seq + ".txt");
-  if (!labels.ok()) return labels.status();
-  auto by_frame = std::make_shared<std::map<int, std::vector<io::KittiObject>>>();
-  for (const io::KittiObject& o : *labels) (*by_frame)[o.frame].push_back(o);
   return tracking::KittiDetector(
-      [by_frame, calib = *calib, seed](
-          int frame,
-          const std::vector<int64_t>& kept) -> Result<std::vector<tracking::KittiDetection>> {
-        std::vector<tracking::KittiDetection> out;
-        const auto it = by_frame->find(frame);
-        if (it == by_frame->end()) return out;
-        auto r = perception::LocaliseKittiFrame(it->second, calib, {}, {},
-                                                seed * 1000003 + static_cast<uint64_t>(frame));
+      [calib = *calib, seed](
+          int frame, const std::vector<io::KittiObject>& objects,
+          const std::vector<bool>& kept) -> Result<std::vector<tracking::KittiDetection>> {
+        auto r = perception::LocaliseKittiFrame(objects, calib, {}, {},
+                                                perception::FrameSeed(seed, frame));
         if (!r.ok()) return r.status();
-        for (size_t k = 0; k < it->second.size(); ++k) {
+        std::vector<tracking::KittiDetection> out;
+        for (size_t k = 0; k < objects.size(); ++k) {
           const perception::LocalisedObject& o = r->objects[k];
-          if (!o.ok || std::find(kept.begin(), kept.end(), it->second[k].track) == kept.end()) {
-            continue;
-          }
-          out.push_back({static_cast<int>(o.cls), o.centre_m.x(), o.centre_m.y()});
+          if (kept[k] && o.ok)
+            out.push_back({static_cast<int>(o.cls), o.centre_m.x(), o.centre_m.y()});
         }
         return out;
       });

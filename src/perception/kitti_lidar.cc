@@ -172,7 +172,7 @@ Result<LocalisationEval> EvalKittiLocalisation(const std::string& kitti_dir,
                                        (*labels).begin() + static_cast<long>(j));
       i = j;
       auto res = LocaliseKittiFrame(objects, *calib, options.scan, options.localiser,
-                                    options.seed * 1000003 + static_cast<uint64_t>(frame));
+                                    FrameSeed(options.seed, frame));
       if (!res.ok()) return res.status().WithContext(fmt::format("{} frame {}", seq, frame));
       seconds += res->seconds;
       ++out.frames;

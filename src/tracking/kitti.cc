@@ -18,25 +18,6 @@ namespace heed::tracking {
 namespace fs = std::filesystem;
 namespace {
 
-struct LabelRow {
-  int frame;
-  int64_t track;
-  int cls;  // 0 vehicle, 1 pedestrian, 2 cyclist
-  double X, Y, Z;
-};
-
-Result<std::vector<LabelRow>> ReadLabels(const std::string& path) {
-  auto objects = io::ReadKittiLabels(path);
-  if (!objects.ok()) return objects.status();
-  std::vector<LabelRow> rows;
-  rows.reserve(objects->size());
-  for (const io::KittiObject& o : *objects) {
-    rows.push_back(
-        {o.frame, o.track, static_cast<int>(io::KittiObjectClass(o.type)), o.X, o.Y, o.Z});
-  }
-  return rows;
-}
-
 struct Pose {
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
@@ -93,19 +74,25 @@ Result<KittiSummary> EvalKittiSequence(const std::string& kitti_dir, const std::
                                        const KittiOptions& o) {
   if (auto e = o.Validate(); !e.empty()) return InvalidInput("kitti: " + e);
   const fs::path root(kitti_dir);
-  auto labels = ReadLabels((root / "label_02" / (seq + ".txt")).string());
+  auto labels = io::ReadKittiLabels((root / "label_02" / (seq + ".txt")).string());
   if (!labels) return labels.status();
   auto poses = ReadPoses((root / "poses" / (seq + ".txt")).string());
   if (!poses) return poses.status();
   int n_frames = static_cast<int>(poses->size());
-  for (const auto& r : *labels) n_frames = std::max(n_frames, r.frame + 1);
+  for (const io::KittiObject& r : *labels) n_frames = std::max(n_frames, r.frame + 1);
   if (static_cast<int>(poses->size()) < n_frames) {
     return InvalidInput(fmt::format("{}: {} poses for {} frames",
                                     (root / "poses" / (seq + ".txt")).string(), poses->size(),
                                     n_frames));
   }
-  std::vector<std::vector<const LabelRow*>> by_frame(static_cast<size_t>(n_frames));
-  for (const auto& r : *labels) by_frame[static_cast<size_t>(r.frame)].push_back(&r);
+  // Each frame's labels (all of them: a detector hook sees the whole scene) and their classes,
+  // 0 vehicle, 1 pedestrian, 2 cyclist.
+  std::vector<std::vector<io::KittiObject>> by_frame(static_cast<size_t>(n_frames));
+  std::vector<std::vector<int>> classes(static_cast<size_t>(n_frames));
+  for (io::KittiObject& r : *labels) {
+    classes[static_cast<size_t>(r.frame)].push_back(static_cast<int>(io::KittiObjectClass(r.type)));
+    by_frame[static_cast<size_t>(r.frame)].push_back(std::move(r));
+  }
   const double area = o.x_max_m * 2 * o.y_max_m;
   const double class_share[3] = {0.7, 0.2, 0.1};
   const double sigma_a[3] = {2.0, 1.0, 2.0}, vel_sd[3] = {8.0, 1.5, 5.0};
@@ -132,25 +119,29 @@ Result<KittiSummary> EvalKittiSequence(const std::string& kitti_dir, const std::
     std::vector<Eigen::Vector2d> truth[4];
     std::vector<int64_t> truth_ids[4];
     std::vector<Vec2> z[3];
-    std::vector<int64_t> kept;
-    for (const LabelRow* r : by_frame[static_cast<size_t>(k)]) {
-      const Vec2 v(r->Z, -r->X);
+    const std::vector<io::KittiObject>& objects = by_frame[static_cast<size_t>(k)];
+    std::vector<bool> kept(objects.size(), false);
+    bool any_kept = false;
+    for (size_t i = 0; i < objects.size(); ++i) {
+      const io::KittiObject& r = objects[i];
+      const int cls = classes[static_cast<size_t>(k)][i];
+      const Vec2 v(r.Z, -r.X);
       if (!in_region(v)) continue;
-      const Vec2 w = ToWorld(pose, r->X, r->Y, r->Z);
-      truth[r->cls].push_back(w);
-      truth_ids[r->cls].push_back(r->track);
+      const Vec2 w = ToWorld(pose, r.X, r.Y, r.Z);
+      truth[cls].push_back(w);
+      truth_ids[cls].push_back(r.track);
       truth[3].push_back(w);
-      truth_ids[3].push_back(r->track * 4 + r->cls);
+      truth_ids[3].push_back(r.track * 4 + cls);
       if (u01(rng) < o.p_keep) {
         if (o.detector) {
-          kept.push_back(r->track);
+          kept[i] = any_kept = true;
         } else {
-          z[r->cls].push_back(VehicleToWorld(pose, v.x() + noise(rng), v.y() + noise(rng)));
+          z[cls].push_back(VehicleToWorld(pose, v.x() + noise(rng), v.y() + noise(rng)));
         }
       }
     }
-    if (o.detector && !kept.empty()) {
-      auto found = o.detector(k, kept);
+    if (o.detector && any_kept) {
+      auto found = o.detector(k, objects, kept);
       if (!found.ok()) return found.status().WithContext(fmt::format("{} frame {}", seq, k));
       for (const KittiDetection& d : *found) {
         if (d.cls < 0 || d.cls > 2 || !in_region(Vec2(d.x_m, d.y_m))) continue;

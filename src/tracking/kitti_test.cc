@@ -50,11 +50,13 @@ TEST(KittiTest, DetectorHookReplacesTheSimulatedDetections) {
   ASSERT_TRUE(simulated);
   size_t calls = 0;
   double offset = 0.0;
-  o.detector = [&](int frame,
-                   const std::vector<int64_t>& kept) -> Result<std::vector<KittiDetection>> {
+  o.detector = [&](int frame, const std::vector<io::KittiObject>& objects,
+                   const std::vector<bool>& kept) -> Result<std::vector<KittiDetection>> {
     ++calls;
     EXPECT_GE(frame, 0);
-    EXPECT_EQ(kept, std::vector<int64_t>{3});
+    EXPECT_EQ(objects.size(), 1u);  // the frame's labels
+    EXPECT_EQ(objects.at(0).track, 3);
+    EXPECT_EQ(kept, std::vector<bool>{true});
     return std::vector<KittiDetection>{{0, 15.0 + offset, 1.0}, {1, 200.0, 0.0}};  // 2nd: outside
   };
   auto exact = EvalKittiSequence(dir.Sub("k"), "0099", o);
@@ -66,7 +68,8 @@ TEST(KittiTest, DetectorHookReplacesTheSimulatedDetections) {
   auto off = EvalKittiSequence(dir.Sub("k"), "0099", o);
   ASSERT_TRUE(off);
   EXPECT_GT(off->overall.mean_ospa_m, 2.0);
-  o.detector = [](int, const std::vector<int64_t>&) -> Result<std::vector<KittiDetection>> {
+  o.detector = [](int, const std::vector<io::KittiObject>&,
+                  const std::vector<bool>&) -> Result<std::vector<KittiDetection>> {
     return InvalidInput("scan.bin: truncated");
   };
   auto failed = EvalKittiSequence(dir.Sub("k"), "0099", o);

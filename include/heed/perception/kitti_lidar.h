@@ -37,6 +37,11 @@ std::vector<Eigen::Vector3d> SynthesiseScan(const std::vector<KittiObject>& obje
                                             const KittiCalib& calib, double ground_y_m,
                                             const ScanOptions& options, uint64_t seed);
 
+// The scan seed of `frame` in a run with `seed` (both KITTI evaluations use the same scans).
+inline uint64_t FrameSeed(uint64_t seed, int frame) {
+  return seed * 1000003 + static_cast<uint64_t>(frame);
+}
+
 // One frame of the check: the scan synthesised from all of `objects` (one frame's labels) with
 // the ground at their median bottom height, and their 2D boxes localised in it (vans, trucks and
 // trams with their own size). One result per object, in order.

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "heed/core/status.h"
+#include "heed/io/kitti.h"
 
 namespace heed::tracking {
 
@@ -22,11 +23,12 @@ struct KittiDetection {
   double y_m = 0.0;
 };
 
-// Detections of the truth objects of `frame` that the protocol kept (their track ids), in place
-// of truth + N(0, noise_sd_m): e.g. their 2D boxes localised in a lidar scan. Clutter is added
-// as usual; detections outside the region are dropped.
+// Detections of the labels of `frame` (all of them, the whole scene) that the protocol kept
+// (`kept[i]` for objects[i]), in place of truth + N(0, noise_sd_m): e.g. their 2D boxes
+// localised in a lidar scan. Clutter is added as usual; detections outside the region are
+// dropped.
 using KittiDetector = std::function<Result<std::vector<KittiDetection>>(
-    int frame, const std::vector<int64_t>& kept_tracks)>;
+    int frame, const std::vector<io::KittiObject>& objects, const std::vector<bool>& kept)>;
 
 struct KittiOptions {
   uint64_t seed = 1;
