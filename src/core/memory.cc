@@ -82,11 +82,7 @@ HeapSummary PrepareHeapOnce(const HeapOptions& options) {
 }  // namespace
 
 HeapSummary PrepareHeap(const HeapOptions& options) {
-  static bool done = false;  // once per process (main thread, before threads start)
-  static HeapSummary first;
-  if (done) return first;
-  done = true;
-  first = PrepareHeapOnce(options);
+  static const HeapSummary first = PrepareHeapOnce(options);  // once per process
   return first;
 }
 

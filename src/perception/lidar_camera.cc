@@ -204,12 +204,11 @@ bool ProjectedColumns(const Rectangle& r, double z0, double z1,
 
 // One box's points, as sorted indices into the kept (vehicle-frame) points.
 struct BoxObject {
-  std::vector<int> full;                        // in the whole box
-  std::vector<int> inside;                      // in the shrunk gate
-  std::vector<std::vector<int>> clusters;       // of `inside`
-  std::vector<double> scores;                   // how well each cluster explains the box
-  std::vector<std::vector<int>> full_clusters;  // of `full`, made when first needed
-  bool full_clustered = false;
+  std::vector<int> full;                   // in the whole box
+  std::vector<int> inside;                 // in the shrunk gate
+  std::vector<std::vector<int>> clusters;  // of `inside`
+  std::vector<double> scores;              // how well each cluster explains the box
+  std::optional<std::vector<std::vector<int>>> full_clusters;  // of `full`, when first needed
   std::optional<Eigen::Vector2d> contact;  // the ground under the box's bottom edge
   int pick = -1;                           // into clusters
   std::vector<int> object;                 // the chosen cluster grown over the whole box
@@ -335,13 +334,10 @@ bool PickCluster(const std::vector<Eigen::Vector3d>& vehicle, const LocaliserOpt
   const std::vector<int>& chosen = w->clusters[static_cast<size_t>(pick)];
   w->object = chosen;
   if (!options.grow_to_full_box || options.box_shrink <= 0) return true;
-  if (!w->full_clustered) {
-    w->full_clusters = ClustersOf(vehicle, w->full, options);
-    w->full_clustered = true;
-  }
+  if (!w->full_clusters) w->full_clusters = ClustersOf(vehicle, w->full, options);
   size_t best_overlap = 0;
   const std::vector<int>* grown = nullptr;
-  for (const auto& cl : w->full_clusters) {
+  for (const auto& cl : *w->full_clusters) {
     const size_t overlap = CountCommon(cl, chosen);
     if (overlap > best_overlap) {
       best_overlap = overlap;
