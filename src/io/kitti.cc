@@ -154,7 +154,8 @@ Result<std::vector<Eigen::Vector3d>> ReadKittiVelodyne(const std::string& path) 
   in.seekg(0, std::ios::end);
   const auto bytes = static_cast<long long>(in.tellg());
   in.seekg(0);
-  if (bytes <= 0) return InvalidInput(path + ": empty point cloud (0 bytes)");
+  if (bytes < 0) return IoError(path + ": cannot read its size");
+  if (bytes == 0) return InvalidInput(path + ": empty point cloud (0 bytes)");
   if (bytes % 16 != 0) {
     return InvalidInput(
         fmt::format("{}: truncated point cloud: {} bytes is not a whole number of 16-byte points "
