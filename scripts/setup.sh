@@ -10,6 +10,15 @@ PKGS=(
   clang-format clang-tidy
   chromium
   libopencv-dev libdlib-dev libdlib-data libnanoflann-dev libblas-dev liblapack-dev
+  # recordings (METHOD.md M10): decompression, the official ROS 1 bag reader for comparison,
+  # python3-rosbag / genpy to write and check test bags, a real master for the live node (M11)
+  liblz4-dev libzstd-dev libbz2-dev librosbag-storage-dev libroscpp-dev libstd-msgs-dev
+  libdiagnostic-msgs-dev libsensor-msgs-dev libcpp-httplib-dev
+  python3-rosbag python3-genpy python3-rosmaster python3-roslib python3-std-msgs
+  python3-geometry-msgs python3-nav-msgs python3-sensor-msgs python3-tf2-msgs
+  python3-diagnostic-msgs
+  # fuzzing and ThreadSanitizer
+  clang libfuzzer-14-dev
 )
 missing=()
 for p in "${PKGS[@]}"; do
