@@ -69,6 +69,18 @@ target_compile_options(heed_lib PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-semantic-i
 target_link_libraries(heed_lib PUBLIC fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
   Eigen3::Eigen)
 
+# Recordings (METHOD.md M10): ROS 1 bags and MCAP read without a ROS runtime.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(BZip2 REQUIRED)
+add_library(heed_recording
+  src/recording/recording.cc
+)
+target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
+  BZip2::BZip2)
+set_target_properties(heed_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
 # Head pose from driver-camera images (OpenCV DNN, dlib).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs dnn calib3d videoio)
 find_package(dlib REQUIRED)
@@ -157,6 +169,18 @@ if(HEED_BUILD_TESTS)
   add_dependencies(heed_tests heed)
   include(GoogleTest)
   gtest_discover_tests(heed_tests DISCOVERY_TIMEOUT 60)
+
+  # The recording readers' tests (their own executable: quick to link while they change).
+  add_executable(heed_recording_tests
+    src/recording/recording_test.cc
+  )
+  target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
+  target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(heed_recording_tests PRIVATE
+    HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    HEED_BINARY="$<TARGET_FILE:heed>")
+  add_dependencies(heed_recording_tests heed)
+  gtest_discover_tests(heed_recording_tests DISCOVERY_TIMEOUT 60)
 
   find_program(SYSTEM_PYTHON3 /usr/bin/python3)
   add_test(NAME kmeans_matches_sklearn
