@@ -75,6 +75,8 @@ pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(BZip2 REQUIRED)
 add_library(heed_recording
+  src/recording/bag.cc
+  src/recording/bag_writer.cc
   src/recording/recording.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
@@ -172,6 +174,7 @@ if(HEED_BUILD_TESTS)
 
   # The recording readers' tests (their own executable: quick to link while they change).
   add_executable(heed_recording_tests
+    src/recording/bag_test.cc
     src/recording/recording_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
@@ -202,4 +205,13 @@ if(HEED_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc)
   target_link_libraries(heed_bench PRIVATE heed_lib benchmark::benchmark)
+  # ROS 1 bag readers compared in one run: heed's against Debian's rosbag_storage (the official
+  # C++ reader, librosbag-storage-dev), only here, never in the heed binary.
+  add_executable(heed_bag_bench bench/bag_bench.cc)
+  target_include_directories(heed_bag_bench PRIVATE /usr/include/pluginlib
+    /usr/include/class_loader /usr/include/rcpputils /usr/include/rcutils
+    /usr/include/ament_index_cpp)
+  target_link_libraries(heed_bag_bench PRIVATE heed_recording rosbag_storage
+    roscpp_serialization rostime cpp_common boost_filesystem console_bridge class_loader)
+  target_compile_definitions(heed_bag_bench PRIVATE HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 endif()
