@@ -76,6 +76,9 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(BZip2 REQUIRED)
 add_library(heed_recording
   src/recording/recording.cc
+  src/recording/schema.cc
+  src/recording/decode.cc
+  src/recording/json.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
   BZip2::BZip2)
@@ -173,6 +176,9 @@ if(HEED_BUILD_TESTS)
   # The recording readers' tests (their own executable: quick to link while they change).
   add_executable(heed_recording_tests
     src/recording/recording_test.cc
+    src/recording/schema_test.cc
+    src/recording/decode_test.cc
+    src/recording/golden_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

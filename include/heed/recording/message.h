@@ -33,6 +33,9 @@ enum class FieldType : uint8_t {
   kMessage,           // a nested type: FieldDef::message
 };
 const char* FieldTypeName(FieldType t);
+// Bytes on the wire of a fixed-size primitive (bool..float64: 1..8, time/duration: 8); 0 for
+// strings and messages.
+int FieldTypeSize(FieldType t);
 
 enum class ArrayKind : uint8_t { kScalar, kFixed, kDynamic, kBounded };
 
@@ -43,6 +46,7 @@ struct FieldDef {
   ArrayKind array = ArrayKind::kScalar;
   uint32_t array_size = 0;      // kFixed: the length; kBounded: the bound
   uint32_t string_bound = 0;    // string<=N (ROS 2), 0 = unbounded
+  int line = 0;                 // 1-based line of the definition text (for messages)
 };
 
 struct ConstantDef {
@@ -74,18 +78,21 @@ Result<MessageSchema> ParseSchema(const std::string& type, std::string_view defi
 struct Value {
   enum class Kind : uint8_t {
     kBool, kInt, kUInt, kDouble, kString, kTime,  // kTime: sec + nsec (time and duration)
-    kPrimitiveArray,  // a view: `elem` type, `count` elements at `bytes` (little endian,
-                      // unaligned; ROS 2 alignment already applied to the start)
+    kPrimitiveArray,  // a view: `elem` type, `count` elements at `bytes` (little endian
+                      // unless `big_endian`, unaligned; ROS 2 alignment already applied to
+                      // the start). bool..float64 only; time[] is a kArray of kTime.
     kArray,           // of strings or messages: `items`
     kMessage,         // `items` in the order of `def->fields`
   };
   Kind kind = Kind::kInt;
   FieldType elem = FieldType::kUInt8;  // kPrimitiveArray; also the original type of scalars
+  bool big_endian = false;             // kPrimitiveArray (and wstring) of a CDR_BE message
   bool duration = false;               // kTime: a ROS 1 duration / builtin_interfaces Duration
   int64_t i = 0;                       // kInt, kBool, kTime (sec)
   uint64_t u = 0;                      // kUInt, kTime (nsec)
   double d = 0.0;                      // kDouble
-  std::string_view str;                // kString
+  std::string_view str;                // kString (ROS 2 CDR: without the NUL; a wstring:
+                                       // the raw UTF-16 code units, one per uint32)
   std::span<const uint8_t> bytes;      // kPrimitiveArray
   size_t count = 0;                    // kPrimitiveArray
   std::vector<Value> items;            // kArray, kMessage
