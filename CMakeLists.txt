@@ -79,6 +79,7 @@ add_library(heed_recording
   src/recording/schema.cc
   src/recording/decode.cc
   src/recording/json.cc
+  src/recording/field_reader.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
   BZip2::BZip2)
@@ -179,6 +180,7 @@ if(HEED_BUILD_TESTS)
     src/recording/schema_test.cc
     src/recording/decode_test.cc
     src/recording/golden_test.cc
+    src/recording/field_reader_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
