@@ -74,11 +74,16 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(BZip2 REQUIRED)
+find_package(ZLIB REQUIRED)  # CRC-32 of MCAP chunks and sections
 add_library(heed_recording
   src/recording/recording.cc
+  src/recording/mcap.cc
+  src/recording/mcap_writer.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
   BZip2::BZip2)
+target_link_libraries(heed_recording PRIVATE ZLIB::ZLIB)
+target_include_directories(heed_recording PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(heed_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Head pose from driver-camera images (OpenCV DNN, dlib).
@@ -173,6 +178,7 @@ if(HEED_BUILD_TESTS)
   # The recording readers' tests (their own executable: quick to link while they change).
   add_executable(heed_recording_tests
     src/recording/recording_test.cc
+    src/recording/mcap_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

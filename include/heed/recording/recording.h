@@ -29,6 +29,10 @@ struct TopicInfo {
   uint64_t message_count = 0;     // from the index / summary, or counted by a scan at open
   int64_t first_log_time_ns = 0;  // 0/0 when the topic has no messages
   int64_t last_log_time_ns = 0;
+  // MCAP only: "<message_encoding>/<schema_encoding>"; "cdr/ros2msg" is the one readable as
+  // ROS 2 messages (others, e.g. "json/jsonschema" or "protobuf/protobuf", are listed, and
+  // selecting them in Read() is an error naming the topic). Empty for ROS 1.
+  std::string encoding;
 };
 
 // One message as stored. `data` is valid only during the sink call (it points into a
