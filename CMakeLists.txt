@@ -208,4 +208,7 @@ if(HEED_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc)
   target_link_libraries(heed_bench PRIVATE heed_lib benchmark::benchmark)
+  # MCAP read throughput (docs/benchmarks.md, "MCAP").
+  target_sources(heed_bench PRIVATE bench/mcap_bench.cc)
+  target_link_libraries(heed_bench PRIVATE heed_recording)
 endif()
