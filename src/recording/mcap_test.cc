@@ -416,6 +416,16 @@ std::string TryRead(const std::string& f, std::vector<Msg>* msgs, std::vector<st
   return "";
 }
 
+// Writes `bytes` as dir/name and returns the error of reading it whole ("" when none).
+std::string ReadError(const fs::path& dir, const std::string& name, const std::string& bytes,
+                      const McapReaderOptions& o = {}) {
+  const std::string f = (dir / name).string();
+  WriteFile(f, bytes);
+  std::vector<Msg> msgs;
+  std::vector<std::string> warn;
+  return TryRead(f, &msgs, &warn, o);
+}
+
 // A file cut at many offsets: a cut file has no footer and is scanned; the messages before the
 // cut are delivered with a warning naming the offset (a recorder stopped by a power loss leaves
 // such a file, and its complete chunks are CRC-checked). The messages are exactly those the
@@ -484,10 +494,7 @@ TEST(McapDamaged, CorruptChunkIsNamed) {
     const size_t chunk = FirstChunk(s);
     s[chunk + 120] = static_cast<char>(s[chunk + 120] ^ 0x5a);
     const std::string f = (dir / "corrupt.mcap").string();
-    WriteFile(f, s);
-    std::vector<Msg> msgs;
-    std::vector<std::string> warn;
-    const std::string err = TryRead(f, &msgs, &warn);
+    const std::string err = ReadError(dir, "corrupt.mcap", s);
     ASSERT_FALSE(err.empty());
     EXPECT_NE(err.find(f + ": byte " + std::to_string(chunk)), std::string::npos) << err;
     EXPECT_NE(err.find("chunk at byte " + std::to_string(chunk)), std::string::npos) << err;
@@ -498,7 +505,7 @@ TEST(McapDamaged, CorruptChunkIsNamed) {
     McapReaderOptions no_crc;
     no_crc.check_crc = false;
     if (v.compression == "none") {
-      EXPECT_EQ(TryRead(f, &msgs, &warn, no_crc), "");
+      EXPECT_EQ(ReadError(dir, "corrupt.mcap", s, no_crc), "");
     }
   }
 }
@@ -513,11 +520,7 @@ TEST(McapDamaged, UnknownCompressionIsNamed) {
       s.replace(at, from.size(), to);
     }
     if (summary) std::memset(s.data() + s.size() - 12, 0, 4);  // summary CRC 0: unchecked
-    const std::string f = (dir / "xz9.mcap").string();
-    WriteFile(f, s);
-    std::vector<Msg> msgs;
-    std::vector<std::string> warn;
-    const std::string err = TryRead(f, &msgs, &warn);
+    const std::string err = ReadError(dir, "xz9.mcap", s);
     EXPECT_NE(err.find("unknown compression 'xz9'"), std::string::npos) << err;
     EXPECT_NE(err.find("byte " + std::to_string(FirstChunk(s))), std::string::npos) << err;
   }
@@ -538,30 +541,28 @@ TEST(McapDamaged, HugeLengthFieldIsAnErrorNotAnAllocation) {
       at += 9 + len;
     }
     std::memcpy(s.data() + at + 1, &huge, 8);
-    const std::string f = (dir / "huge_message.mcap").string();
-    WriteFile(f, s);
-    std::vector<Msg> msgs;
-    std::vector<std::string> warn;
-    const std::string err = TryRead(f, &msgs, &warn);
+    std::string err = ReadError(dir, "huge_message.mcap", s);
     EXPECT_NE(err.find("byte " + std::to_string(at)), std::string::npos) << err;
     EXPECT_NE(err.find("2147483648"), std::string::npos) << err;
+    // Cut short too (no footer): beyond max_record_bytes it is still an error, not a cut.
+    err = ReadError(dir, "huge_message_cut.mcap", s.substr(0, s.size() - 100));
+    EXPECT_NE(err.find("byte " + std::to_string(at)), std::string::npos) << err;
+    EXPECT_NE(err.find("max_record_bytes"), std::string::npos) << err;
   }
   // An indexed file: the chunk's own length disagrees with its index.
   {
     std::string s = ReadFile(NodeWrite(dir, {"zstd", true, true}));
     const size_t chunk = FirstChunk(s);
     std::memcpy(s.data() + chunk + 1, &huge, 8);
-    const std::string f = (dir / "huge_chunk.mcap").string();
-    WriteFile(f, s);
-    std::vector<Msg> msgs;
-    std::vector<std::string> warn;
-    const std::string err = TryRead(f, &msgs, &warn);
+    const std::string err = ReadError(dir, "huge_chunk.mcap", s);
     EXPECT_NE(err.find("byte " + std::to_string(chunk)), std::string::npos) << err;
-    // A small max_record_bytes refuses the chunks themselves.
+    EXPECT_NE(err.find("2147483648"), std::string::npos) << err;
+    // A small max_record_bytes refuses the (4 KiB) chunks themselves.
     McapReaderOptions small;
     small.max_record_bytes = 1024;
-    const std::string f2 = NodeWrite(dir, {"zstd", true, true});
-    EXPECT_NE(TryRead(f2, &msgs, &warn, small).find("max_record_bytes"), std::string::npos);
+    EXPECT_NE(ReadError(dir, "small.mcap", ReadFile(NodeWrite(dir, {"zstd", true, true})), small)
+                  .find("max_record_bytes"),
+              std::string::npos);
   }
 }
 
