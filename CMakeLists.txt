@@ -74,6 +74,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(BZip2 REQUIRED)
+find_package(ZLIB REQUIRED)  # CRC-32 of MCAP chunks and sections
 add_library(heed_recording
   src/recording/bag.cc
   src/recording/bag_writer.cc
@@ -82,9 +83,14 @@ add_library(heed_recording
   src/recording/decode.cc
   src/recording/json.cc
   src/recording/field_reader.cc
+  src/recording/mcap.cc
+  src/recording/mcap_writer.cc
+  src/recording/open.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
   BZip2::BZip2)
+target_link_libraries(heed_recording PRIVATE ZLIB::ZLIB)
+target_include_directories(heed_recording PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(heed_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Head pose from driver-camera images (OpenCV DNN, dlib).
@@ -184,6 +190,7 @@ if(HEED_BUILD_TESTS)
     src/recording/decode_test.cc
     src/recording/golden_test.cc
     src/recording/field_reader_test.cc
+    src/recording/mcap_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -222,4 +229,7 @@ if(HEED_BUILD_BENCH)
   target_link_libraries(heed_bag_bench PRIVATE heed_recording rosbag_storage
     roscpp_serialization rostime cpp_common boost_filesystem console_bridge class_loader)
   target_compile_definitions(heed_bag_bench PRIVATE HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  # MCAP read throughput (docs/benchmarks.md, "MCAP").
+  target_sources(heed_bench PRIVATE bench/mcap_bench.cc)
+  target_link_libraries(heed_bench PRIVATE heed_recording)
 endif()
