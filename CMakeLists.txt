@@ -208,6 +208,7 @@ endif()
 
 if(HEED_BUILD_BENCH)
   find_package(benchmark REQUIRED)
-  add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc)
-  target_link_libraries(heed_bench PRIVATE heed_lib benchmark::benchmark)
+  add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc
+    bench/recording_bench.cc)
+  target_link_libraries(heed_bench PRIVATE heed_lib heed_recording benchmark::benchmark)
 endif()

@@ -78,8 +78,8 @@ class Decoder {
 
   void Align(size_t n) {
     if (!cdr_ || n <= 1) return;
-    const size_t a = n < max_align_ ? n : max_align_;
-    pos_ += (a - (pos_ - origin_) % a) % a;
+    const size_t a = n < max_align_ ? n : max_align_;  // a power of two
+    pos_ += (origin_ - pos_) & (a - 1);
   }
   size_t Left() const { return pos_ <= size_ ? size_ - pos_ : 0; }
   Status Need(uint64_t n, const char* what) const {

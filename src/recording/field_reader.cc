@@ -26,9 +26,11 @@ using internal::Load;
 
 enum class OpKind : uint8_t { kBlock, kString, kPrimSeq, kStringSeq, kMsgSeq, kElements };
 
-struct BlockOutput {
-  FieldType type;  // bool..float64, kTime, kDuration (also a ROS 2 Time message)
+// A value a block yields: where (from the block start, for one layout) and into which slot.
+struct PlacedOutput {
+  uint32_t offset;
   int32_t slot;
+  FieldType type;  // bool..float64, kTime, kDuration (also a ROS 2 Time message)
 };
 
 struct Op {
@@ -42,8 +44,7 @@ struct Op {
   int32_t program = -1;      // kMsgSeq / kElements: the element plan
   uint64_t elem_min = 0;     // array ops: least bytes per element (hostile counts)
   uint32_t sizes = 0;        // kBlock: index of its layouts in Impl::sizes
-  uint32_t offsets = 0;      // kBlock: index of its output offsets in Impl::offsets
-  uint32_t first_output = 0; // kBlock: index into Impl::outputs
+  uint32_t outputs = 0;      // kBlock: its outputs in Plan::placed, n_outputs per layout
   uint32_t n_outputs = 0;
   uint32_t name = 0;         // index into Impl::names (the field, for errors)
 };
@@ -84,9 +85,8 @@ constexpr uint64_t kMaxEmptyElements = uint64_t{1} << 20;
 struct Plan {
   WireFormat format = WireFormat::kRos1;
   std::vector<Program> programs;  // [0] the root
-  std::vector<BlockOutput> outputs;
   std::vector<uint32_t> sizes;    // per block: its layouts' sizes (1 in ROS 1, 16 in CDR)
-  std::vector<uint32_t> offsets;  // per block: layout x output offsets
+  std::vector<PlacedOutput> placed;  // per block: layout x output
   std::vector<std::string> names;
   size_t n_paths = 0;
   size_t n_element_paths = 0;
@@ -102,94 +102,128 @@ struct Plan {
     bool cdr = false;
     uint32_t max_align = 8;
     uint32_t variant_base = 0;  // 0 (XCDR1) or 8 (XCDR2)
+    // The first failure: what, and two numbers for its message (built only then).
+    enum class Why : uint8_t { kNeed, kBound, kCount, kString, kStringBound };
     const Op* failed = nullptr;
-    std::string why;
+    Why why = Why::kNeed;
+    uint64_t a = 0, b = 0;
   };
 
   static size_t Left(const Cursor& c) { return c.pos <= c.size ? c.size - c.pos : 0; }
+  template <bool kCdr>
   static void Align(Cursor& c, uint32_t n) {
-    if (!c.cdr || n <= 1) return;
-    const size_t a = n < c.max_align ? n : c.max_align;
-    c.pos += (a - (c.pos - c.origin) % a) % a;
+    if (!kCdr || n <= 1) return;
+    const size_t a = n < c.max_align ? n : c.max_align;  // a power of two
+    c.pos += (c.origin - c.pos) & (a - 1);
   }
-  static bool Fail(Cursor& c, const Op& op, std::string why) {
+  [[gnu::cold, gnu::noinline]] static bool Fail(Cursor& c, const Op& op, Cursor::Why why,
+                                                uint64_t a, uint64_t b) {
     c.failed = &op;
-    c.why = std::move(why);
+    c.why = why;
+    c.a = a;
+    c.b = b;
     return false;
   }
-  static bool Need(Cursor& c, const Op& op, uint64_t n) {
-    if (c.pos <= c.size && n <= c.size - c.pos) return true;
-    return Fail(c, op, "needs " + std::to_string(n) + " bytes, " + std::to_string(Left(c)) +
-                           " left (message of " + std::to_string(c.size) + " bytes)");
+  static std::string Describe(const Cursor& c) {
+    const std::string a = std::to_string(c.a), b = std::to_string(c.b);
+    switch (c.why) {
+      case Cursor::Why::kNeed:
+        return "needs " + a + " bytes, " + b + " left (message of " + std::to_string(c.size) +
+               " bytes)";
+      case Cursor::Why::kBound: return "sequence of " + a + " elements over its bound " + b;
+      case Cursor::Why::kCount:
+        return "array of " + a + " elements longer than the " + b + " bytes left";
+      case Cursor::Why::kString:
+        return "string of " + a + " bytes longer than the " + b + " bytes left";
+      case Cursor::Why::kStringBound: return "string over its bound " + a;
+    }
+    return "?";
   }
+  static bool Need(Cursor& c, const Op& op, uint64_t n) {
+    if (__builtin_expect(c.pos <= c.size && n <= c.size - c.pos, 1)) return true;
+    return Fail(c, op, Cursor::Why::kNeed, n, Left(c));
+  }
+  template <bool kCdr, bool kBig>
   static bool ReadU32(Cursor& c, const Op& op, uint32_t* v) {
-    Align(c, 4);
+    Align<kCdr>(c, 4);
     if (!Need(c, op, 4)) return false;
-    *v = Load<uint32_t>(c.data + c.pos, c.big);
+    *v = Load<uint32_t>(c.data + c.pos, kBig);
     c.pos += 4;
     return true;
   }
+  template <bool kCdr, bool kBig>
   static bool Count(Cursor& c, const Op& op, uint64_t* n) {
     if (op.fixed) {
       *n = op.count;
     } else {
       uint32_t v = 0;
-      if (!ReadU32(c, op, &v)) return false;
+      if (!ReadU32<kCdr, kBig>(c, op, &v)) return false;
       if (op.count != 0 && v > op.count) {
         c.pos -= 4;
-        return Fail(c, op, "sequence of " + std::to_string(v) + " elements over its bound " +
-                               std::to_string(op.count));
+        return Fail(c, op, Cursor::Why::kBound, v, op.count);
       }
       *n = v;
     }
     const uint64_t left = Left(c);
     if (op.elem_min > 0 ? *n > left / op.elem_min : *n > kMaxEmptyElements) {
-      return Fail(c, op, "array of " + std::to_string(*n) + " elements longer than the " +
-                             std::to_string(left) + " bytes left");
+      return Fail(c, op, Cursor::Why::kCount, *n, left);
     }
     return true;
   }
-  static bool String(Cursor& c, const Op& op, std::string_view* out) {
+  template <bool kCdr, bool kBig>
+  [[gnu::always_inline]] static bool String(Cursor& c, const Op& op, std::string_view* out) {
     uint32_t len = 0;
-    if (!ReadU32(c, op, &len)) return false;
+    if (!ReadU32<kCdr, kBig>(c, op, &len)) return false;
     const uint64_t bytes = op.wide ? uint64_t{len} * 4 : len;
     if (bytes > Left(c)) {
       c.pos -= 4;
-      return Fail(c, op, "string of " + std::to_string(len) + " bytes longer than the " +
-                             std::to_string(Left(c) - 4) + " bytes left");
+      return Fail(c, op, Cursor::Why::kString, len, Left(c) - 4);
     }
     const char* p = reinterpret_cast<const char*>(c.data + c.pos);
     size_t chars = static_cast<size_t>(bytes);
-    if (c.cdr && !op.wide && chars > 0 && p[chars - 1] == '\0') --chars;
+    if (kCdr && !op.wide && chars > 0 && p[chars - 1] == '\0') --chars;
     if (op.string_bound != 0 && (op.wide ? len : chars) > op.string_bound) {
       c.pos -= 4;
-      return Fail(c, op, "string over its bound " + std::to_string(op.string_bound));
+      return Fail(c, op, Cursor::Why::kStringBound, op.string_bound, 0);
     }
     *out = std::string_view(p, chars);
     c.pos += bytes;
     return true;
   }
 
+  template <bool kCdr, bool kBig>
   bool Run(const Program& prog, Cursor& c, double* values, std::string_view* strings,
            FieldReader::Output* out) const {
     for (const Op& op : prog.ops) {
       switch (op.kind) {
         case OpKind::kBlock: {
-          const uint32_t v = c.cdr ? c.variant_base + ((c.pos - c.origin) & 7) : 0;
+          const uint32_t v = kCdr ? c.variant_base + ((c.pos - c.origin) & 7) : 0;
           const uint32_t size = sizes[op.sizes + v];
           if (!Need(c, op, size)) return false;
           const uint8_t* base = c.data + c.pos;
-          const uint32_t* offs = offsets.data() + op.offsets + v * op.n_outputs;
-          for (uint32_t j = 0; j < op.n_outputs; ++j) {
-            const BlockOutput& o = outputs[op.first_output + j];
-            values[o.slot] = internal::LoadAsDouble(o.type, base + offs[j], c.big);
+          const PlacedOutput* o = placed.data() + op.outputs + v * op.n_outputs;
+          for (const PlacedOutput* end = o + op.n_outputs; o != end; ++o) {
+            // float64 (poses, sizes) without the type dispatch
+            values[o->slot] = o->type == FieldType::kFloat64
+                                  ? Load<double>(base + o->offset, kBig)
+                                  : internal::LoadAsDoubleT<kBig>(o->type, base + o->offset);
           }
           c.pos += size;
           break;
         }
         case OpKind::kString: {
+          if (op.slot < 0 && !op.wide && op.string_bound == 0) {  // skipped: length only
+            uint32_t len = 0;
+            if (!ReadU32<kCdr, kBig>(c, op, &len)) return false;
+            if (__builtin_expect(len > Left(c), 0)) {
+              c.pos -= 4;
+              return Fail(c, op, Cursor::Why::kString, len, Left(c) - 4);
+            }
+            c.pos += len;
+            break;
+          }
           std::string_view s;
-          if (!String(c, op, &s)) return false;
+          if (!String<kCdr, kBig>(c, op, &s)) return false;
           if (op.slot >= 0) {
             strings[op.slot] = s;
             double d = std::numeric_limits<double>::quiet_NaN();
@@ -207,46 +241,46 @@ struct Plan {
         }
         case OpKind::kPrimSeq: {
           uint64_t n = 0;
-          if (!Count(c, op, &n)) return false;
-          if (n > 0) Align(c, op.elem_size);
+          if (!Count<kCdr, kBig>(c, op, &n)) return false;
+          if (n > 0) Align<kCdr>(c, op.elem_size);
           if (!Need(c, op, n * op.elem_size)) return false;
           c.pos += n * op.elem_size;
           break;
         }
         case OpKind::kStringSeq: {
           uint64_t n = 0;
-          if (!Count(c, op, &n)) return false;
+          if (!Count<kCdr, kBig>(c, op, &n)) return false;
           std::string_view s;
           for (uint64_t k = 0; k < n; ++k) {
-            if (!String(c, op, &s)) return false;
+            if (!String<kCdr, kBig>(c, op, &s)) return false;
           }
           break;
         }
         case OpKind::kMsgSeq: {
           uint64_t n = 0;
-          if (!Count(c, op, &n)) return false;
+          if (!Count<kCdr, kBig>(c, op, &n)) return false;
           const Program& elem = programs[static_cast<size_t>(op.program)];
-          if (!c.cdr && elem.single_block) {  // ROS 1 fixed-size elements: one jump
+          if (!kCdr && elem.single_block) {  // ROS 1 fixed-size elements: one jump
             const uint64_t bytes = n * sizes[elem.ops[0].sizes];
             if (!Need(c, op, bytes)) return false;
             c.pos += bytes;
             break;
           }
           for (uint64_t k = 0; k < n; ++k) {
-            if (!Run(elem, c, nullptr, nullptr, nullptr)) return false;
+            if (!Run<kCdr, kBig>(elem, c, nullptr, nullptr, nullptr)) return false;
           }
           break;
         }
         case OpKind::kElements: {
           uint64_t n = 0;
-          if (!Count(c, op, &n)) return false;
+          if (!Count<kCdr, kBig>(c, op, &n)) return false;
           const Program& elem = programs[static_cast<size_t>(op.program)];
           const size_t m = n_element_paths;
           out->elements = static_cast<size_t>(n);
           out->element_values.resize(static_cast<size_t>(n) * m);
           out->element_strings.resize(static_cast<size_t>(n) * m);
           for (uint64_t k = 0; k < n; ++k) {
-            if (!Run(elem, c, out->element_values.data() + k * m,
+            if (!Run<kCdr, kBig>(elem, c, out->element_values.data() + k * m,
                      out->element_strings.data() + k * m, nullptr)) {
               return false;
             }
@@ -310,10 +344,13 @@ class Compiler {
     std::vector<Atom> atoms;
     Copies copies;
     HEED_RETURN_IF_ERROR(Flatten(type, reqs, 0, "", &ops, &atoms, &copies));
-    CloseBlock(&ops, &atoms);
-    if (trim) {
-      while (!ops.empty() && !Yields(ops.back())) ops.pop_back();
+    if (trim) {  // the root plan stops after the last value it yields
+      while (!atoms.empty() && atoms.back().outs.empty()) atoms.pop_back();
+      if (atoms.empty()) {
+        while (!ops.empty() && !Yields(ops.back())) ops.pop_back();
+      }
     }
+    CloseBlock(&ops, &atoms);
     Program& p = impl_->programs[static_cast<size_t>(id)];
     p.ops = std::move(ops);
     p.copies = std::move(copies);
@@ -340,13 +377,9 @@ class Compiler {
     Op op;
     op.kind = OpKind::kBlock;
     op.sizes = static_cast<uint32_t>(impl_->sizes.size());
-    op.offsets = static_cast<uint32_t>(impl_->offsets.size());
-    op.first_output = static_cast<uint32_t>(impl_->outputs.size());
+    op.outputs = static_cast<uint32_t>(impl_->placed.size());
     op.name = Name(first == last ? first : first + "' .. '" + last);
-    for (const Atom& a : *atoms) {
-      for (const Atom::Out& o : a.outs) impl_->outputs.push_back({o.type, o.slot});
-    }
-    op.n_outputs = static_cast<uint32_t>(impl_->outputs.size()) - op.first_output;
+    for (const Atom& a : *atoms) op.n_outputs += static_cast<uint32_t>(a.outs.size());
     for (uint32_t v = 0; v < impl_->variants; ++v) {
       const uint32_t max_align = v < 8 ? 8 : 4;
       const uint64_t phase = v % 8;
@@ -355,7 +388,7 @@ class Compiler {
         const uint64_t al = cdr_ ? std::min(a.align, max_align) : 1;
         rel = (rel + al - 1) / al * al;
         for (const Atom::Out& o : a.outs) {
-          impl_->offsets.push_back(static_cast<uint32_t>(rel - phase + o.offset));
+          impl_->placed.push_back({static_cast<uint32_t>(rel - phase + o.offset), o.slot, o.type});
         }
         rel += a.size;
       }
@@ -673,14 +706,21 @@ Status FieldReader::Read(std::span<const uint8_t> data, Output* out) const {
     c.variant_base = h.max_align == 8 ? 0 : 8;
     c.pos = c.origin = 4;
   }
-  out->values.assign(impl.n_paths, std::numeric_limits<double>::quiet_NaN());
-  out->strings.assign(impl.n_paths, std::string_view());
+  // Every value slot is written by a successful read; string slots of numeric fields stay
+  // empty, so the vectors are only reset when their size changes.
+  if (out->values.size() != impl.n_paths) {
+    out->values.assign(impl.n_paths, std::numeric_limits<double>::quiet_NaN());
+    out->strings.assign(impl.n_paths, std::string_view());
+  }
   out->elements = 0;
-  out->element_values.clear();
-  out->element_strings.clear();
-  if (!impl.Run(impl.programs[0], c, out->values.data(), out->strings.data(), out)) {
+  const Program& root = impl.programs[0];
+  const bool ok =
+      !c.cdr ? impl.Run<false, false>(root, c, out->values.data(), out->strings.data(), out)
+      : c.big ? impl.Run<true, true>(root, c, out->values.data(), out->strings.data(), out)
+              : impl.Run<true, false>(root, c, out->values.data(), out->strings.data(), out);
+  if (!ok) {
     return InvalidInput("field '" + impl.names[c.failed->name] + "' at byte " +
-                        std::to_string(c.pos) + ": " + c.why);
+                        std::to_string(c.pos) + ": " + Plan::Describe(c));
   }
   return Status::Ok();
 }

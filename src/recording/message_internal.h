@@ -6,6 +6,7 @@
 #include <cstring>
 #include <string>
 #include <string_view>
+#include <type_traits>
 
 #include "heed/recording/message.h"
 
@@ -24,40 +25,49 @@ bool IsRos2TimeMessage(const MessageDef& def);
 uint64_t MinWireSize(const MessageSchema& schema, const FieldDef& field);
 uint64_t MinWireSize(const MessageSchema& schema, int32_t type_index);
 
-// Reads a primitive of `size` bytes at `p` in the given byte order.
+// Reads a primitive at `p` in the given byte order.
 template <typename T>
 inline T Load(const uint8_t* p, bool big_endian) {
-  T v;
-  if (!big_endian) {
-    std::memcpy(&v, p, sizeof(T));
-    return v;
+  if constexpr (sizeof(T) == 1) {
+    return static_cast<T>(p[0]);
+  } else {
+    using U = std::conditional_t<sizeof(T) == 2, uint16_t,
+                                 std::conditional_t<sizeof(T) == 4, uint32_t, uint64_t>>;
+    U u;
+    std::memcpy(&u, p, sizeof(U));
+    if (big_endian) {
+      if constexpr (sizeof(T) == 2) u = __builtin_bswap16(u);
+      if constexpr (sizeof(T) == 4) u = __builtin_bswap32(u);
+      if constexpr (sizeof(T) == 8) u = __builtin_bswap64(u);
+    }
+    return std::bit_cast<T>(u);
   }
-  uint8_t tmp[sizeof(T)];
-  for (size_t i = 0; i < sizeof(T); ++i) tmp[i] = p[sizeof(T) - 1 - i];
-  std::memcpy(&v, tmp, sizeof(T));
-  return v;
 }
 
-// A bool..float64 primitive at `p` as double.
-inline double LoadAsDouble(FieldType t, const uint8_t* p, bool big_endian) {
+// A bool..float64 primitive (or a time / duration) at `p` as double.
+template <bool kBig>
+inline double LoadAsDoubleT(FieldType t, const uint8_t* p) {
   switch (t) {
     case FieldType::kBool: return p[0] != 0 ? 1.0 : 0.0;
     case FieldType::kInt8: return static_cast<int8_t>(p[0]);
     case FieldType::kUInt8: return p[0];
-    case FieldType::kInt16: return Load<int16_t>(p, big_endian);
-    case FieldType::kUInt16: return Load<uint16_t>(p, big_endian);
-    case FieldType::kInt32: return Load<int32_t>(p, big_endian);
-    case FieldType::kUInt32: return Load<uint32_t>(p, big_endian);
-    case FieldType::kInt64: return static_cast<double>(Load<int64_t>(p, big_endian));
-    case FieldType::kUInt64: return static_cast<double>(Load<uint64_t>(p, big_endian));
-    case FieldType::kFloat32: return Load<float>(p, big_endian);
-    case FieldType::kFloat64: return Load<double>(p, big_endian);
+    case FieldType::kInt16: return Load<int16_t>(p, kBig);
+    case FieldType::kUInt16: return Load<uint16_t>(p, kBig);
+    case FieldType::kInt32: return Load<int32_t>(p, kBig);
+    case FieldType::kUInt32: return Load<uint32_t>(p, kBig);
+    case FieldType::kInt64: return static_cast<double>(Load<int64_t>(p, kBig));
+    case FieldType::kUInt64: return static_cast<double>(Load<uint64_t>(p, kBig));
+    case FieldType::kFloat32: return Load<float>(p, kBig);
+    case FieldType::kFloat64: return Load<double>(p, kBig);
     case FieldType::kTime:
-      return Load<uint32_t>(p, big_endian) + 1e-9 * Load<uint32_t>(p + 4, big_endian);
+      return Load<uint32_t>(p, kBig) + 1e-9 * Load<uint32_t>(p + 4, kBig);
     case FieldType::kDuration:
-      return Load<int32_t>(p, big_endian) + 1e-9 * Load<int32_t>(p + 4, big_endian);
+      return Load<int32_t>(p, kBig) + 1e-9 * Load<int32_t>(p + 4, kBig);
     default: return 0.0;
   }
+}
+inline double LoadAsDouble(FieldType t, const uint8_t* p, bool big_endian) {
+  return big_endian ? LoadAsDoubleT<true>(t, p) : LoadAsDoubleT<false>(t, p);
 }
 
 // The CDR encapsulation header of a message: byte order and the largest alignment.
