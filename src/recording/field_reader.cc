@@ -26,11 +26,15 @@ using internal::Load;
 
 enum class OpKind : uint8_t { kBlock, kString, kPrimSeq, kStringSeq, kMsgSeq, kElements };
 
+// A ROS 2 builtin_interfaces Time/Duration read as one number: int32 sec + uint32 nanosec.
+// Internal only: a code outside FieldType's named values, handled before LoadAsDoubleT.
+constexpr FieldType kRos2Time = static_cast<FieldType>(200);
+
 // A value a block yields: where (from the block start, for one layout) and into which slot.
 struct PlacedOutput {
   uint32_t offset;
   int32_t slot;
-  FieldType type;  // bool..float64, kTime, kDuration (also a ROS 2 Time message)
+  FieldType type;  // bool..float64, kTime, kDuration, kRos2Time
 };
 
 struct Op {
@@ -204,9 +208,12 @@ struct Plan {
           const PlacedOutput* o = placed.data() + op.outputs + v * op.n_outputs;
           for (const PlacedOutput* end = o + op.n_outputs; o != end; ++o) {
             // float64 (poses, sizes) without the type dispatch
-            values[o->slot] = o->type == FieldType::kFloat64
-                                  ? Load<double>(base + o->offset, kBig)
-                                  : internal::LoadAsDoubleT<kBig>(o->type, base + o->offset);
+            const uint8_t* p = base + o->offset;
+            values[o->slot] =
+                o->type == FieldType::kFloat64 ? Load<double>(p, kBig)
+                : o->type == kRos2Time
+                    ? Load<int32_t>(p, kBig) + 1e-9 * Load<uint32_t>(p + 4, kBig)
+                    : internal::LoadAsDoubleT<kBig>(o->type, p);
           }
           c.pos += size;
           break;
@@ -504,7 +511,7 @@ class Compiler {
           Atom a{4, 8, {}, name};
           for (Request* r : reqs) {
             if (r->comps.size() == depth + 1) {
-              a.outs.push_back({FieldType::kDuration, r->slot, 0});
+              a.outs.push_back({kRos2Time, r->slot, 0});
               continue;
             }
             const std::string& c = r->comps[depth + 1].name;

@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <map>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -327,6 +328,61 @@ void CrossCheck(const std::vector<testing::GoldenMessage>& golden, WireFormat fo
         }
         ++*element_checked;
       }
+    }
+  }
+}
+
+// Mutated messages (random bytes changed, random cuts): Decode and FieldReader return, never
+// crash; whenever Decode accepts a message, FieldReader reads the same values from it and its
+// JSON is valid (bytes that are not UTF-8 included).
+TEST(FieldReader, MutatedMessagesAgreeWithDecode_badarg) {
+  std::mt19937 rng(11);
+  for (WireFormat f : {WireFormat::kRos1, WireFormat::kCdr}) {
+    for (bool big : {false, true}) {
+      if (f == WireFormat::kRos1 && big) continue;
+      const auto s = MustParse("pkg/Tracks", TrackDef(f), f);
+      FieldReader::Spec spec{{"header.stamp", "pose.orientation.w", "cov[2]", "after",
+                              "label_after"},
+                             "objects",
+                             {"id", "label", "center.x", "width"}};
+      const FieldReader r = MustCompile(s, spec);
+      const auto base = TrackMessage(f, big, kObjects);
+      int decoded = 0;
+      for (int it = 0; it < 4000; ++it) {
+        std::vector<uint8_t> m = base;
+        const int changes = 1 + static_cast<int>(rng() % 3);
+        for (int k = 0; k < changes; ++k) {
+          m[rng() % m.size()] = static_cast<uint8_t>(rng() % 4 == 0 ? 0xff : rng() % 8);
+        }
+        if (rng() % 4 == 0) m.resize(rng() % m.size());
+        auto v = Decode(s, m);
+        FieldReader::Output out;
+        const Status st = r.Read(m, &out);
+        if (!v.ok()) continue;
+        ++decoded;
+        std::string json;
+        AppendJson(*v, f, &json);
+        ASSERT_TRUE(nlohmann::json::accept(json)) << json;
+        ASSERT_TRUE(st.ok()) << st.message();
+        for (size_t k = 0; k < spec.paths.size(); ++k) {
+          double num = std::nan("");
+          std::string_view str;
+          ASSERT_TRUE(Lookup(*v, spec.paths[k], &num, &str));
+          if (spec.paths[k] == "label_after") {
+            EXPECT_EQ(out.strings[k], str);
+          } else {
+            EXPECT_TRUE(SameNumber(out.values[k], num)) << spec.paths[k];
+          }
+        }
+        ASSERT_EQ(out.elements, v->Field("objects")->items.size());
+        for (size_t e = 0; e < out.elements; ++e) {
+          const Value& o = v->Field("objects")->items[e];
+          EXPECT_EQ(out.element_values[e * 4], *o.Field("id")->AsDouble());
+          EXPECT_EQ(out.element_strings[e * 4 + 1], o.Field("label")->str);
+          EXPECT_TRUE(SameNumber(out.element_values[e * 4 + 2], *o.Find("center.x")->AsDouble()));
+        }
+      }
+      EXPECT_GT(decoded, 300);  // the property was checked on many accepted messages
     }
   }
 }

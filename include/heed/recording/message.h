@@ -115,12 +115,19 @@ Result<Value> Decode(const MessageSchema& schema, std::span<const uint8_t> data)
 // Writes a decoded value as JSON (METHOD.md M10 `heed inspect --jsonl`): fields named as in
 // the definition, arrays as arrays, times as {"sec","nsec"} (ROS 1) or the message's own
 // {"sec","nanosec"} fields (ROS 2), uint8[] data as arrays of numbers, non-finite floats as
-// null.
+// null. Numbers are the shortest text that reads back exactly (float32 as a float: 0.1f ->
+// 0.1; 64-bit integers in full); bools and bool[] as true/false; string bytes that are not
+// UTF-8 become U+FFFD, so the line is always valid JSON.
 void AppendJson(const Value& v, WireFormat format, std::string* out);
 
 // A compiled reader of a few fields from every message of one schema.
 // Paths are dot paths from the root; `array_path` (optional) names an array of messages whose
-// elements are read with element-relative paths.
+// elements are read with element-relative paths. A path ends at a number (bool and integers
+// as double), a string, a time as seconds (ROS 1 time/duration and ROS 2 builtin_interfaces
+// Time/Duration messages: "header.stamp"; their parts too: "stamp.sec", ROS 1 "stamp.nsec",
+// ROS 2 "stamp.nanosec"), or an element of a fixed-size numeric array ("covariance[0]").
+// Read() checks every length it meets against the buffer but stops after the last requested
+// field, so bytes after it are not validated.
 class FieldReader {
  public:
   struct Spec {
