@@ -11,13 +11,9 @@
 namespace heed::recording {
 namespace {
 
+using testing::MustParse;
 using testing::WireWriter;
 
-MessageSchema MustParse(const std::string& type, const std::string& def, WireFormat f) {
-  auto s = ParseSchema(type, def, f);
-  EXPECT_TRUE(s.ok()) << s.status().message();
-  return s.ok() ? *s : MessageSchema{};
-}
 
 Value MustDecode(const MessageSchema& s, const std::vector<uint8_t>& bytes) {
   auto v = Decode(s, bytes);

@@ -14,13 +14,9 @@
 namespace heed::recording {
 namespace {
 
+using testing::MustParse;
 using testing::WireWriter;
 
-MessageSchema MustParse(const std::string& type, const std::string& def, WireFormat f) {
-  auto s = ParseSchema(type, def, f);
-  EXPECT_TRUE(s.ok()) << s.status().message();
-  return s.ok() ? *s : MessageSchema{};
-}
 
 FieldReader MustCompile(const MessageSchema& s, const FieldReader::Spec& spec) {
   auto r = FieldReader::Compile(s, spec);

@@ -1,12 +1,15 @@
-// Test helper: writes ROS 1 or CDR messages by hand (known bytes for the decoder tests).
+// Test helpers: writes ROS 1 or CDR messages by hand (known bytes for the decoder tests).
 #pragma once
+
+#include <gtest/gtest.h>
 
 #include <cstdint>
 #include <cstring>
+#include <string>
 #include <string_view>
 #include <vector>
 
-#include "heed/recording/recording.h"
+#include "heed/recording/message.h"
 
 namespace heed::recording::testing {
 
@@ -56,5 +59,12 @@ class WireWriter {
   bool big_;
   size_t max_align_;
 };
+
+// ParseSchema that must succeed (a failure fails the test and gives an empty schema).
+inline MessageSchema MustParse(const std::string& type, const std::string& def, WireFormat f) {
+  auto s = ParseSchema(type, def, f);
+  EXPECT_TRUE(s.ok()) << s.status().message();
+  return s.ok() ? *s : MessageSchema{};
+}
 
 }  // namespace heed::recording::testing
