@@ -46,7 +46,9 @@ std::string OdometryDef(bool cdr) {
   const std::string stamp = cdr ? "builtin_interfaces/Time stamp\n" : "uint32 seq\ntime stamp\n";
   return "std_msgs/Header header\nstring child_frame_id\n"
          "geometry_msgs/PoseWithCovariance pose\ngeometry_msgs/TwistWithCovariance twist\n"
-         "===\nMSG: std_msgs/Header\n" + stamp + "string frame_id\n"
+         "===\nMSG: std_msgs/Header\n" +
+         stamp +
+         "string frame_id\n"
          "===\nMSG: geometry_msgs/PoseWithCovariance\nPose pose\nfloat64[36] covariance\n"
          "===\nMSG: geometry_msgs/TwistWithCovariance\nTwist twist\nfloat64[36] covariance\n"
          "===\nMSG: geometry_msgs/Pose\nPoint position\nQuaternion orientation\n"
@@ -68,10 +70,13 @@ std::vector<uint8_t> OdometryMessage(bool cdr) {
   return w.bytes;
 }
 
-const std::vector<std::string> kEgoPaths = {
-    "header.stamp",          "pose.pose.position.x",    "pose.pose.position.y",
-    "pose.pose.orientation.x", "pose.pose.orientation.y", "pose.pose.orientation.z",
-    "pose.pose.orientation.w"};
+const std::vector<std::string> kEgoPaths = {"header.stamp",
+                                            "pose.pose.position.x",
+                                            "pose.pose.position.y",
+                                            "pose.pose.orientation.x",
+                                            "pose.pose.orientation.y",
+                                            "pose.pose.orientation.z",
+                                            "pose.pose.orientation.w"};
 
 MessageSchema Schema(const std::string& type, const std::string& def, bool cdr) {
   auto s = ParseSchema(type, def, cdr ? WireFormat::kCdr : WireFormat::kRos1);
@@ -136,7 +141,8 @@ const char kTracksDef[] =
 void BM_FieldReaderTrackedObjects(benchmark::State& state) {
   const MessageSchema s = Schema("pkg/TrackedObjects", kTracksDef, false);
   auto r = FieldReader::Compile(
-      s, {{"header.stamp"}, "objects",
+      s, {{"header.stamp"},
+          "objects",
           {"id", "label", "pose.position.x", "pose.position.y", "dimensions.x"}});
   if (!r.ok()) std::abort();
   Writer w(false);

@@ -22,11 +22,20 @@ Status ReadCdrHeader(std::span<const uint8_t> data, CdrHeader* header) {
   // 0x0006 / 0x0007 plain XCDR2 (8-byte types aligned to 4).
   const unsigned kind = (unsigned{data[0]} << 8) | data[1];
   switch (kind) {
-    case 0x0000: *header = {true, 8}; return Status::Ok();
-    case 0x0001: *header = {false, 8}; return Status::Ok();
-    case 0x0006: *header = {true, 4}; return Status::Ok();
-    case 0x0007: *header = {false, 4}; return Status::Ok();
-    default: break;
+    case 0x0000:
+      *header = {true, 8};
+      return Status::Ok();
+    case 0x0001:
+      *header = {false, 8};
+      return Status::Ok();
+    case 0x0006:
+      *header = {true, 4};
+      return Status::Ok();
+    case 0x0007:
+      *header = {false, 4};
+      return Status::Ok();
+    default:
+      break;
   }
   char hex[8];
   std::snprintf(hex, sizeof(hex), "0x%04x", kind);
@@ -48,7 +57,9 @@ struct PathElem {
 class Decoder {
  public:
   Decoder(const MessageSchema& schema, std::span<const uint8_t> data)
-      : schema_(schema), data_(data.data()), size_(data.size()),
+      : schema_(schema),
+        data_(data.data()),
+        size_(data.size()),
         cdr_(schema.format == WireFormat::kCdr) {}
 
   Result<Value> Run() {
@@ -85,8 +96,7 @@ class Decoder {
   Status Need(uint64_t n, const char* what) const {
     if (pos_ <= size_ && n <= size_ - pos_) return Status::Ok();
     return Fail("needs " + std::to_string(n) + " bytes for " + what + ", " +
-                std::to_string(Left()) + " left (message of " + std::to_string(size_) +
-                " bytes)");
+                std::to_string(Left()) + " left (message of " + std::to_string(size_) + " bytes)");
   }
 
   Status ReadU32(uint32_t* v, const char* what) {
@@ -113,8 +123,8 @@ class Decoder {
       *count = n;
     }
     const uint64_t left = Left();
-    const bool too_many = min_elem_size > 0 ? *count > left / min_elem_size
-                                            : *count > kMaxEmptyElements;
+    const bool too_many =
+        min_elem_size > 0 ? *count > left / min_elem_size : *count > kMaxEmptyElements;
     if (too_many) {
       return Fail("array of " + std::to_string(*count) + " elements longer than the " +
                   std::to_string(left) + " bytes left");
@@ -159,16 +169,46 @@ class Decoder {
         out->kind = Value::Kind::kBool;
         out->i = p[0] != 0;
         break;
-      case FieldType::kInt8: out->kind = Value::Kind::kInt; out->i = static_cast<int8_t>(p[0]); break;
-      case FieldType::kInt16: out->kind = Value::Kind::kInt; out->i = Load<int16_t>(p, big_); break;
-      case FieldType::kInt32: out->kind = Value::Kind::kInt; out->i = Load<int32_t>(p, big_); break;
-      case FieldType::kInt64: out->kind = Value::Kind::kInt; out->i = Load<int64_t>(p, big_); break;
-      case FieldType::kUInt8: out->kind = Value::Kind::kUInt; out->u = p[0]; break;
-      case FieldType::kUInt16: out->kind = Value::Kind::kUInt; out->u = Load<uint16_t>(p, big_); break;
-      case FieldType::kUInt32: out->kind = Value::Kind::kUInt; out->u = Load<uint32_t>(p, big_); break;
-      case FieldType::kUInt64: out->kind = Value::Kind::kUInt; out->u = Load<uint64_t>(p, big_); break;
-      case FieldType::kFloat32: out->kind = Value::Kind::kDouble; out->d = Load<float>(p, big_); break;
-      case FieldType::kFloat64: out->kind = Value::Kind::kDouble; out->d = Load<double>(p, big_); break;
+      case FieldType::kInt8:
+        out->kind = Value::Kind::kInt;
+        out->i = static_cast<int8_t>(p[0]);
+        break;
+      case FieldType::kInt16:
+        out->kind = Value::Kind::kInt;
+        out->i = Load<int16_t>(p, big_);
+        break;
+      case FieldType::kInt32:
+        out->kind = Value::Kind::kInt;
+        out->i = Load<int32_t>(p, big_);
+        break;
+      case FieldType::kInt64:
+        out->kind = Value::Kind::kInt;
+        out->i = Load<int64_t>(p, big_);
+        break;
+      case FieldType::kUInt8:
+        out->kind = Value::Kind::kUInt;
+        out->u = p[0];
+        break;
+      case FieldType::kUInt16:
+        out->kind = Value::Kind::kUInt;
+        out->u = Load<uint16_t>(p, big_);
+        break;
+      case FieldType::kUInt32:
+        out->kind = Value::Kind::kUInt;
+        out->u = Load<uint32_t>(p, big_);
+        break;
+      case FieldType::kUInt64:
+        out->kind = Value::Kind::kUInt;
+        out->u = Load<uint64_t>(p, big_);
+        break;
+      case FieldType::kFloat32:
+        out->kind = Value::Kind::kDouble;
+        out->d = Load<float>(p, big_);
+        break;
+      case FieldType::kFloat64:
+        out->kind = Value::Kind::kDouble;
+        out->d = Load<double>(p, big_);
+        break;
       case FieldType::kTime:
         out->kind = Value::Kind::kTime;
         out->i = Load<uint32_t>(p, big_);
@@ -180,7 +220,8 @@ class Decoder {
         out->i = Load<int32_t>(p, big_);
         out->u = static_cast<uint64_t>(static_cast<int64_t>(Load<int32_t>(p + 4, big_)));
         break;
-      default: break;
+      default:
+        break;
     }
     return Status::Ok();
   }
@@ -199,11 +240,11 @@ class Decoder {
     const bool numeric = f.type != FieldType::kMessage && f.type != FieldType::kString &&
                          f.type != FieldType::kWString && f.type != FieldType::kTime &&
                          f.type != FieldType::kDuration;
-    const uint64_t elem_min =
-        f.type == FieldType::kMessage ? internal::MinWireSize(schema_, f.message)
-        : numeric                     ? static_cast<uint64_t>(FieldTypeSize(f.type))
-        : f.type == FieldType::kString || f.type == FieldType::kWString ? 4
-                                                                        : 8;
+    const uint64_t elem_min = f.type == FieldType::kMessage
+                                  ? internal::MinWireSize(schema_, f.message)
+                              : numeric ? static_cast<uint64_t>(FieldTypeSize(f.type))
+                              : f.type == FieldType::kString || f.type == FieldType::kWString ? 4
+                                                                                              : 8;
     uint64_t count = 0;
     HEED_RETURN_IF_ERROR(ReadCount(f, elem_min, &count));
     if (numeric) {
@@ -308,9 +349,12 @@ const Value* Value::Find(std::string_view path) const {
 std::optional<double> Value::AsDouble() const {
   switch (kind) {
     case Kind::kBool:
-    case Kind::kInt: return static_cast<double>(i);
-    case Kind::kUInt: return static_cast<double>(u);
-    case Kind::kDouble: return d;
+    case Kind::kInt:
+      return static_cast<double>(i);
+    case Kind::kUInt:
+      return static_cast<double>(u);
+    case Kind::kDouble:
+      return d;
     case Kind::kTime:
       return static_cast<double>(i) + 1e-9 * static_cast<double>(static_cast<int64_t>(u));
     case Kind::kMessage:
@@ -318,7 +362,8 @@ std::optional<double> Value::AsDouble() const {
         return static_cast<double>(items[0].i) + 1e-9 * static_cast<double>(items[1].u);
       }
       return std::nullopt;
-    default: return std::nullopt;
+    default:
+      return std::nullopt;
   }
 }
 

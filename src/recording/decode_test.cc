@@ -14,7 +14,6 @@ namespace {
 using testing::MustParse;
 using testing::WireWriter;
 
-
 Value MustDecode(const MessageSchema& s, const std::vector<uint8_t>& bytes) {
   auto v = Decode(s, bytes);
   EXPECT_TRUE(v.ok()) << v.status().message();
@@ -60,8 +59,8 @@ void CheckAllPrimitives(const Value& v) {
 }
 
 TEST(Decode, Ros1EveryPrimitive) {
-  const auto s = MustParse("pkg/All", std::string(kAllPrimitives) + "time t\nduration d\n",
-                           WireFormat::kRos1);
+  const auto s =
+      MustParse("pkg/All", std::string(kAllPrimitives) + "time t\nduration d\n", WireFormat::kRos1);
   WireWriter w(WireFormat::kRos1);
   PutAllPrimitives(w);
   w.U32(1600000000).U32(123456789).Put<int32_t>(-3).Put<int32_t>(-500);
@@ -223,13 +222,13 @@ TEST(Decode, BoundsAreChecked_badarg) {
   over.U32(3).Put<int32_t>(1).Put<int32_t>(2).Put<int32_t>(3).Str("abc");
   auto v = Decode(s, over.bytes);
   ASSERT_FALSE(v.ok());
-  EXPECT_EQ(v.status().message(),
-            "field 'xs' at byte 4: sequence of 3 elements over its bound 2");
+  EXPECT_EQ(v.status().message(), "field 'xs' at byte 4: sequence of 3 elements over its bound 2");
   WireWriter long_name(WireFormat::kCdr);
   long_name.U32(0).Str("abcd");
   v = Decode(s, long_name.bytes);
   ASSERT_FALSE(v.ok());
-  EXPECT_EQ(v.status().message(), "field 'name' at byte 8: string of 4 characters over its bound 3");
+  EXPECT_EQ(v.status().message(),
+            "field 'name' at byte 8: string of 4 characters over its bound 3");
 }
 
 TEST(Decode, HugeLengthsAreErrorsNotAllocations_badarg) {
@@ -239,8 +238,7 @@ TEST(Decode, HugeLengthsAreErrorsNotAllocations_badarg) {
     w.U32(0x80000000u);  // data: 2^31 bytes claimed
     auto v = Decode(s, w.bytes);
     ASSERT_FALSE(v.ok());
-    EXPECT_NE(v.status().message().find("field 'data'"), std::string::npos)
-        << v.status().message();
+    EXPECT_NE(v.status().message().find("field 'data'"), std::string::npos) << v.status().message();
     EXPECT_NE(v.status().message().find("2147483648 elements"), std::string::npos)
         << v.status().message();
     // 2^31 messages of 16 bytes: rejected before anything is allocated.
@@ -250,8 +248,7 @@ TEST(Decode, HugeLengthsAreErrorsNotAllocations_badarg) {
     p.U32(0x80000000u);
     v = Decode(s, p.bytes);
     ASSERT_FALSE(v.ok());
-    EXPECT_NE(v.status().message().find("field 'path'"), std::string::npos)
-        << v.status().message();
+    EXPECT_NE(v.status().message().find("field 'path'"), std::string::npos) << v.status().message();
     // A string of 2^31 bytes.
     const auto ss = MustParse("pkg/S", "string s\n", f);
     WireWriter sw(f);
@@ -333,7 +330,9 @@ TEST(AppendJson, Ros1) {
   WireWriter w(WireFormat::kRos1);
   w.U32(5).U32(6).Put<int32_t>(-1).Put<int32_t>(-2).Put<float>(0.1f);
   w.Put<double>(std::numeric_limits<double>::quiet_NaN());
-  w.Str("q\"\\\n\x01\xff" "é");
+  w.Str(
+      "q\"\\\n\x01\xff"
+      "é");
   w.U32(3).U8(0).U8(7).U8(255).U8(1).U8(0).Put<int64_t>(-9007199254740993LL);
   w.U32(2).Put<int8_t>(-1).Put<int8_t>(2);
   EXPECT_EQ(Json(s, w.bytes),

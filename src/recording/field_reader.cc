@@ -39,18 +39,18 @@ struct PlacedOutput {
 
 struct Op {
   OpKind kind = OpKind::kBlock;
-  bool wide = false;         // kString/kStringSeq: wstring (4-byte code units)
-  bool fixed = false;        // array ops: fixed count (no length prefix)
-  uint8_t elem_size = 0;     // kPrimSeq
-  int32_t slot = -1;         // kString: output slot, -1 = skip
-  uint32_t count = 0;        // array ops: the fixed count or the bound (0 = unbounded)
-  uint32_t string_bound = 0; // kString / kStringSeq
-  int32_t program = -1;      // kMsgSeq / kElements: the element plan
-  uint64_t elem_min = 0;     // array ops: least bytes per element (hostile counts)
-  uint32_t sizes = 0;        // kBlock: index of its layouts in Impl::sizes
-  uint32_t outputs = 0;      // kBlock: its outputs in Plan::placed, n_outputs per layout
+  bool wide = false;          // kString/kStringSeq: wstring (4-byte code units)
+  bool fixed = false;         // array ops: fixed count (no length prefix)
+  uint8_t elem_size = 0;      // kPrimSeq
+  int32_t slot = -1;          // kString: output slot, -1 = skip
+  uint32_t count = 0;         // array ops: the fixed count or the bound (0 = unbounded)
+  uint32_t string_bound = 0;  // kString / kStringSeq
+  int32_t program = -1;       // kMsgSeq / kElements: the element plan
+  uint64_t elem_min = 0;      // array ops: least bytes per element (hostile counts)
+  uint32_t sizes = 0;         // kBlock: index of its layouts in Impl::sizes
+  uint32_t outputs = 0;       // kBlock: its outputs in Plan::placed, n_outputs per layout
   uint32_t n_outputs = 0;
-  uint32_t name = 0;         // index into Impl::names (the field, for errors)
+  uint32_t name = 0;  // index into Impl::names (the field, for errors)
 };
 
 struct Program {
@@ -88,8 +88,8 @@ constexpr uint64_t kMaxEmptyElements = uint64_t{1} << 20;
 
 struct Plan {
   WireFormat format = WireFormat::kRos1;
-  std::vector<Program> programs;  // [0] the root
-  std::vector<uint32_t> sizes;    // per block: its layouts' sizes (1 in ROS 1, 16 in CDR)
+  std::vector<Program> programs;     // [0] the root
+  std::vector<uint32_t> sizes;       // per block: its layouts' sizes (1 in ROS 1, 16 in CDR)
   std::vector<PlacedOutput> placed;  // per block: layout x output
   std::vector<std::string> names;
   size_t n_paths = 0;
@@ -134,12 +134,14 @@ struct Plan {
       case Cursor::Why::kNeed:
         return "needs " + a + " bytes, " + b + " left (message of " + std::to_string(c.size) +
                " bytes)";
-      case Cursor::Why::kBound: return "sequence of " + a + " elements over its bound " + b;
+      case Cursor::Why::kBound:
+        return "sequence of " + a + " elements over its bound " + b;
       case Cursor::Why::kCount:
         return "array of " + a + " elements longer than the " + b + " bytes left";
       case Cursor::Why::kString:
         return "string of " + a + " bytes longer than the " + b + " bytes left";
-      case Cursor::Why::kStringBound: return "string over its bound " + a;
+      case Cursor::Why::kStringBound:
+        return "string over its bound " + a;
     }
     return "?";
   }
@@ -209,11 +211,10 @@ struct Plan {
           for (const PlacedOutput* end = o + op.n_outputs; o != end; ++o) {
             // float64 (poses, sizes) without the type dispatch
             const uint8_t* p = base + o->offset;
-            values[o->slot] =
-                o->type == FieldType::kFloat64 ? Load<double>(p, kBig)
-                : o->type == kRos2Time
-                    ? Load<int32_t>(p, kBig) + 1e-9 * Load<uint32_t>(p + 4, kBig)
-                    : internal::LoadAsDoubleT<kBig>(o->type, p);
+            values[o->slot] = o->type == FieldType::kFloat64 ? Load<double>(p, kBig)
+                              : o->type == kRos2Time
+                                  ? Load<int32_t>(p, kBig) + 1e-9 * Load<uint32_t>(p + 4, kBig)
+                                  : internal::LoadAsDoubleT<kBig>(o->type, p);
           }
           c.pos += size;
           break;
@@ -288,7 +289,7 @@ struct Plan {
           out->element_strings.resize(static_cast<size_t>(n) * m);
           for (uint64_t k = 0; k < n; ++k) {
             if (!Run<kCdr, kBig>(elem, c, out->element_values.data() + k * m,
-                     out->element_strings.data() + k * m, nullptr)) {
+                                 out->element_strings.data() + k * m, nullptr)) {
               return false;
             }
           }
@@ -361,7 +362,8 @@ class Compiler {
     Program& p = impl_->programs[static_cast<size_t>(id)];
     p.ops = std::move(ops);
     p.copies = std::move(copies);
-    p.single_block = p.ops.size() == 1 && p.ops[0].kind == OpKind::kBlock && p.ops[0].n_outputs == 0;
+    p.single_block =
+        p.ops.size() == 1 && p.ops[0].kind == OpKind::kBlock && p.ops[0].n_outputs == 0;
     return id;
   }
 
@@ -450,8 +452,8 @@ class Compiler {
     for (size_t k = 0; k < reqs.size(); ++k) {
       if (!matched[k]) {
         const std::string at = prefix.empty() ? "" : " (in '" + prefix + "')";
-        return PathError(*reqs[k], "no field '" + reqs[k]->comps[depth].name + "' in " +
-                                       def.name + at);
+        return PathError(*reqs[k],
+                         "no field '" + reqs[k]->comps[depth].name + "' in " + def.name + at);
       }
     }
     return Status::Ok();
@@ -471,9 +473,10 @@ class Compiler {
           continue;
         }
         if (c.index < 0) {
-          return PathError(*r, "'" + name + "' is an array (give an index into a fixed-size "
-                                            "array of numbers, or read arrays of messages "
-                                            "with array_path)");
+          return PathError(*r, "'" + name +
+                                   "' is an array (give an index into a fixed-size "
+                                   "array of numbers, or read arrays of messages "
+                                   "with array_path)");
         }
         if (f.array != ArrayKind::kFixed || is_msg || is_string) {
           return PathError(*r, "indexing is supported only into fixed-size arrays of numbers");
@@ -548,7 +551,9 @@ class Compiler {
       // A primitive or a ROS 1 time.
       const bool time = f.type == FieldType::kTime || f.type == FieldType::kDuration;
       Atom a{time ? 4u : static_cast<uint32_t>(FieldTypeSize(f.type)),
-             static_cast<uint32_t>(FieldTypeSize(f.type)), {}, name};
+             static_cast<uint32_t>(FieldTypeSize(f.type)),
+             {},
+             name};
       for (Request* r : reqs) {
         if (r->comps.size() == depth + 1) {
           a.outs.push_back({f.type, r->slot, 0});
@@ -556,8 +561,7 @@ class Compiler {
         }
         const std::string& c = r->comps[depth + 1].name;
         if (!time || r->comps.size() != depth + 2) {
-          return PathError(*r, "'" + name + "' is a " + FieldTypeName(f.type) +
-                                   ", not a message");
+          return PathError(*r, "'" + name + "' is a " + FieldTypeName(f.type) + ", not a message");
         }
         const bool signed_parts = f.type == FieldType::kDuration;
         if (c == "sec" || c == "secs") {
@@ -579,8 +583,11 @@ class Compiler {
       const bool time = f.type == FieldType::kTime || f.type == FieldType::kDuration;
       if (f.array == ArrayKind::kFixed) {
         if (f.array_size == 0) return Status::Ok();
-        Atom a{time ? 4u : esize, static_cast<uint32_t>(std::min<uint64_t>(
-                                      uint64_t{esize} * f.array_size, UINT32_MAX)), {}, name};
+        Atom a{
+            time ? 4u : esize,
+            static_cast<uint32_t>(std::min<uint64_t>(uint64_t{esize} * f.array_size, UINT32_MAX)),
+            {},
+            name};
         for (Request* r : reqs) {
           a.outs.push_back({f.type, r->slot, static_cast<uint32_t>(r->comps[depth].index) * esize});
         }
@@ -722,7 +729,7 @@ Status FieldReader::Read(std::span<const uint8_t> data, Output* out) const {
   out->elements = 0;
   const Program& root = impl.programs[0];
   const bool ok =
-      !c.cdr ? impl.Run<false, false>(root, c, out->values.data(), out->strings.data(), out)
+      !c.cdr  ? impl.Run<false, false>(root, c, out->values.data(), out->strings.data(), out)
       : c.big ? impl.Run<true, true>(root, c, out->values.data(), out->strings.data(), out)
               : impl.Run<true, false>(root, c, out->values.data(), out->strings.data(), out);
   if (!ok) {

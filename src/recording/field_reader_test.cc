@@ -17,7 +17,6 @@ namespace {
 using testing::MustParse;
 using testing::WireWriter;
 
-
 FieldReader MustCompile(const MessageSchema& s, const FieldReader::Spec& spec) {
   auto r = FieldReader::Compile(s, spec);
   EXPECT_TRUE(r.ok()) << r.status().message();
@@ -26,7 +25,8 @@ FieldReader MustCompile(const MessageSchema& s, const FieldReader::Spec& spec) {
 
 // A cut-down nav_msgs/Odometry plus a tracked-objects array and fields after it.
 std::string TrackDef(WireFormat f) {
-  const std::string stamp = f == WireFormat::kRos1 ? "time stamp\n" : "builtin_interfaces/Time stamp\n";
+  const std::string stamp =
+      f == WireFormat::kRos1 ? "time stamp\n" : "builtin_interfaces/Time stamp\n";
   return "Header header\n"
          "string child_frame_id\n"
          "geometry_msgs/Pose pose\n"
@@ -35,7 +35,9 @@ std::string TrackDef(WireFormat f) {
          "Object[] objects\n"
          "int16 after\n"
          "string label_after\n"
-         "===\nMSG: std_msgs/Header\nuint32 seq\n" + stamp + "string frame_id\n"
+         "===\nMSG: std_msgs/Header\nuint32 seq\n" +
+         stamp +
+         "string frame_id\n"
          "===\nMSG: geometry_msgs/Pose\ngeometry_msgs/Point position\n"
          "geometry_msgs/Quaternion orientation\n"
          "===\nMSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n"
@@ -86,8 +88,9 @@ TEST(FieldReader, RootAndElementFields) {
       SCOPED_TRACE(std::string(f == WireFormat::kRos1 ? "ROS 1" : "CDR") + (big ? " BE" : ""));
       const auto s = MustParse("pkg/Tracks", TrackDef(f), f);
       FieldReader::Spec spec;
-      spec.paths = {"header.stamp", "pose.position.x", "pose.orientation.w", "cov[3]",
-                    "after", "label_after", "header.frame_id", "header.seq", "pose.position.x"};
+      spec.paths = {"header.stamp",    "pose.position.x", "pose.orientation.w",
+                    "cov[3]",          "after",           "label_after",
+                    "header.frame_id", "header.seq",      "pose.position.x"};
       spec.array_path = "objects";
       spec.element_paths = {"id", "label", "center.y", "width", "center.x"};
       const FieldReader r = MustCompile(s, spec);
@@ -170,9 +173,11 @@ TEST(FieldReader, CompileErrorsNameThePath_badarg) {
   ExpectCompileError(s, {{"blob[0]"}, "", {}},
                      "field path 'blob[0]': indexing is supported only into fixed-size arrays "
                      "of numbers");
-  ExpectCompileError(s, {{"after.x"}, "", {}}, "field path 'after.x': 'after' is a int16, not a message");
-  ExpectCompileError(s, {{"header.frame_id.x"}, "", {}},
-                     "field path 'header.frame_id.x': 'header.frame_id' is a string, not a message");
+  ExpectCompileError(s, {{"after.x"}, "", {}},
+                     "field path 'after.x': 'after' is a int16, not a message");
+  ExpectCompileError(
+      s, {{"header.frame_id.x"}, "", {}},
+      "field path 'header.frame_id.x': 'header.frame_id' is a string, not a message");
   ExpectCompileError(s, {{"pose[0].x"}, "", {}}, "field path 'pose[0].x': 'pose' is not an array");
   ExpectCompileError(s, {{"pose..x"}, "", {}}, "field path 'pose..x': empty component");
   ExpectCompileError(s, {{"cov[x]"}, "", {}}, "field path 'cov[x]': bad index in 'cov[x]'");
@@ -220,8 +225,10 @@ TEST(FieldReader, TruncatedAtEveryByte_badarg) {
   FieldReader::Output out;
   const Status st = r.Read(bytes, &out);
   ASSERT_FALSE(st.ok());
-  EXPECT_EQ(st.message(), "field 'objects' at byte 131: array of 2147483648 elements longer than "
-                          "the " + std::to_string(bytes.size() - 131) + " bytes left");
+  EXPECT_EQ(st.message(),
+            "field 'objects' at byte 131: array of 2147483648 elements longer than "
+            "the " +
+                std::to_string(bytes.size() - 131) + " bytes left");
 }
 
 // Paths to every scalar reachable without crossing a variable-length array (and indices into
@@ -337,10 +344,10 @@ TEST(FieldReader, MutatedMessagesAgreeWithDecode_badarg) {
     for (bool big : {false, true}) {
       if (f == WireFormat::kRos1 && big) continue;
       const auto s = MustParse("pkg/Tracks", TrackDef(f), f);
-      FieldReader::Spec spec{{"header.stamp", "pose.orientation.w", "cov[2]", "after",
-                              "label_after"},
-                             "objects",
-                             {"id", "label", "center.x", "width"}};
+      FieldReader::Spec spec{
+          {"header.stamp", "pose.orientation.w", "cov[2]", "after", "label_after"},
+          "objects",
+          {"id", "label", "center.x", "width"}};
       const FieldReader r = MustCompile(s, spec);
       const auto base = TrackMessage(f, big, kObjects);
       int decoded = 0;

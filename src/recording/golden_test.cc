@@ -87,11 +87,12 @@ TEST(GoldenRos1, EmbagPointCloud2Points) {
     // The point data is a view into the message bytes, not a copy.
     EXPECT_EQ(data->bytes.data(), Bytes(m).data() + (Bytes(m).size() - data->count - 1));
     const size_t step = static_cast<size_t>(*v->Field("point_step")->AsDouble());
-    const size_t n = static_cast<size_t>(*v->Find("width")->AsDouble() *
-                                         *v->Find("height")->AsDouble());
+    const size_t n =
+        static_cast<size_t>(*v->Find("width")->AsDouble() * *v->Find("height")->AsDouble());
     std::map<std::string, size_t> offset;
     for (const Value& f : v->Field("fields")->items) {
-      offset[std::string(f.Field("name")->str)] = static_cast<size_t>(*f.Field("offset")->AsDouble());
+      offset[std::string(f.Field("name")->str)] =
+          static_cast<size_t>(*f.Field("offset")->AsDouble());
     }
     const std::string points = heed::testing::ReadFile(m.base + ".points");
     ASSERT_EQ(points.size(), n * 4 * sizeof(double));
@@ -116,14 +117,14 @@ TEST(GoldenRos1, EmbagPointCloud2Points) {
 TEST(GoldenRos1, OtherBags) {
   heed::testing::ScratchDir scratch;
   std::set<std::string> types;
-  for (const char* bag : {"example.bag", "robot_localization_test1.bag", "evo_tf_example.bag",
-                          "embag_test_2.bag"}) {
+  for (const char* bag :
+       {"example.bag", "robot_localization_test1.bag", "evo_tf_example.bag", "embag_test_2.bag"}) {
     SCOPED_TRACE(bag);
     ExpectSameAsReference(testing::DumpRos1(scratch, bag, 15), WireFormat::kRos1, &types);
   }
-  for (const char* t : {"tf/tfMessage", "rosgraph_msgs/Log", "geometry_msgs/Twist",
-                        "sensor_msgs/Imu", "sensor_msgs/NavSatFix", "nav_msgs/Odometry",
-                        "tf2_msgs/TFMessage", "std_msgs/String"}) {
+  for (const char* t :
+       {"tf/tfMessage", "rosgraph_msgs/Log", "geometry_msgs/Twist", "sensor_msgs/Imu",
+        "sensor_msgs/NavSatFix", "nav_msgs/Odometry", "tf2_msgs/TFMessage", "std_msgs/String"}) {
     EXPECT_TRUE(types.count(t)) << "no " << t << " among the golden messages";
   }
 }
@@ -171,11 +172,10 @@ TEST(GoldenCompare, DetectsDifferences) {
   testing::CompareJson(want, nlohmann::ordered_json::parse(R"({"a":1,"b":[1.5,1],"c":{"s":"x"}})"),
                        "m", &failures);
   EXPECT_EQ(failures, 0);
-  for (const char* bad : {R"({"a":2,"b":[1.5,true],"c":{"s":"x"}})",
-                          R"({"a":1,"b":[1.5001,true],"c":{"s":"x"}})",
-                          R"({"a":1,"b":[1.5],"c":{"s":"x"}})",
-                          R"({"a":1,"b":[1.5,true],"c":{"s":"y"}})",
-                          R"({"b":[1.5,true],"a":1,"c":{"s":"x"}})"}) {
+  for (const char* bad :
+       {R"({"a":2,"b":[1.5,true],"c":{"s":"x"}})", R"({"a":1,"b":[1.5001,true],"c":{"s":"x"}})",
+        R"({"a":1,"b":[1.5],"c":{"s":"x"}})", R"({"a":1,"b":[1.5,true],"c":{"s":"y"}})",
+        R"({"b":[1.5,true],"a":1,"c":{"s":"x"}})"}) {
     const auto got = nlohmann::ordered_json::parse(bad);
     EXPECT_NONFATAL_FAILURE(
         {

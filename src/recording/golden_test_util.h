@@ -9,10 +9,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "src/testing/test_util.h"
 
@@ -23,8 +22,8 @@ struct GoldenMessage {
   std::string type;
   std::string definition;
   nlohmann::ordered_json value;  // the reference decoder's values
-  std::string bytes;     // the serialized message as stored
-  std::string base;      // path prefix of msg_K.* (e.g. for msg_K.points)
+  std::string bytes;             // the serialized message as stored
+  std::string base;              // path prefix of msg_K.* (e.g. for msg_K.points)
 };
 
 inline std::string DataPath(const std::string& rel) {
@@ -51,7 +50,8 @@ inline std::vector<GoldenMessage> LoadGolden(const std::string& dir) {
   for (int k = 0; k < count; ++k) {
     GoldenMessage m;
     m.base = dir + "/msg_" + std::to_string(k);
-    const nlohmann::ordered_json j = nlohmann::ordered_json::parse(heed::testing::ReadFile(m.base + ".json"));
+    const nlohmann::ordered_json j =
+        nlohmann::ordered_json::parse(heed::testing::ReadFile(m.base + ".json"));
     m.topic = j.at("topic");
     m.type = j.at("type");
     m.definition = j.at("definition");
@@ -64,8 +64,7 @@ inline std::vector<GoldenMessage> LoadGolden(const std::string& dir) {
 
 // ROS 1: the first `max` messages of every topic of `bag` (a path under rosbags/).
 inline std::vector<GoldenMessage> DumpRos1(const heed::testing::ScratchDir& scratch,
-                                           const std::string& bag, int max,
-                                           bool points = false) {
+                                           const std::string& bag, int max, bool points = false) {
   const std::string dir = scratch.Sub("ros1_" + std::filesystem::path(bag).stem().string());
   EXPECT_TRUE(RequireFile("/usr/bin/python3", "Debian's python3 with python3-rosbag"));
   EXPECT_TRUE(RequireFile(DataPath(bag), "the shared test recordings"));
@@ -83,8 +82,8 @@ inline std::vector<GoldenMessage> DumpMcap(const heed::testing::ScratchDir& scra
   EXPECT_TRUE(RequireFile(tools + "/node_modules/@foxglove/rosmsg2-serialization",
                           "the npm reference packages (scripts/setup.sh)"));
   EXPECT_TRUE(RequireFile(DataPath(file), "the shared test recordings"));
-  EXPECT_TRUE(RunCommand("cd " + tools + " && node cdr_golden.mjs " + DataPath(file) + " " +
-                         dir + " --max " + std::to_string(max)));
+  EXPECT_TRUE(RunCommand("cd " + tools + " && node cdr_golden.mjs " + DataPath(file) + " " + dir +
+                         " --max " + std::to_string(max)));
   return LoadGolden(dir);
 }
 

@@ -54,14 +54,29 @@ constexpr uint32_t kReplacement = 0xfffd;
 void AppendEscaped(uint32_t cp, std::string* out) {
   static const char kHex[] = "0123456789abcdef";
   switch (cp) {
-    case '"': out->append("\\\""); return;
-    case '\\': out->append("\\\\"); return;
-    case '\n': out->append("\\n"); return;
-    case '\r': out->append("\\r"); return;
-    case '\t': out->append("\\t"); return;
-    case '\b': out->append("\\b"); return;
-    case '\f': out->append("\\f"); return;
-    default: break;
+    case '"':
+      out->append("\\\"");
+      return;
+    case '\\':
+      out->append("\\\\");
+      return;
+    case '\n':
+      out->append("\\n");
+      return;
+    case '\r':
+      out->append("\\r");
+      return;
+    case '\t':
+      out->append("\\t");
+      return;
+    case '\b':
+      out->append("\\b");
+      return;
+    case '\f':
+      out->append("\\f");
+      return;
+    default:
+      break;
   }
   if (cp < 0x20) {
     out->append("\\u00");
@@ -150,18 +165,42 @@ void AppendArrayElement(const Value& v, size_t k, std::string* out) {
   const uint8_t* p = v.bytes.data() + k * size;
   const bool be = v.big_endian;
   switch (v.elem) {
-    case FieldType::kBool: out->append(p[0] != 0 ? "true" : "false"); break;
-    case FieldType::kInt8: AppendInt(static_cast<int8_t>(p[0]), out); break;
-    case FieldType::kUInt8: AppendUInt(p[0], out); break;
-    case FieldType::kInt16: AppendInt(internal::Load<int16_t>(p, be), out); break;
-    case FieldType::kUInt16: AppendUInt(internal::Load<uint16_t>(p, be), out); break;
-    case FieldType::kInt32: AppendInt(internal::Load<int32_t>(p, be), out); break;
-    case FieldType::kUInt32: AppendUInt(internal::Load<uint32_t>(p, be), out); break;
-    case FieldType::kInt64: AppendInt(internal::Load<int64_t>(p, be), out); break;
-    case FieldType::kUInt64: AppendUInt(internal::Load<uint64_t>(p, be), out); break;
-    case FieldType::kFloat32: AppendDouble(internal::Load<float>(p, be), true, out); break;
-    case FieldType::kFloat64: AppendDouble(internal::Load<double>(p, be), false, out); break;
-    default: out->append("null"); break;
+    case FieldType::kBool:
+      out->append(p[0] != 0 ? "true" : "false");
+      break;
+    case FieldType::kInt8:
+      AppendInt(static_cast<int8_t>(p[0]), out);
+      break;
+    case FieldType::kUInt8:
+      AppendUInt(p[0], out);
+      break;
+    case FieldType::kInt16:
+      AppendInt(internal::Load<int16_t>(p, be), out);
+      break;
+    case FieldType::kUInt16:
+      AppendUInt(internal::Load<uint16_t>(p, be), out);
+      break;
+    case FieldType::kInt32:
+      AppendInt(internal::Load<int32_t>(p, be), out);
+      break;
+    case FieldType::kUInt32:
+      AppendUInt(internal::Load<uint32_t>(p, be), out);
+      break;
+    case FieldType::kInt64:
+      AppendInt(internal::Load<int64_t>(p, be), out);
+      break;
+    case FieldType::kUInt64:
+      AppendUInt(internal::Load<uint64_t>(p, be), out);
+      break;
+    case FieldType::kFloat32:
+      AppendDouble(internal::Load<float>(p, be), true, out);
+      break;
+    case FieldType::kFloat64:
+      AppendDouble(internal::Load<double>(p, be), false, out);
+      break;
+    default:
+      out->append("null");
+      break;
   }
 }
 
@@ -169,10 +208,18 @@ void AppendArrayElement(const Value& v, size_t k, std::string* out) {
 
 void AppendJson(const Value& v, WireFormat format, std::string* out) {
   switch (v.kind) {
-    case Value::Kind::kBool: out->append(v.i != 0 ? "true" : "false"); return;
-    case Value::Kind::kInt: AppendInt(v.i, out); return;
-    case Value::Kind::kUInt: AppendUInt(v.u, out); return;
-    case Value::Kind::kDouble: AppendDouble(v.d, v.elem == FieldType::kFloat32, out); return;
+    case Value::Kind::kBool:
+      out->append(v.i != 0 ? "true" : "false");
+      return;
+    case Value::Kind::kInt:
+      AppendInt(v.i, out);
+      return;
+    case Value::Kind::kUInt:
+      AppendUInt(v.u, out);
+      return;
+    case Value::Kind::kDouble:
+      AppendDouble(v.d, v.elem == FieldType::kFloat32, out);
+      return;
     case Value::Kind::kString:
       if (v.elem == FieldType::kWString) {
         AppendWString(v.str, v.big_endian, out);

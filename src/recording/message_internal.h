@@ -48,22 +48,34 @@ inline T Load(const uint8_t* p, bool big_endian) {
 template <bool kBig>
 inline double LoadAsDoubleT(FieldType t, const uint8_t* p) {
   switch (t) {
-    case FieldType::kBool: return p[0] != 0 ? 1.0 : 0.0;
-    case FieldType::kInt8: return static_cast<int8_t>(p[0]);
-    case FieldType::kUInt8: return p[0];
-    case FieldType::kInt16: return Load<int16_t>(p, kBig);
-    case FieldType::kUInt16: return Load<uint16_t>(p, kBig);
-    case FieldType::kInt32: return Load<int32_t>(p, kBig);
-    case FieldType::kUInt32: return Load<uint32_t>(p, kBig);
-    case FieldType::kInt64: return static_cast<double>(Load<int64_t>(p, kBig));
-    case FieldType::kUInt64: return static_cast<double>(Load<uint64_t>(p, kBig));
-    case FieldType::kFloat32: return Load<float>(p, kBig);
-    case FieldType::kFloat64: return Load<double>(p, kBig);
+    case FieldType::kBool:
+      return p[0] != 0 ? 1.0 : 0.0;
+    case FieldType::kInt8:
+      return static_cast<int8_t>(p[0]);
+    case FieldType::kUInt8:
+      return p[0];
+    case FieldType::kInt16:
+      return Load<int16_t>(p, kBig);
+    case FieldType::kUInt16:
+      return Load<uint16_t>(p, kBig);
+    case FieldType::kInt32:
+      return Load<int32_t>(p, kBig);
+    case FieldType::kUInt32:
+      return Load<uint32_t>(p, kBig);
+    case FieldType::kInt64:
+      return static_cast<double>(Load<int64_t>(p, kBig));
+    case FieldType::kUInt64:
+      return static_cast<double>(Load<uint64_t>(p, kBig));
+    case FieldType::kFloat32:
+      return Load<float>(p, kBig);
+    case FieldType::kFloat64:
+      return Load<double>(p, kBig);
     case FieldType::kTime:
       return Load<uint32_t>(p, kBig) + 1e-9 * Load<uint32_t>(p + 4, kBig);
     case FieldType::kDuration:
       return Load<int32_t>(p, kBig) + 1e-9 * Load<int32_t>(p + 4, kBig);
-    default: return 0.0;
+    default:
+      return 0.0;
   }
 }
 inline double LoadAsDouble(FieldType t, const uint8_t* p, bool big_endian) {

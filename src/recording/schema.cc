@@ -15,22 +15,38 @@ namespace heed::recording {
 
 const char* FieldTypeName(FieldType t) {
   switch (t) {
-    case FieldType::kBool: return "bool";
-    case FieldType::kInt8: return "int8";
-    case FieldType::kUInt8: return "uint8";
-    case FieldType::kInt16: return "int16";
-    case FieldType::kUInt16: return "uint16";
-    case FieldType::kInt32: return "int32";
-    case FieldType::kUInt32: return "uint32";
-    case FieldType::kInt64: return "int64";
-    case FieldType::kUInt64: return "uint64";
-    case FieldType::kFloat32: return "float32";
-    case FieldType::kFloat64: return "float64";
-    case FieldType::kString: return "string";
-    case FieldType::kWString: return "wstring";
-    case FieldType::kTime: return "time";
-    case FieldType::kDuration: return "duration";
-    case FieldType::kMessage: return "message";
+    case FieldType::kBool:
+      return "bool";
+    case FieldType::kInt8:
+      return "int8";
+    case FieldType::kUInt8:
+      return "uint8";
+    case FieldType::kInt16:
+      return "int16";
+    case FieldType::kUInt16:
+      return "uint16";
+    case FieldType::kInt32:
+      return "int32";
+    case FieldType::kUInt32:
+      return "uint32";
+    case FieldType::kInt64:
+      return "int64";
+    case FieldType::kUInt64:
+      return "uint64";
+    case FieldType::kFloat32:
+      return "float32";
+    case FieldType::kFloat64:
+      return "float64";
+    case FieldType::kString:
+      return "string";
+    case FieldType::kWString:
+      return "wstring";
+    case FieldType::kTime:
+      return "time";
+    case FieldType::kDuration:
+      return "duration";
+    case FieldType::kMessage:
+      return "message";
   }
   return "?";
 }
@@ -39,18 +55,23 @@ int FieldTypeSize(FieldType t) {
   switch (t) {
     case FieldType::kBool:
     case FieldType::kInt8:
-    case FieldType::kUInt8: return 1;
+    case FieldType::kUInt8:
+      return 1;
     case FieldType::kInt16:
-    case FieldType::kUInt16: return 2;
+    case FieldType::kUInt16:
+      return 2;
     case FieldType::kInt32:
     case FieldType::kUInt32:
-    case FieldType::kFloat32: return 4;
+    case FieldType::kFloat32:
+      return 4;
     case FieldType::kInt64:
     case FieldType::kUInt64:
     case FieldType::kFloat64:
     case FieldType::kTime:
-    case FieldType::kDuration: return 8;
-    default: return 0;
+    case FieldType::kDuration:
+      return 8;
+    default:
+      return 0;
   }
 }
 
@@ -219,8 +240,8 @@ class Parser {
         if (field->def.type == FieldType::kMessage) {
           const std::optional<size_t> target = Resolve(field->type_name, sec.name);
           if (!target) {
-            return Error(line.number, "unknown type '" + field->type_name + "' (no 'MSG: " +
-                                          field->type_name + "' section)");
+            return Error(line.number, "unknown type '" + field->type_name +
+                                          "' (no 'MSG: " + field->type_name + "' section)");
           }
           const auto it = index.find(sections_[*target].name);
           field->def.message = it != index.end() ? it->second : add_type(*target);
@@ -264,7 +285,7 @@ class Parser {
       }
       if (t == "---" && service_error_.empty()) {
         service_error_ = "definition of '" + root_type_ + "', line " + std::to_string(number) +
-                           ": '---' separates a service or action definition, not a message";
+                         ": '---' separates a service or action definition, not a message";
       }
       sections_.back().lines.push_back({number, raw});
     }
@@ -274,15 +295,16 @@ class Parser {
         bool seen = false;
         for (const Section& o : sections_) seen = seen || o.name == builtin;
         if (!seen) {
-          sections_.push_back({builtin, builtin, 0, {{0, "int32 sec"}, {0, "uint32 nanosec"}}, true});
+          sections_.push_back(
+              {builtin, builtin, 0, {{0, "int32 sec"}, {0, "uint32 nanosec"}}, true});
         }
       }
     }
   }
 
   Status Error(int line, const std::string& what) const {
-    return InvalidInput("definition of '" + root_type_ + "', line " + std::to_string(line) +
-                        ": " + what);
+    return InvalidInput("definition of '" + root_type_ + "', line " + std::to_string(line) + ": " +
+                        what);
   }
 
   // Finds the section for a type referenced from the section named `from`.
@@ -311,8 +333,9 @@ class Parser {
         const std::string& n = sections_[i].name;
         if (sections_[i].synthesized) continue;
         const size_t slash = n.rfind('/');
-        const std::string_view shortname =
-            slash == std::string::npos ? std::string_view(n) : std::string_view(n).substr(slash + 1);
+        const std::string_view shortname = slash == std::string::npos
+                                               ? std::string_view(n)
+                                               : std::string_view(n).substr(slash + 1);
         if (shortname == norm) {
           ++matches;
           unique = i;
@@ -335,8 +358,7 @@ class Parser {
     while (name_end < rest.size() && IsIdentChar(rest[name_end])) ++name_end;
     const std::string_view name = rest.substr(0, name_end);
     if (name.empty()) {
-      return Error(line.number,
-                   "expected a field name after '" + std::string(type_token) + "'");
+      return Error(line.number, "expected a field name after '" + std::string(type_token) + "'");
     }
     if (!(name[0] >= 'a' && name[0] <= 'z') && !(name[0] >= 'A' && name[0] <= 'Z')) {
       return Error(line.number, "bad field name '" + std::string(name) + "'");
@@ -349,7 +371,8 @@ class Parser {
     uint32_t array_size = 0;
     const size_t bracket = base.find('[');
     if (bracket != std::string_view::npos) {
-      if (base.back() != ']') return Error(line.number, "bad array type '" + std::string(base) + "'");
+      if (base.back() != ']')
+        return Error(line.number, "bad array type '" + std::string(base) + "'");
       const std::string_view inner = base.substr(bracket + 1, base.size() - bracket - 2);
       base = base.substr(0, bracket);
       if (inner.empty()) {
@@ -381,7 +404,8 @@ class Parser {
     if (!after.empty() && after.front() == '=') {  // a constant
       if (!prim || array != ArrayKind::kScalar || *prim == FieldType::kTime ||
           *prim == FieldType::kDuration) {
-        return Error(line.number, "constant '" + std::string(name) + "' must be of a primitive type");
+        return Error(line.number,
+                     "constant '" + std::string(name) + "' must be of a primitive type");
       }
       std::string_view value = Trim(after.substr(1));
       if (*prim == FieldType::kString || *prim == FieldType::kWString) {
@@ -429,7 +453,7 @@ class Parser {
   // A type that contains itself has no finite encoding ROS could have generated.
   Status CheckCycles(const MessageSchema& schema) const {
     const size_t n = schema.types.size();
-    std::vector<int> state(n, 0);  // 0 new, 1 on the stack, 2 done
+    std::vector<int> state(n, 0);                  // 0 new, 1 on the stack, 2 done
     std::vector<std::pair<size_t, size_t>> stack;  // (type, next field)
     stack.push_back({0, 0});
     state[0] = 1;

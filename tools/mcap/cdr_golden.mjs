@@ -23,7 +23,8 @@ function toJson(v) {
   if (ArrayBuffer.isView(v) || Array.isArray(v)) {
     return "[" + Array.from(v, toJson).join(",") + "]";
   }
-  return "{" + Object.entries(v).map(([k, x]) => JSON.stringify(k) + ":" + toJson(x)).join(",") + "}";
+  const fields = Object.entries(v).map(([k, x]) => JSON.stringify(k) + ":" + toJson(x));
+  return "{" + fields.join(",") + "}";
 }
 
 const [file, outDir, ...rest] = process.argv.slice(2);
@@ -62,8 +63,9 @@ for (let rec; (rec = reader.nextRecord()); ) {
     const base = path.join(outDir, `msg_${k}`);
     fs.writeFileSync(base + ".bin", rec.data);
     const value = toJson(ch.msgReader.readMessage(rec.data));
-    fs.writeFileSync(base + ".json", `{"topic":${JSON.stringify(ch.topic)},"type":${JSON.stringify(ch.type)},` +
-      `"definition":${JSON.stringify(ch.text)},"value":${value}}`);
+    const head = `{"topic":${JSON.stringify(ch.topic)},"type":${JSON.stringify(ch.type)},`;
+    const tail = `"definition":${JSON.stringify(ch.text)},"value":${value}}`;
+    fs.writeFileSync(base + ".json", head + tail);
     ++k;
   }
 }
