@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <map>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -13,13 +14,8 @@
 namespace heed::recording {
 namespace {
 
+using testing::MustParse;
 using testing::WireWriter;
-
-MessageSchema MustParse(const std::string& type, const std::string& def, WireFormat f) {
-  auto s = ParseSchema(type, def, f);
-  EXPECT_TRUE(s.ok()) << s.status().message();
-  return s.ok() ? *s : MessageSchema{};
-}
 
 FieldReader MustCompile(const MessageSchema& s, const FieldReader::Spec& spec) {
   auto r = FieldReader::Compile(s, spec);
@@ -29,7 +25,8 @@ FieldReader MustCompile(const MessageSchema& s, const FieldReader::Spec& spec) {
 
 // A cut-down nav_msgs/Odometry plus a tracked-objects array and fields after it.
 std::string TrackDef(WireFormat f) {
-  const std::string stamp = f == WireFormat::kRos1 ? "time stamp\n" : "builtin_interfaces/Time stamp\n";
+  const std::string stamp =
+      f == WireFormat::kRos1 ? "time stamp\n" : "builtin_interfaces/Time stamp\n";
   return "Header header\n"
          "string child_frame_id\n"
          "geometry_msgs/Pose pose\n"
@@ -38,7 +35,9 @@ std::string TrackDef(WireFormat f) {
          "Object[] objects\n"
          "int16 after\n"
          "string label_after\n"
-         "===\nMSG: std_msgs/Header\nuint32 seq\n" + stamp + "string frame_id\n"
+         "===\nMSG: std_msgs/Header\nuint32 seq\n" +
+         stamp +
+         "string frame_id\n"
          "===\nMSG: geometry_msgs/Pose\ngeometry_msgs/Point position\n"
          "geometry_msgs/Quaternion orientation\n"
          "===\nMSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n"
@@ -89,8 +88,9 @@ TEST(FieldReader, RootAndElementFields) {
       SCOPED_TRACE(std::string(f == WireFormat::kRos1 ? "ROS 1" : "CDR") + (big ? " BE" : ""));
       const auto s = MustParse("pkg/Tracks", TrackDef(f), f);
       FieldReader::Spec spec;
-      spec.paths = {"header.stamp", "pose.position.x", "pose.orientation.w", "cov[3]",
-                    "after", "label_after", "header.frame_id", "header.seq", "pose.position.x"};
+      spec.paths = {"header.stamp",    "pose.position.x", "pose.orientation.w",
+                    "cov[3]",          "after",           "label_after",
+                    "header.frame_id", "header.seq",      "pose.position.x"};
       spec.array_path = "objects";
       spec.element_paths = {"id", "label", "center.y", "width", "center.x"};
       const FieldReader r = MustCompile(s, spec);
@@ -173,9 +173,11 @@ TEST(FieldReader, CompileErrorsNameThePath_badarg) {
   ExpectCompileError(s, {{"blob[0]"}, "", {}},
                      "field path 'blob[0]': indexing is supported only into fixed-size arrays "
                      "of numbers");
-  ExpectCompileError(s, {{"after.x"}, "", {}}, "field path 'after.x': 'after' is a int16, not a message");
-  ExpectCompileError(s, {{"header.frame_id.x"}, "", {}},
-                     "field path 'header.frame_id.x': 'header.frame_id' is a string, not a message");
+  ExpectCompileError(s, {{"after.x"}, "", {}},
+                     "field path 'after.x': 'after' is a int16, not a message");
+  ExpectCompileError(
+      s, {{"header.frame_id.x"}, "", {}},
+      "field path 'header.frame_id.x': 'header.frame_id' is a string, not a message");
   ExpectCompileError(s, {{"pose[0].x"}, "", {}}, "field path 'pose[0].x': 'pose' is not an array");
   ExpectCompileError(s, {{"pose..x"}, "", {}}, "field path 'pose..x': empty component");
   ExpectCompileError(s, {{"cov[x]"}, "", {}}, "field path 'cov[x]': bad index in 'cov[x]'");
@@ -223,8 +225,10 @@ TEST(FieldReader, TruncatedAtEveryByte_badarg) {
   FieldReader::Output out;
   const Status st = r.Read(bytes, &out);
   ASSERT_FALSE(st.ok());
-  EXPECT_EQ(st.message(), "field 'objects' at byte 131: array of 2147483648 elements longer than "
-                          "the " + std::to_string(bytes.size() - 131) + " bytes left");
+  EXPECT_EQ(st.message(),
+            "field 'objects' at byte 131: array of 2147483648 elements longer than "
+            "the " +
+                std::to_string(bytes.size() - 131) + " bytes left");
 }
 
 // Paths to every scalar reachable without crossing a variable-length array (and indices into
@@ -327,6 +331,61 @@ void CrossCheck(const std::vector<testing::GoldenMessage>& golden, WireFormat fo
         }
         ++*element_checked;
       }
+    }
+  }
+}
+
+// Mutated messages (random bytes changed, random cuts): Decode and FieldReader return, never
+// crash; whenever Decode accepts a message, FieldReader reads the same values from it and its
+// JSON is valid (bytes that are not UTF-8 included).
+TEST(FieldReader, MutatedMessagesAgreeWithDecode_badarg) {
+  std::mt19937 rng(11);
+  for (WireFormat f : {WireFormat::kRos1, WireFormat::kCdr}) {
+    for (bool big : {false, true}) {
+      if (f == WireFormat::kRos1 && big) continue;
+      const auto s = MustParse("pkg/Tracks", TrackDef(f), f);
+      FieldReader::Spec spec{
+          {"header.stamp", "pose.orientation.w", "cov[2]", "after", "label_after"},
+          "objects",
+          {"id", "label", "center.x", "width"}};
+      const FieldReader r = MustCompile(s, spec);
+      const auto base = TrackMessage(f, big, kObjects);
+      int decoded = 0;
+      for (int it = 0; it < 4000; ++it) {
+        std::vector<uint8_t> m = base;
+        const int changes = 1 + static_cast<int>(rng() % 3);
+        for (int k = 0; k < changes; ++k) {
+          m[rng() % m.size()] = static_cast<uint8_t>(rng() % 4 == 0 ? 0xff : rng() % 8);
+        }
+        if (rng() % 4 == 0) m.resize(rng() % m.size());
+        auto v = Decode(s, m);
+        FieldReader::Output out;
+        const Status st = r.Read(m, &out);
+        if (!v.ok()) continue;
+        ++decoded;
+        std::string json;
+        AppendJson(*v, f, &json);
+        ASSERT_TRUE(nlohmann::json::accept(json)) << json;
+        ASSERT_TRUE(st.ok()) << st.message();
+        for (size_t k = 0; k < spec.paths.size(); ++k) {
+          double num = std::nan("");
+          std::string_view str;
+          ASSERT_TRUE(Lookup(*v, spec.paths[k], &num, &str));
+          if (spec.paths[k] == "label_after") {
+            EXPECT_EQ(out.strings[k], str);
+          } else {
+            EXPECT_TRUE(SameNumber(out.values[k], num)) << spec.paths[k];
+          }
+        }
+        ASSERT_EQ(out.elements, v->Field("objects")->items.size());
+        for (size_t e = 0; e < out.elements; ++e) {
+          const Value& o = v->Field("objects")->items[e];
+          EXPECT_EQ(out.element_values[e * 4], *o.Field("id")->AsDouble());
+          EXPECT_EQ(out.element_strings[e * 4 + 1], o.Field("label")->str);
+          EXPECT_TRUE(SameNumber(out.element_values[e * 4 + 2], *o.Find("center.x")->AsDouble()));
+        }
+      }
+      EXPECT_GT(decoded, 300);  // the property was checked on many accepted messages
     }
   }
 }
