@@ -5,12 +5,16 @@
 //   heed_bag_bench --make DIR [--mb 200]   write DIR/big_none.bag and DIR/big_lz4.bag (once)
 //                                          from the messages of robot_localization_test1.bag,
 //                                          repeated with shifted times
-//   heed_bag_bench BAG...                  best of 3 reads with each reader, and the ratio
-//   heed_bag_bench --heed-only BAG         one heed read: "seconds messages" (for
-//                                          bag_vs_python.sh)
+//   heed_bag_bench BAG...                  best of 3 reads (by CPU time) with each reader, and
+//                                          the ratio of their CPU times
+//   heed_bag_bench --heed-decode BAG       one heed read + Decode() of every message with the
+//                                          schema parsed from the bag's definitions:
+//                                          "seconds messages" (for bag_vs_python.sh)
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <ros/serialization.h>
+
+#include <time.h>
 
 #include <chrono>
 #include <cstdio>
@@ -22,13 +26,15 @@
 
 #include "heed/recording/bag.h"
 #include "heed/recording/bag_writer.h"
+#include "heed/recording/message.h"
 
 namespace {
 
 using heed::recording::RawMessage;
 
 struct Run {
-  double seconds = 0;
+  double seconds = 0;      // wall clock
+  double cpu_seconds = 0;  // this process's CPU time (robust when the 2 cores are shared)
   uint64_t messages = 0;
   uint64_t bytes = 0;
   uint64_t checksum = 0;
@@ -48,10 +54,15 @@ double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
+double Cpu() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
 
 Run HeedRead(const std::string& path) {
   Run r;
-  const double t0 = Now();
+  const double t0 = Now(), c0 = Cpu();
   auto rec = heed::recording::OpenRosBag(path);
   if (!rec.ok()) {
     std::fprintf(stderr, "%s\n", rec.status().message().c_str());
@@ -70,12 +81,49 @@ Run HeedRead(const std::string& path) {
     std::exit(1);
   }
   r.seconds = Now() - t0;
+  r.cpu_seconds = Cpu() - c0;
+  return r;
+}
+
+// Reads and decodes every message into a Value tree (what `heed inspect --jsonl` does before
+// writing JSON), as python3-rosbag's read_messages deserializes every message with genpy.
+Run HeedReadDecode(const std::string& path) {
+  Run r;
+  const double t0 = Now(), c0 = Cpu();
+  auto rec = heed::recording::OpenRosBag(path);
+  if (!rec.ok()) {
+    std::fprintf(stderr, "%s\n", rec.status().message().c_str());
+    std::exit(1);
+  }
+  std::vector<heed::recording::MessageSchema> schemas;
+  for (const auto& t : (*rec)->topics()) {
+    auto s = heed::recording::ParseSchema(t.type, t.definition, t.format);
+    if (!s.ok()) {
+      std::fprintf(stderr, "%s: %s\n", t.name.c_str(), s.status().message().c_str());
+      std::exit(1);
+    }
+    schemas.push_back(std::move(*s));
+  }
+  auto s = (*rec)->Read({}, [&](const RawMessage& m) {
+    auto v = heed::recording::Decode(schemas[m.topic], m.data);
+    if (!v.ok()) return v.status();
+    r.checksum += v->items.size();
+    ++r.messages;
+    r.bytes += m.data.size();
+    return heed::Status::Ok();
+  });
+  if (!s.ok()) {
+    std::fprintf(stderr, "%s\n", s.status().message().c_str());
+    std::exit(1);
+  }
+  r.seconds = Now() - t0;
+  r.cpu_seconds = Cpu() - c0;
   return r;
 }
 
 Run RosbagStorageRead(const std::string& path) {
   Run r;
-  const double t0 = Now();
+  const double t0 = Now(), c0 = Cpu();
   rosbag::Bag bag;
   bag.open(path, rosbag::bagmode::Read);
   rosbag::View view(bag);
@@ -90,6 +138,7 @@ Run RosbagStorageRead(const std::string& path) {
   }
   bag.close();
   r.seconds = Now() - t0;
+  r.cpu_seconds = Cpu() - c0;
   return r;
 }
 
@@ -97,7 +146,7 @@ Run Best(const std::function<Run()>& f) {
   Run best = f();
   for (int i = 0; i < 2; ++i) {
     Run r = f();
-    if (r.seconds < best.seconds) best = r;
+    if (r.cpu_seconds < best.cpu_seconds) best = r;
   }
   return best;
 }
@@ -155,17 +204,18 @@ int main(int argc, char** argv) {
     const double mb = args.size() >= 4 && args[2] == "--mb" ? std::stod(args[3]) : 200.0;
     return Make(args[1], mb);
   }
-  if (args.size() == 2 && args[0] == "--heed-only") {
-    const Run r = HeedRead(args[1]);
-    std::printf("%.6f %llu\n", r.seconds, static_cast<unsigned long long>(r.messages));
+  if (args.size() == 2 && args[0] == "--heed-decode") {
+    const Run r = HeedReadDecode(args[1]);
+    std::printf("%.6f %.6f %llu\n", r.seconds, r.cpu_seconds,
+                static_cast<unsigned long long>(r.messages));
     return 0;
   }
   if (args.empty()) {
-    std::fprintf(stderr, "usage: heed_bag_bench --make DIR [--mb N] | BAG... | --heed-only BAG\n");
+    std::fprintf(stderr, "usage: heed_bag_bench --make DIR [--mb N] | BAG... | --heed-decode BAG\n");
     return 2;
   }
-  std::printf("%-40s %9s %8s %10s %12s %10s %12s %7s\n", "bag", "messages", "MB", "heed s",
-              "heed msg/s", "rosbag s", "rosbag msg/s", "ratio");
+  std::printf("%-30s %8s %7s %13s %13s %11s %11s %7s\n", "bag", "messages", "MB",
+              "heed wall/cpu", "rosbag w/cpu", "heed msg/s", "rosbag m/s", "ratio");
   for (const std::string& path : args) {
     const Run h = Best([&] { return HeedRead(path); });
     const Run r = Best([&] { return RosbagStorageRead(path); });
@@ -175,11 +225,12 @@ int main(int argc, char** argv) {
                    static_cast<unsigned long long>(r.messages));
       return 1;
     }
-    std::printf("%-40s %9llu %8.1f %10.3f %12.0f %10.3f %12.0f %6.2fx\n",
+    // msg/s and the ratio from CPU time (best of 3 each).
+    std::printf("%-30s %8llu %7.1f %6.3f/%6.3f %6.3f/%6.3f %11.0f %11.0f %6.2fx\n",
                 std::filesystem::path(path).filename().c_str(),
                 static_cast<unsigned long long>(h.messages), h.bytes / 1e6, h.seconds,
-                h.messages / h.seconds, r.seconds, r.messages / r.seconds,
-                r.seconds / h.seconds);
+                h.cpu_seconds, r.seconds, r.cpu_seconds, h.messages / h.cpu_seconds,
+                r.messages / r.cpu_seconds, r.cpu_seconds / h.cpu_seconds);
   }
   return 0;
 }
