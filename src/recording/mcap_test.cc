@@ -510,6 +510,36 @@ TEST(McapDamaged, CorruptChunkIsNamed) {
   }
 }
 
+// Bytes flipped anywhere (records, lengths, indexes, summary, footer): each read ends — with
+// the messages or with one error naming the file — never a crash or a hang (run under ASan).
+TEST(McapDamaged, FlippedBytesAnywhereGiveAnErrorOrTheMessages) {
+  const fs::path dir = TempDir("flipped");
+  for (const Variant& v : {Variant{"none", true, true}, Variant{"zstd", true, false},
+                           Variant{"none", false, true}}) {
+    SCOPED_TRACE(Name(v));
+    const std::string whole = ReadFile(NodeWrite(dir, v));
+    size_t errors = 0, tries = 0;
+    for (size_t at = 0; at < whole.size(); at += whole.size() / 150 + 1) {
+      for (const uint8_t mask : {uint8_t{0x01}, uint8_t{0x80}, uint8_t{0xff}}) {
+        std::string s = whole;
+        s[at] = static_cast<char>(s[at] ^ mask);
+        const std::string err = ReadError(dir, "flipped.mcap", s);
+        ++tries;
+        if (err.empty()) continue;
+        ++errors;
+        EXPECT_EQ(err.find((dir / "flipped.mcap").string()), 0u) << err;
+        EXPECT_EQ(err.find('\n'), std::string::npos) << err;
+      }
+    }
+    EXPECT_GT(errors, 0u);
+    // A scan checks the data section's CRC (every byte before DataEnd); the indexed read
+    // checks the summary's and the chunks' CRCs, not the message indexes nor the padding.
+    if (v.summary && v.chunked) {
+      EXPECT_LT(errors, tries);
+    }
+  }
+}
+
 TEST(McapDamaged, UnknownCompressionIsNamed) {
   const fs::path dir = TempDir("compression");
   for (const bool summary : {false, true}) {
