@@ -93,12 +93,13 @@ class Cursor {
   bool bad_ = false;
 };
 
-const char* OpName(uint8_t op) {
+// "Message", or "opcode 0x41" for an opcode the spec does not define.
+std::string OpName(uint8_t op) {
   static const char* kNames[] = {"",        "Header",     "Footer",   "Schema",   "Channel",
                                  "Message", "Chunk",      "MessageIndex", "ChunkIndex",
                                  "Attachment", "AttachmentIndex", "Statistics", "Metadata",
                                  "MetadataIndex", "SummaryOffset", "DataEnd"};
-  return op >= 1 && op <= 0x0F ? kNames[op] : "unknown";
+  return op >= 1 && op <= 0x0F ? kNames[op] : fmt::format("opcode 0x{:02x}", op);
 }
 
 struct SchemaRec {
