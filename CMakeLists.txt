@@ -104,6 +104,14 @@ set_target_properties(heed_headpose PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(heed_headpose SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(heed_headpose PRIVATE HEED_SOURCE_ROOT="${CMAKE_CURRENT_SOURCE_DIR}")
 
+# The live monitor (METHOD.md M11): rules engine and drive-folder replay, no ROS.
+add_library(heed_monitor
+  src/monitor/monitor.cc
+  src/monitor/replay.cc
+  src/monitor/dashboard.cc
+)
+target_link_libraries(heed_monitor PUBLIC heed_lib)
+
 # The command-line front end.
 add_library(heed_cli
   src/cli/errors.cc
@@ -115,8 +123,10 @@ add_library(heed_cli
   src/cli/simulate.cc
   src/cli/track.cc
   src/cli/localise.cc
+  src/cli/monitor.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
+target_link_libraries(heed_cli PUBLIC heed_monitor)
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 # The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).
@@ -129,6 +139,9 @@ add_dependencies(heed heed_vision)
 # Tools.
 add_executable(heed_kmeans apps/heed_kmeans.cc)
 target_link_libraries(heed_kmeans PRIVATE heed_lib)
+# The live monitor's evaluation on scripted episodes (docs/evaluation.md, "Live monitor").
+add_executable(heed_monitor_eval tools/monitor_eval.cc)
+target_link_libraries(heed_monitor_eval PRIVATE heed_monitor)
 
 if(HEED_BUILD_TESTS)
   enable_testing()
@@ -160,6 +173,7 @@ if(HEED_BUILD_TESTS)
     src/headpose/estimator_test.cc
     src/headpose/pose_test.cc
     src/cli/cli_test.cc
+    src/monitor/monitor_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -192,6 +206,11 @@ if(HEED_BUILD_TESTS)
   add_test(NAME report_in_browser
     COMMAND sh -c "rm -rf report_check && $<TARGET_FILE:heed> demo -q --out report_check >/dev/null && node ${CMAKE_CURRENT_SOURCE_DIR}/tools/browser/check_report.mjs report_check/report.html --drivers 7 --screenshot ${CMAKE_CURRENT_BINARY_DIR}/report-first-screen.png"
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # The live monitor's dashboard in headless Chromium during a --realtime replay (~25 s).
+  add_test(NAME monitor_dashboard_in_browser
+    COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/tools/browser/check_dashboard.mjs
+            --heed $<TARGET_FILE:heed> --screenshot ${CMAKE_CURRENT_BINARY_DIR}/dashboard.png)
+  set_tests_properties(monitor_dashboard_in_browser PROPERTIES TIMEOUT 120)
   add_test(NAME analyze_matches_numpy_reference
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_reference.py
             --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/reference_check

@@ -56,6 +56,7 @@ int RunCli(int argc, char** argv) {
   RegisterEval(app, ctx);
   RegisterTrack(app, ctx);
   RegisterLocalise(app, ctx);
+  RegisterMonitor(app, ctx);
   // The commands that need OpenCV and dlib (headpose, detect) live in a plugin
   // (libheed_vision.so beside the executable) so that their ~250 shared libraries are loaded
   // only for them.

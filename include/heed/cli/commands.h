@@ -23,6 +23,7 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx);
 void RegisterLocalise(CLI::App& app, CommandContext& ctx);
 void RegisterHeadpose(CLI::App& app, CommandContext& ctx);
 void RegisterDetect(CLI::App& app, CommandContext& ctx);  // vision plugin
+void RegisterMonitor(CLI::App& app, CommandContext& ctx);
 
 // Prints "heed: error: MESSAGE" on stderr and returns the exit code.
 int ReportError(const Status& s);

@@ -1,0 +1,208 @@
+// `heed monitor SOURCE --events F`: the live monitor (METHOD.md M11) replaying a drive folder.
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "heed/cli/cli.h"
+#include "heed/cli/commands.h"
+#include "heed/io/drive_folder.h"
+#include "heed/io/output_dir.h"
+#include "heed/monitor/dashboard.h"
+#include "heed/monitor/replay.h"
+
+namespace heed::cli {
+namespace {
+namespace fs = std::filesystem;
+
+// events.csv streamed to a hidden temporary file beside it and renamed into place at the end;
+// removed when the replay fails, so nothing is half-written.
+class StreamedFile {
+ public:
+  explicit StreamedFile(std::string path) : path_(std::move(path)) {
+    const fs::path p(path_);
+    tmp_ = (p.parent_path() / fmt::format(".{}.tmp.{}", p.filename().string(), getpid())).string();
+  }
+  ~StreamedFile() {
+    if (f_ != nullptr) std::fclose(f_);
+    if (!committed_) std::remove(tmp_.c_str());
+  }
+  Status Open() {
+    f_ = std::fopen(tmp_.c_str(), "wb");
+    if (f_ == nullptr) {
+      return IoError(fmt::format("{}: cannot write ({})", path_, std::strerror(errno)));
+    }
+    return Status::Ok();
+  }
+  Status Write(const std::string& s) {
+    if (std::fwrite(s.data(), 1, s.size(), f_) != s.size()) {
+      return IoError(fmt::format("{}: write failed ({})", path_, std::strerror(errno)));
+    }
+    return Status::Ok();
+  }
+  Status Commit() {
+    const bool ok = std::fflush(f_) == 0 && fsync(fileno(f_)) == 0;
+    std::fclose(f_);
+    f_ = nullptr;
+    if (!ok || std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+      return IoError(fmt::format("{}: write failed ({})", path_, std::strerror(errno)));
+    }
+    committed_ = true;
+    return Status::Ok();
+  }
+
+ private:
+  std::string path_, tmp_;
+  std::FILE* f_ = nullptr;
+  bool committed_ = false;
+};
+
+struct MonitorArgs {
+  std::string source;
+  std::string events;
+  std::string stats;
+  std::string sites;
+  std::string policy = "object-aware";
+  bool realtime = false;
+  double speed = 1.0;
+  bool quiet = false;
+  std::string serve;         // [HOST:]PORT of the dashboard
+  double serve_wait_s = 0.0;  // wait this long for a page before the replay starts
+};
+
+std::atomic<bool> g_interrupted{false};
+void OnSignal(int) { g_interrupted = true; }
+
+int RunMonitor(const MonitorArgs& a) {
+  monitor::MonitorOptions options;
+  if (!monitor::ParsePolicy(a.policy, &options.policy)) {
+    return ReportError(InvalidInput(
+        fmt::format("--policy: '{}' is not object-aware or head-only", a.policy)));
+  }
+  std::error_code ec;
+  if (!fs::is_directory(a.source, ec)) {
+    return ReportError(InvalidInput(fmt::format("{}: no such drive folder", a.source)));
+  }
+  std::vector<Site> sites;
+  if (!a.sites.empty()) {
+    auto s = io::ReadSitesGeoJson(a.sites);
+    if (!s) return ReportError(s.status());
+    sites = std::move(*s);
+  }
+  StreamedFile events(a.events);
+  if (const Status st = events.Open(); !st.ok()) return ReportError(st);
+  if (const Status st = events.Write(std::string(monitor::kEventsHeader) + "\n"); !st.ok()) {
+    return ReportError(st);
+  }
+  monitor::ReplayOptions replay;
+  replay.realtime = a.realtime;
+  replay.speed = a.speed;
+  std::unique_ptr<monitor::Dashboard> dashboard;
+  if (!a.serve.empty()) {
+    auto dopt = monitor::ParseServeAddress(a.serve);
+    if (!dopt) return ReportError(dopt.status());
+    auto meta = io::ReadDriveMeta(a.source);
+    if (!meta) return ReportError(meta.status());
+    auto d = monitor::Dashboard::Start(*dopt, options, meta->eye_point_m);
+    if (!d) return ReportError(d.status());
+    dashboard = std::move(*d);
+    // The URL on stderr even with -q: a caller that asked for port 0 needs it.
+    fmt::print(stderr, "heed monitor: dashboard at http://{}:{}/\n", dopt->host,
+               dashboard->port());
+    std::fflush(stderr);
+    if (a.serve_wait_s > 0) dashboard->WaitForClient(a.serve_wait_s);
+  }
+  const bool echo = !a.quiet && a.realtime;
+  std::vector<monitor::MonitorEvent> for_dashboard;  // events of the current message
+  auto sink = [&](const std::vector<monitor::MonitorEvent>& batch) -> Status {
+    std::string text;
+    for (const auto& e : batch) {
+      text += monitor::FormatEvent(e);
+      text += '\n';
+    }
+    if (echo) fmt::print("{}", text);
+    if (dashboard) for_dashboard = batch;
+    return events.Write(text);
+  };
+  monitor::StateHook hook;
+  if (dashboard) {
+    hook = [&](const monitor::Monitor& m) {
+      dashboard->Publish(m, for_dashboard);
+      for_dashboard.clear();
+    };
+  }
+  auto summary = monitor::ReplayDrive(a.source, options, sites, replay, sink, hook);
+  if (!summary) return ReportError(summary.status());
+  if (const Status st = events.Commit(); !st.ok()) return ReportError(st);
+  if (!a.stats.empty()) {
+    nlohmann::ordered_json j;
+    j["messages"] = summary->messages;
+    j["events"] = summary->events;
+    j["data_s"] = summary->messages > 0 ? summary->last_t - summary->first_t : 0.0;
+    j["wall_s"] = summary->wall_s;
+    j["latency_ms"] = {{"p50", summary->latency.Quantile(0.5) * 1e3},
+                       {"p99", summary->latency.Quantile(0.99) * 1e3}};
+    if (const Status st = io::WriteFileAtomically(a.stats, j.dump(2) + "\n"); !st.ok()) {
+      return ReportError(st);
+    }
+  }
+  if (!a.quiet) {
+    const double data_s = summary->messages > 0 ? summary->last_t - summary->first_t : 0.0;
+    fmt::print(stderr,
+               "heed monitor: {} messages, {:.1f} s of data in {:.3f} s ({:.0f}x real time), "
+               "{} events -> {}\n",
+               summary->messages, data_s, summary->wall_s,
+               summary->wall_s > 0 ? data_s / summary->wall_s : 0.0, summary->events, a.events);
+  }
+  if (dashboard) {
+    // The page keeps showing the final state until the process is interrupted.
+    std::signal(SIGINT, OnSignal);
+    std::signal(SIGTERM, OnSignal);
+    fmt::print(stderr, "heed monitor: replay done; serving the dashboard until interrupted\n");
+    std::fflush(stderr);
+    while (!g_interrupted) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return 0;
+}
+
+}  // namespace
+
+void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
+  auto args = std::make_shared<MonitorArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "monitor",
+      "Live monitor (METHOD.md M11): replays a drive folder in time order and writes the\n"
+      "warnings (distraction, vats, unattended, unavailable; low/high escalation) to events.csv.");
+  sub->add_option("SOURCE", args->source, "Drive folder (head.csv, objects.csv, ego.csv)")
+      ->required();
+  sub->add_option("--events", args->events, "Output events.csv (t,level,kind,detail)")
+      ->required();
+  sub->add_option("--stats", args->stats,
+                  "Output JSON: messages, latency_ms {p50, p99} from receipt to decision");
+  sub->add_option("--sites", args->sites, "Sites GeoJSON (map frame); default: everywhere");
+  sub->add_option("--policy", args->policy,
+                  "object-aware (M11) or head-only (openpilot-style: no road users)")
+      ->capture_default_str();
+  sub->add_flag("--realtime", args->realtime, "Pace the replay by the data's clock");
+  sub->add_option("--speed", args->speed, "With --realtime: data seconds per wall second")
+      ->capture_default_str();
+  sub->add_option("--serve", args->serve,
+                  "Live dashboard at [HOST:]PORT (default host 127.0.0.1; port 0: a free one,\n"
+                  "printed on stderr); after the replay it stays up until interrupted");
+  sub->add_option("--serve-wait-s", args->serve_wait_s,
+                  "With --serve: wait up to this long for a page to connect before replaying")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_flag("-q,--quiet", args->quiet, "No summary on stderr");
+  ctx.runs.emplace_back(sub, [args]() { return RunMonitor(*args); });
+}
+
+}  // namespace heed::cli
