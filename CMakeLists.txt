@@ -110,7 +110,9 @@ add_library(heed_monitor
   src/monitor/replay.cc
   src/monitor/dashboard.cc
 )
-target_link_libraries(heed_monitor PUBLIC heed_lib)
+# Debian's cpp-httplib is a compiled library (the dashboard of `heed monitor --serve`).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+target_link_libraries(heed_monitor PUBLIC heed_lib PRIVATE PkgConfig::HTTPLIB)
 
 # The command-line front end.
 add_library(heed_cli
