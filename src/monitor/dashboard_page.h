@@ -33,9 +33,9 @@ h2{font-size:13px;margin:.2em 0;color:#999;font-weight:500}
 const heed = window.__heed = {updates: 0, stateTimes: [], events: 0, config: null, last: null};
 const banner = document.getElementById('banner'), statusEl = document.getElementById('status');
 const logEl = document.getElementById('log');
-const top = document.getElementById('top').getContext('2d');
+const topCtx = document.getElementById('top').getContext('2d');
 const trace = document.getElementById('trace').getContext('2d');
-const history = [];
+const headTrace = [];
 let warning = 'attentive';
 const deg = Math.PI / 180;
 const colours = {vehicle: '#6af', pedestrian: '#fd5', cyclist: '#7e7', unknown: '#888'};
@@ -44,43 +44,43 @@ function toCanvas(x, y) { const s = 14; return [220 - y * s, 380 - x * s]; }
 
 function drawTop(st) {
   const c = heed.config; if (!c) return;
-  top.clearRect(0, 0, 440, 440);
+  topCtx.clearRect(0, 0, 440, 440);
   const [ex, ey] = toCanvas(c.eye_m[0], c.eye_m[1]);
   // ROI: 0 < x <= ahead, |y| <= side, |bearing from the eye| <= half_fov.
-  top.save();
-  top.beginPath(); top.moveTo(ex, ey);
+  topCtx.save();
+  topCtx.beginPath(); topCtx.moveTo(ex, ey);
   const r = 60, h = c.roi.half_fov_deg * deg;
   for (let a = -h; a <= h + 1e-9; a += h / 20) {
     const [px, py] = toCanvas(c.eye_m[0] + r * Math.cos(a), c.eye_m[1] + r * Math.sin(a));
-    top.lineTo(px, py);
+    topCtx.lineTo(px, py);
   }
-  top.closePath(); top.clip();
+  topCtx.closePath(); topCtx.clip();
   const [x0, y0] = toCanvas(c.roi.ahead_m, c.roi.side_m), [x1, y1] = toCanvas(0, -c.roi.side_m);
-  top.fillStyle = '#1b2b1b'; top.fillRect(x0, y0, x1 - x0, y1 - y0);
-  top.restore();
+  topCtx.fillStyle = '#1b2b1b'; topCtx.fillRect(x0, y0, x1 - x0, y1 - y0);
+  topCtx.restore();
   // The ego.
   const [cx, cy] = toCanvas(0, 0);
-  top.fillStyle = '#555'; top.fillRect(cx - 13, cy - 20, 26, 52);
+  topCtx.fillStyle = '#555'; topCtx.fillRect(cx - 13, cy - 20, 26, 52);
   // FV/PV wedge at the head yaw.
   if (st.yaw_deg !== null && st.available) {
     const yaw = st.yaw_deg * deg;
     for (const [half, col] of [[c.pv_outer_deg, 'rgba(80,160,255,.18)'],
                                [c.fv_half_deg, 'rgba(80,160,255,.35)']]) {
-      top.beginPath(); top.moveTo(ex, ey);
+      topCtx.beginPath(); topCtx.moveTo(ex, ey);
       for (let a = yaw - half * deg; a <= yaw + half * deg + 1e-9; a += half * deg / 10) {
         const [px, py] = toCanvas(c.eye_m[0] + 30 * Math.cos(a), c.eye_m[1] + 30 * Math.sin(a));
-        top.lineTo(px, py);
+        topCtx.lineTo(px, py);
       }
-      top.closePath(); top.fillStyle = st.away ? 'rgba(255,90,90,.3)' : col; top.fill();
+      topCtx.closePath(); topCtx.fillStyle = st.away ? 'rgba(255,90,90,.3)' : col; topCtx.fill();
     }
   }
   for (const u of st.users) {
     const [px, py] = toCanvas(u.x, u.y);
     if (px < -10 || px > 450 || py < -10 || py > 450) continue;
-    top.beginPath(); top.arc(px, py, u.cls === 'vehicle' ? 8 : 5, 0, 2 * Math.PI);
-    top.fillStyle = u.roi ? colours[u.cls] || '#888' : '#444'; top.fill();
-    if (u.glanced) { top.lineWidth = 2; top.strokeStyle = '#0f0'; top.stroke(); }
-    if (u.unattended) { top.lineWidth = 3; top.strokeStyle = '#f33'; top.stroke(); }
+    topCtx.beginPath(); topCtx.arc(px, py, u.cls === 'vehicle' ? 8 : 5, 0, 2 * Math.PI);
+    topCtx.fillStyle = u.roi ? colours[u.cls] || '#888' : '#444'; topCtx.fill();
+    if (u.glanced) { topCtx.lineWidth = 2; topCtx.strokeStyle = '#0f0'; topCtx.stroke(); }
+    if (u.unattended) { topCtx.lineWidth = 3; topCtx.strokeStyle = '#f33'; topCtx.stroke(); }
   }
 }
 
@@ -95,7 +95,7 @@ function drawTrace(st) {
   trace.setLineDash([]);
   for (const [key, col] of [['yaw_deg', '#5af'], ['pitch_deg', '#fa5']]) {
     trace.beginPath(); trace.strokeStyle = col; let pen = false, last = -1;
-    for (const p of history) {
+    for (const p of headTrace) {
       if (p[key] === null || (last >= 0 && p.head_t - last > 0.5)) { pen = false; }
       if (p[key] === null) continue;
       const x = X(p.head_t), y = Y(p[key]);
@@ -111,13 +111,14 @@ function onState(st) {
   const now = performance.now();
   heed.stateTimes.push(now);
   while (heed.stateTimes.length && now - heed.stateTimes[0] > 2000) heed.stateTimes.shift();
-  if (st.head_t !== null && (!history.length || history[history.length - 1].head_t !== st.head_t)) {
-    history.push({head_t: st.head_t, yaw_deg: st.yaw_deg, pitch_deg: st.pitch_deg});
+  if (st.head_t !== null && (!headTrace.length || headTrace[headTrace.length - 1].head_t !== st.head_t)) {
+    headTrace.push({head_t: st.head_t, yaw_deg: st.yaw_deg, pitch_deg: st.pitch_deg});
   }
-  while (history.length && st.t - history[0].head_t > 20) history.shift();
+  while (headTrace.length && st.t - headTrace[0].head_t > 20) headTrace.shift();
   banner.dataset.level = st.level;
   banner.textContent = st.level === 'info' ? (st.available ? 'attentive' : 'no head data')
-                                           : 'WARNING (' + st.level + '): ' + warning;
+                                           : 'WARNING ' + st.level.toUpperCase() + ': ' +
+                                             warning.replace(/^(low|high): /, '');
   const rate = heed.stateTimes.length / 2;
   statusEl.textContent = 't=' + st.t.toFixed(2) + '  ' + rate.toFixed(0) + ' updates/s  ' +
                          st.users.length + ' road users';

@@ -51,7 +51,8 @@ for (let k = 0; k < 16 * 30; k++) {
 let objects = 't,class,id,x_m,y_m,width_m,length_m\n', ego = 't,x_m,y_m,heading_rad,speed_mps\n';
 for (let k = 0; k < 160; k++) {
   const t = (t0 + k / 10).toFixed(4);
-  objects += `${t},car,1,12.0,5.5,1.8,4.5\n${t},pedestrian,2,14.0,-${(8 - k * 0.03).toFixed(2)},0.5,0.5\n`;
+    // A parked car in the ROI and a pedestrian walking on the kerb outside it (|y| > 10 m).
+  objects += `${t},car,1,12.0,5.5,1.8,4.5\n${t},pedestrian,2,${(14 - k * 0.03).toFixed(2)},-12.0,0.5,0.5\n`;
   ego += `${t},0,0,0,0\n`;
 }
 fs.writeFileSync(path.join(drive, 'head.csv'), head);
@@ -94,7 +95,8 @@ try {
   page.on('request', r => { if (!r.url().startsWith(url)) foreign.push(r.url()); });
   await page.goto(url, { waitUntil: 'load' });
   await page.waitForFunction(() => window.__heed && window.__heed.updates > 0, null,
-                             { timeout: 15000 });
+                             { timeout: 15000 })
+      .catch(e => { throw new Error(`no update in 15 s (${errors.join(' | ')}): ${e}`); });
   // Update rate during the replay: state messages over 2 s.
   const n0 = await page.evaluate(() => window.__heed.updates);
   await page.waitForTimeout(2000);
@@ -129,6 +131,12 @@ try {
   check(errors.length === 0, `console errors: ${errors.join(' | ')}`);
   check(foreign.length === 0, `requests to other servers: ${foreign.join(' ')}`);
   console.log(`dashboard ${url}: ${rate} updates/s, banner "${level}"`);
+} catch (e) {
+  check(false, `${e}`);
+  child.kill('SIGKILL');
+  await browser.close();
+  fs.rmSync(dir, { recursive: true, force: true });
+  finish(1);
 } finally {
   await browser.close();
 }
