@@ -498,6 +498,16 @@ TEST_F(ReplayTest, CliWritesEventsAndStatsDeterministically) {
   const std::string stats = ReadFile(out.Sub("s.json"));
   EXPECT_NE(stats.find("\"messages\""), std::string::npos) << stats;
   EXPECT_NE(stats.find("\"p99\""), std::string::npos) << stats;
+  // The head-only policy knows no road users: never `unattended`.
+  CliRun h = Heed(out, "monitor " + args + " --policy head-only --events " + out.Sub("h.csv"));
+  ASSERT_EQ(h.exit_code, 0) << h.output;
+  const std::string eh = ReadFile(out.Sub("h.csv"));
+  EXPECT_NE(eh.find(",distraction,"), std::string::npos);
+  EXPECT_EQ(eh.find(",unattended,"), std::string::npos);
+  EXPECT_NE(ea, eh);
+  CliRun bad = Heed(out, "monitor " + args + " --policy eyes-only --events " + out.Sub("x.csv"));
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_FALSE(fs::exists(out.Sub("x.csv")));
 }
 
 TEST(MonitorCli, BadInputIsOneLineExitTwoAndNothingWritten) {
