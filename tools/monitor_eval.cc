@@ -396,9 +396,18 @@ int main(int argc, char** argv) {
     double wall_s = 0.0;
   };
   std::map<std::string, Score> scores;
-  for (mon::Policy policy : {mon::Policy::kObjectAware, mon::Policy::kHeadOnly}) {
+  struct Config {
+    const char* name;
+    mon::Policy policy;
+    bool strict;
+  };
+  const Config configs[] = {{"object-aware", mon::Policy::kObjectAware, false},
+                            {"strict-glances", mon::Policy::kObjectAware, true},
+                            {"head-only", mon::Policy::kHeadOnly, false}};
+  for (const Config& config : configs) {
     mon::MonitorOptions o;
-    o.policy = policy;
+    o.policy = config.policy;
+    o.excuse_relevant_only = config.strict;
     std::vector<mon::MonitorEvent> events;
     std::string csv = std::string(mon::kEventsHeader) + "\n";
     auto r = mon::ReplayDrive(drive, o, {}, {}, [&](const std::vector<mon::MonitorEvent>& b) {
@@ -412,8 +421,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", r.status().message().c_str());
       return 2;
     }
-    std::ofstream(fs::path(out) / fmt::format("events_{}.csv", mon::PolicyName(policy))) << csv;
-    Score& s = scores[mon::PolicyName(policy)];
+    std::ofstream(fs::path(out) / fmt::format("events_{}.csv", config.name)) << csv;
+    Score& s = scores[config.name];
     s.wall_s = r->wall_s;
     std::vector<bool> used(events.size(), false);
     for (const Truth& e : plan.episodes) {
@@ -459,8 +468,8 @@ int main(int argc, char** argv) {
   // The table.
   fmt::print("Simulated drive: {:.2f} h, {} episodes (seed {}); files in {}\n\n", drive_h,
              plan.episodes.size(), seed, out);
-  fmt::print("| episode | n | object-aware: recall | delay s (median) | head-only: recall | "
-             "delay s (median) |\n|---|---|---|---|---|---|\n");
+  fmt::print("| episode | n | object-aware: recall, median delay s | strict-glances | "
+             "head-only |\n|---|---|---|---|---|\n");
   auto median = [](std::vector<double> v) {
     if (v.empty()) return heed::kNaN;
     std::sort(v.begin(), v.end());
@@ -468,16 +477,18 @@ int main(int argc, char** argv) {
   };
   for (Episode e : kEpisodes) {
     if (e == Episode::kCyclist) continue;
-    const auto& a = scores["object-aware"];
-    const auto& h = scores["head-only"];
-    const auto ra = a.recall.count(Name(e)) ? a.recall.at(Name(e)) : std::pair<int, int>{0, 0};
-    const auto rh = h.recall.count(Name(e)) ? h.recall.at(Name(e)) : std::pair<int, int>{0, 0};
-    auto da = a.delays.count(Name(e)) ? a.delays.at(Name(e)) : std::vector<double>{};
-    auto dh = h.delays.count(Name(e)) ? h.delays.at(Name(e)) : std::vector<double>{};
-    fmt::print("| {} | {} | {}/{} | {:.2f} | {}/{} | {:.2f} |\n", Name(e), ra.second, ra.first,
-               ra.second, median(da), rh.first, rh.second, median(dh));
+    std::string row;
+    int n = 0;
+    for (const Config& config : configs) {
+      const Score& sc = scores[config.name];
+      const auto r = sc.recall.count(Name(e)) ? sc.recall.at(Name(e)) : std::pair<int, int>{0, 0};
+      const auto d = sc.delays.count(Name(e)) ? sc.delays.at(Name(e)) : std::vector<double>{};
+      n = r.second;
+      row += fmt::format(" {}/{}, {:.2f} |", r.first, r.second, median(d));
+    }
+    fmt::print("| {} | {} |{}\n", Name(e), n, row);
   }
-  for (const char* p : {"object-aware", "head-only"}) {
+  for (const char* p : {"object-aware", "strict-glances", "head-only"}) {
     const auto& s = scores[p];
     std::string kinds;
     for (const auto& [k, n] : s.false_by_kind) kinds += fmt::format(" {} {}", k, n);

@@ -73,6 +73,7 @@ struct MonitorArgs {
   std::string sites;
   std::string policy = "object-aware";
   bool realtime = false;
+  bool strict_glances = false;
   double speed = 1.0;
   bool quiet = false;
   std::string serve;         // [HOST:]PORT of the dashboard
@@ -88,6 +89,7 @@ int RunMonitor(const MonitorArgs& a) {
     return ReportError(InvalidInput(
         fmt::format("--policy: '{}' is not object-aware or head-only", a.policy)));
   }
+  options.excuse_relevant_only = a.strict_glances;
   std::error_code ec;
   if (!fs::is_directory(a.source, ec)) {
     return ReportError(InvalidInput(fmt::format("{}: no such drive folder", a.source)));
@@ -192,6 +194,9 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--policy", args->policy,
                   "object-aware (M11) or head-only (openpilot-style: no road users)")
       ->capture_default_str();
+  sub->add_flag("--strict-glances", args->strict_glances,
+                "Not M11: a turned head is attention only at pedestrians, cyclists and moving\n"
+                "vehicles at a site, not at parked cars");
   sub->add_flag("--realtime", args->realtime, "Pace the replay by the data's clock");
   sub->add_option("--speed", args->speed, "With --realtime: data seconds per wall second")
       ->capture_default_str();

@@ -393,7 +393,7 @@ void Monitor::UpdateGlances(double t, double yaw_rad) {
       v->glanced = true;
       v->unattended = false;
     }
-    ++ui;
+    if (!o_.excuse_relevant_only || tr.relevant) ++ui;
   }
   glanced_any_ = ui > 0;
 }

@@ -287,6 +287,21 @@ TEST(Monitor, AHeadTurnedFortyDegreesAtACrossingCyclistIsNotAway) {
   }
 }
 
+TEST(Monitor, StrictGlancesDoNotExcuseAStareAtAParkedCar) {
+  for (bool strict : {false, true}) {
+    MonitorOptions o;
+    o.excuse_relevant_only = strict;
+    Feed f(o);
+    for (int k = 0; k < 50; ++k) {
+      const double t = k / 10.0;
+      f.Step(t, {Det(ObjectClass::kVehicle, 10.0, 8.4, 4)});  // parked, 40 deg left
+      f.Head(t, 40.0);
+    }
+    // M11 takes any road user in the ROI; the strict option only those that matter.
+    EXPECT_EQ(f.Count(Kind::kDistraction), strict ? 1u : 0u) << strict << "\n" << f.Dump();
+  }
+}
+
 TEST(Monitor, AStalePerceptionStepDoesNotMakeATurnedHeadAttention) {
   Feed f;
   f.Step(0.0, {Det(ObjectClass::kCyclist, 10.0, 8.4, 3)});  // then perception goes silent

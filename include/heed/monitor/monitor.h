@@ -38,6 +38,10 @@ struct MonitorOptions {
   double away_yaw_deg = 20.0;
   double glance_off_axis_deg = 10.0;
   double perception_max_age_s = 0.5;
+  // Not M11 (off by default): a turned head is attention only when within FV/PV of a road user
+  // that counts for `unattended` (pedestrian, cyclist, moving vehicle at a site), not of a
+  // parked car.
+  bool excuse_relevant_only = false;
   double look_back_s = 0.2;        // an away run ends at the first on-road sample this long
                                    // after the first on-road sample of its stretch
   double distraction_s = 3.0;      // Euro NCAP long distraction
