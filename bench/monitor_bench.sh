@@ -19,7 +19,10 @@ if [ ! -f "$D10/head.csv" ]; then
   # Ten copies, each shifted by the span of the one-hour drive (plus a second).
   for f in head objects ego; do
     /usr/bin/awk -F, -v OFS=, -v reps=10 '
-      NR == FNR { if (FNR > 1) { if (min == "" || $1 < min) min = $1; if ($1 > max) max = $1 } next }
+      NR == FNR {
+        if (FNR > 1) { if (min == "" || $1 < min) min = $1; if ($1 > max) max = $1 }
+        next
+      }
       FNR == 1 { print; span = max - min + 1; next }
       { rows[++n] = $0 }
       END {

@@ -236,7 +236,8 @@ int main(int argc, char** argv) {
     if (t < a.t_begin || t > a.t_end) return false;
     *vx = a.X(t) - EgoX(t);
     *vy = a.Y(t);
-    return *vx > 0.5 && std::hypot(*vx, *vy) < 40.0 && std::abs(std::atan2(*vy, *vx)) < DegToRad(80);
+    return *vx > 0.5 && std::hypot(*vx, *vy) < 40.0 &&
+           std::abs(std::atan2(*vy, *vx)) < DegToRad(80);
   };
   std::vector<size_t> near;  // agents near the ego, refreshed each step
   for (double t = t0; t < t1; t += 0.1) {

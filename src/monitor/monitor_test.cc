@@ -55,8 +55,8 @@ class Feed {
     return kNaN;
   }
   size_t Count(Kind kind) const {
-    return static_cast<size_t>(std::count_if(events_.begin(), events_.end(),
-                                             [&](const MonitorEvent& e) { return e.kind == kind; }));
+    return static_cast<size_t>(std::count_if(
+        events_.begin(), events_.end(), [&](const MonitorEvent& e) { return e.kind == kind; }));
   }
   const std::vector<MonitorEvent>& events() const { return events_; }
   Monitor& monitor() { return m_; }
@@ -539,7 +539,8 @@ TEST(MonitorCli, BadInputIsOneLineExitTwoAndNothingWritten) {
   dir.Write("bad/head.csv", "t,yaw_deg\n1.0,0\n1.1,0\n1.05,0\n");
   dir.Write("bad/objects.csv", "t,class,x_m,y_m\n1.0,car,5,1\n");
   dir.Write("bad/ego.csv", "t,x_m,y_m,heading_rad\n1.0,0,0,0\n");
-  CliRun bad = Heed(dir, "monitor " + drive + " --events " + events + " --stats " + dir.Sub("s.json"));
+  CliRun bad =
+      Heed(dir, "monitor " + drive + " --events " + events + " --stats " + dir.Sub("s.json"));
   EXPECT_EQ(bad.exit_code, 2) << bad.output;
   EXPECT_EQ(std::count(bad.output.begin(), bad.output.end(), '\n'), 1) << bad.output;
   EXPECT_NE(bad.output.find("head.csv:4"), std::string::npos) << bad.output;

@@ -51,8 +51,9 @@ for (let k = 0; k < 16 * 30; k++) {
 let objects = 't,class,id,x_m,y_m,width_m,length_m\n', ego = 't,x_m,y_m,heading_rad,speed_mps\n';
 for (let k = 0; k < 160; k++) {
   const t = (t0 + k / 10).toFixed(4);
-    // A parked car in the ROI and a pedestrian walking on the kerb outside it (|y| > 10 m).
-  objects += `${t},car,1,12.0,5.5,1.8,4.5\n${t},pedestrian,2,${(14 - k * 0.03).toFixed(2)},-12.0,0.5,0.5\n`;
+  // A parked car in the ROI and a pedestrian walking on the kerb outside it (|y| > 10 m).
+  objects += `${t},car,1,12.0,5.5,1.8,4.5\n` +
+             `${t},pedestrian,2,${(14 - k * 0.03).toFixed(2)},-12.0,0.5,0.5\n`;
   ego += `${t},0,0,0,0\n`;
 }
 fs.writeFileSync(path.join(drive, 'head.csv'), head);
@@ -113,7 +114,8 @@ try {
         { timeout: 20000 });
     level = await page.$eval('#banner', b => b.dataset.level + ': ' + b.textContent);
   } catch (e) { /* checked below */ }
-  check(level !== null && /distraction/.test(level), `no warning banner for the distraction (${level})`);
+  check(level !== null && /distraction/.test(level),
+        `no warning banner for the distraction (${level})`);
   const logged = await page.$$eval('#log div[data-kind=distraction]', d => d.length);
   check(logged === 1, `event log has ${logged} distraction rows, expected 1`);
   const st = await page.evaluate(() => window.__heed.last);
