@@ -2,6 +2,7 @@
 // times, the replay's determinism and causality, and the CLI's bad-input contract.
 #include "heed/monitor/monitor.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -483,6 +484,38 @@ TEST_F(ReplayTest, TruncatingTheInputLeavesEarlierEventsUnchanged) {
       EXPECT_GE(std::stod(full[i]), t_cut - kTol) << full[i];  // only later decisions differ
     }
   }
+}
+
+TEST(Replay, RealtimeIsPacedByTheDataClockAndDecidesTheSame) {
+  ScratchDir dir;
+  std::string head = "t,yaw_deg,pitch_deg\n", objects = "t,class,id,x_m,y_m\n";
+  for (int k = 0; k < 45; ++k) {  // 1.5 s at 30 Hz: away from 0.1 s, pitch down
+    head += fmt::format("{:.4f},0,{}\n", 100.0 + k / 30.0, k >= 3 ? -40 : -5);
+  }
+  for (int k = 0; k < 15; ++k) objects += fmt::format("{:.4f},car,1,10,2\n", 100.0 + k / 10.0);
+  dir.Write("d/head.csv", head);
+  dir.Write("d/objects.csv", objects);
+  dir.Write("d/ego.csv", "t,x_m,y_m,heading_rad\n100,0,0,0\n");
+  MonitorOptions o;
+  o.distraction_s = 1.0;
+  std::string fast, paced;
+  auto sink = [](std::string* out) {
+    return [out](const std::vector<MonitorEvent>& ev) {
+      for (const auto& e : ev) *out += FormatEvent(e) + "\n";
+      return Status::Ok();
+    };
+  };
+  auto a = ReplayDrive(dir.Sub("d"), o, {}, {}, sink(&fast));
+  ASSERT_TRUE(a.ok()) << a.status().message();
+  ReplayOptions realtime;
+  realtime.realtime = true;
+  realtime.speed = 3.0;  // 1.47 s of data in >= 0.49 s
+  auto b = ReplayDrive(dir.Sub("d"), o, {}, realtime, sink(&paced));
+  ASSERT_TRUE(b.ok()) << b.status().message();
+  EXPECT_GE(b->wall_s, (b->last_t - b->first_t) / 3.0 - 1e-3);
+  EXPECT_EQ(a->messages, 45u + 15u + 1u);
+  EXPECT_EQ(fast, paced);
+  EXPECT_NE(fast.find(",distraction,"), std::string::npos) << fast;
 }
 
 // --- The command line ---------------------------------------------------------------------
