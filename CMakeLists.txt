@@ -20,6 +20,20 @@ if(HEED_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# libFuzzer targets (fuzz/, preset `fuzz`, clang): the library instrumented for coverage with
+# ASan + UBSan; only the fuzz targets and their smoke test are meant to be built there.
+option(HEED_FUZZ "Build the libFuzzer targets under fuzz/ (clang)" OFF)
+if(HEED_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=all -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# ThreadSanitizer (preset `tsan`): the library, CLI and the parallel-path tests.
+option(HEED_TSAN "Build with ThreadSanitizer" OFF)
+if(HEED_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=thread)
+endif()
 
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -124,7 +138,9 @@ add_library(heed_vision SHARED src/cli/headpose.cc src/cli/detect.cc src/cli/err
   src/cli/vision_plugin.cc)
 target_link_libraries(heed_vision PRIVATE heed_headpose CLI11::CLI11)
 set_target_properties(heed_vision PROPERTIES CXX_VISIBILITY_PRESET hidden)
-add_dependencies(heed heed_vision)
+if(NOT HEED_TSAN)  # the TSan build checks the parallel analysis paths, not OpenCV's threads
+  add_dependencies(heed heed_vision)
+endif()
 
 # Tools.
 add_executable(heed_kmeans apps/heed_kmeans.cc)
@@ -160,6 +176,7 @@ if(HEED_BUILD_TESTS)
     src/headpose/estimator_test.cc
     src/headpose/pose_test.cc
     src/cli/cli_test.cc
+    fuzz/regressions_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -182,6 +199,25 @@ if(HEED_BUILD_TESTS)
   add_dependencies(heed_recording_tests heed)
   gtest_discover_tests(heed_recording_tests DISCOVERY_TIMEOUT 60)
 
+  # The parallel paths under ThreadSanitizer (preset `tsan`): the CSV reader, the drive-folder
+  # readers that parse in parts on several threads, and `heed analyze`/`track` end to end (the
+  # heed binary is the TSan one). Without OpenCV, so that the build stays small.
+  if(HEED_TSAN)
+    add_executable(heed_tsan_tests
+      src/core/csv_test.cc
+      src/core/memory_test.cc
+      src/io/drive_folder_test.cc
+      src/cli/cli_test.cc
+    )
+    target_link_libraries(heed_tsan_tests PRIVATE heed_cli GTest::gtest GTest::gtest_main)
+    target_include_directories(heed_tsan_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(heed_tsan_tests PRIVATE
+      HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+      HEED_BINARY="$<TARGET_FILE:heed>")
+    add_dependencies(heed_tsan_tests heed)
+    gtest_discover_tests(heed_tsan_tests DISCOVERY_TIMEOUT 60)
+  endif()
+
   find_program(SYSTEM_PYTHON3 /usr/bin/python3)
   add_test(NAME kmeans_matches_sklearn
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_kmeans_sklearn.py
@@ -202,4 +238,9 @@ if(HEED_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc)
   target_link_libraries(heed_bench PRIVATE heed_lib benchmark::benchmark)
+endif()
+
+if(HEED_FUZZ)
+  enable_testing()
+  add_subdirectory(fuzz)
 endif()

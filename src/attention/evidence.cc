@@ -176,7 +176,10 @@ CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
   double w_class[2] = {0, 0}, looked_class[2] = {0, 0};
   double w_all = 0, w_pursuit = 0, ttfg_sum = 0;
   size_t ttfg_n = 0;
-  for (const auto& [id, dets] : tracks) {
+  for (const auto& track : tracks) {
+    // Not a structured binding: the lambdas below capture `dets`, which clang < 16 refuses.
+    const auto& id = track.first;
+    const auto& dets = track.second;
     if (dets.size() < static_cast<size_t>(o.min_track_detections)) continue;
     ObjectEvidence ob;
     ob.id = id;

@@ -78,7 +78,11 @@ int RunCli(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version are CLI11 "errors" with exit code 0: its own printing.
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    // Every command-line mistake (unknown option, missing or non-existent argument, bad value)
+    // is bad input: exit 2 (README) with one line, not CLI11's own codes (105, 106, ...).
+    return CommandLineError(e.what());
   }
   // The heap set up for bulk data (core/memory.h), before any thread starts, where it was
   // measured to help (docs/benchmarks.md): analyze and demo with huge pages (1 h: 1 425 -> ~200

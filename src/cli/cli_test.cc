@@ -5,11 +5,14 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <numbers>
 #include <set>
 #include <sstream>
 
+#include "heed/io/drive_folder.h"
 #include "heed/io/kitti.h"
 #include "heed/perception/kitti_lidar.h"
 #include "src/testing/test_util.h"
@@ -27,8 +30,8 @@ struct RunResult {
   std::string output;  // stdout and stderr
 };
 
-RunResult RunHeed(const std::string& args) {
-  const std::string cmd = std::string(HEED_BINARY) + " " + args + " 2>&1";
+RunResult RunShell(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   RunResult r;
   std::FILE* p = popen(cmd.c_str(), "r");
   std::array<char, 4096> buf{};
@@ -37,6 +40,15 @@ RunResult RunHeed(const std::string& args) {
   const int status = pclose(p);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+RunResult RunHeed(const std::string& args) {
+  return RunShell(std::string(HEED_BINARY) + " " + args);
+}
+
+// The heed binary under `ulimit -v` (address space, KiB): hostile input must stay in bounds.
+RunResult RunHeedLimited(long vm_kb, const std::string& args) {
+  return RunShell("ulimit -v " + std::to_string(vm_kb) + " && exec " + HEED_BINARY + " " + args);
 }
 
 size_t Lines(const std::string& s) {
@@ -128,6 +140,29 @@ TEST_F(CliTest, HelpOnEverySubcommand) {
     EXPECT_NE(r.output.find("--out"), std::string::npos) << sub;
   }
   EXPECT_NE(RunHeed("").exit_code, 0);
+}
+
+// Every command-line mistake is bad input: exit 2 with one line (README), not CLI11's own codes
+// (105 for a missing folder, 106 for an unknown option); --help and --version stay 0.
+TEST(CliExitCodes, CommandLineMistakesExitTwoWithOneLine) {
+  ScratchDir dir;
+  const std::string missing = dir.Sub("no_such_drive");
+  for (const std::string args :
+       {std::string("analyze ") + missing + " --out " + dir.Sub("o"),
+        std::string("analyze --no-such-option"), std::string("no-such-command"), std::string(""),
+        std::string("simulate --seed notanumber --out ") + dir.Sub("s"),
+        std::string("track ") + missing + " --out " + dir.Sub("t.csv"),
+        std::string("report ") + missing + " --out " + dir.Sub("r.html"),
+        std::string("headpose --no-such-option")}) {
+    const RunResult r = RunHeed(args);
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+    EXPECT_EQ(Lines(r.output), 1u) << args << "\n" << r.output;
+    EXPECT_EQ(r.output.rfind("heed: error: ", 0), 0u) << args << "\n" << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir.Sub("o")));
+  EXPECT_EQ(RunHeed("--help").exit_code, 0);
+  EXPECT_EQ(RunHeed("analyze --help").exit_code, 0);
+  EXPECT_EQ(RunHeed("--version").exit_code, 0);
 }
 
 // Copies drive A of the study into a folder and replaces one of its files.
@@ -697,6 +732,138 @@ TEST(CliDetectTest, TinyModelOnImagesToBoxesCsv) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("no such folder"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir.Sub("b.csv")));
+}
+
+// --- Hostile sizes (issue #14): clear errors or correct results, in bounded memory ----------
+// Each run is the heed binary under `ulimit -v`: kHostileVmKb of address space (the analysis of
+// one simulated drive needs ~400 MB of it; docs/evaluation.md, Reliability).
+constexpr long kHostileVmKb = 1L << 20;  // 1 GiB
+
+// Drive A with `file` replaced by `content`, analysed with the study's model; the run's result.
+class CliHostileTest : public CliTest {
+ protected:
+  RunResult AnalyzeWith(const ScratchDir& dir, const std::string& file,
+                        const std::string& content, const std::string& extra = "") {
+    fs::remove_all(dir.Sub("broken"));
+    fs::remove_all(dir.Sub("out"));
+    const std::string drive = BrokenDrive(dir, dir_->Sub("study/drive_A"), file, content);
+    return RunHeedLimited(kHostileVmKb, "analyze -q " + drive + " --sites " + Sites() +
+                                            " --model " + Model() + " --out " + dir.Sub("out") +
+                                            " " + extra);
+  }
+  static std::string Model() {
+    static const std::string path = [] {
+      const std::string out = dir_->Sub("hostile_model");
+      const RunResult r =
+          RunHeed("analyze -q " + Drives() + "--sites " + Sites() + " --out " + out);
+      EXPECT_EQ(r.exit_code, 0) << r.output;
+      return out + "/model.json";
+    }();
+    return path;
+  }
+};
+
+TEST_F(CliHostileTest, LongLinesAndAMillionColumns) {
+  ScratchDir dir;
+  const std::string head = ReadFile(dir_->Sub("study/drive_A/head.csv"));
+  const size_t l2 = head.find('\n', head.find('\n') + 1) + 1;  // start of line 3
+  // A 1 MB number in line 3: a clear one-line error quoting only its start.
+  std::string text = head.substr(0, l2) + "1" + std::string(1 << 20, '7') + head.substr(l2);
+  RunResult r = AnalyzeWith(dir, "head.csv", text);
+  EXPECT_EQ(r.exit_code, 2) << r.output.substr(0, 500);
+  EXPECT_EQ(Lines(r.output), 1u) << r.output.substr(0, 500);
+  EXPECT_NE(r.output.find("head.csv:3: column 't': '1" + std::string(39, '7') + "... ("),
+            std::string::npos)
+      << r.output.substr(0, 500);
+  EXPECT_NE(r.output.find(" bytes)' is not a number"), std::string::npos)
+      << r.output.substr(0, 500);
+  // A 20 MB line: over the reader's 16 MiB line limit.
+  text = head.substr(0, l2) + std::string(20 << 20, '1') + "\n" + head.substr(l2);
+  r = AnalyzeWith(dir, "head.csv", text);
+  EXPECT_EQ(r.exit_code, 2) << r.output.substr(0, 500);
+  EXPECT_NE(r.output.find("head.csv:3: line longer than 16 MiB"), std::string::npos)
+      << r.output.substr(0, 500);
+  EXPECT_FALSE(fs::exists(dir.Sub("out")));
+  // A million extra columns in objects.csv (header and every row of the first 200): the same
+  // cases as the same 200 rows without them.
+  const std::string objects = ReadFile(dir_->Sub("study/drive_A/objects.csv"));
+  size_t end = 0;
+  for (int i = 0; i < 201; ++i) end = objects.find('\n', end) + 1;
+  const std::string few = objects.substr(0, end);
+  r = AnalyzeWith(dir, "objects.csv", few);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string expected = ReadFile(dir.Sub("out/cases.csv"));
+  std::string extra_header, extra_row(1000000, ',');
+  for (int i = 0; i < 1000000; ++i) extra_header += ",c" + std::to_string(i);
+  std::string wide;
+  for (size_t b = 0; b < few.size();) {
+    const size_t e = few.find('\n', b);
+    wide += few.substr(b, e - b) + (b == 0 ? extra_header : extra_row) + "\n";
+    b = e + 1;
+  }
+  r = AnalyzeWith(dir, "objects.csv", wide);
+  ASSERT_EQ(r.exit_code, 0) << r.output.substr(0, 500);
+  EXPECT_EQ(ReadFile(dir.Sub("out/cases.csv")), expected);
+}
+
+TEST_F(CliHostileTest, DeepNestingIsAnErrorNotAStackOverflow) {
+  ScratchDir dir;
+  // drive.yaml and the tracker YAML (yaml-cpp recurses per level), model.json and the sites
+  // GeoJSON (nlohmann parses iteratively) nested 100 000 deep.
+  const std::string deep_flow = std::string(100000, '[') + std::string(100000, ']') + "\n";
+  std::string deep_block;
+  for (int i = 0; i < 3000; ++i) deep_block += std::string(static_cast<size_t>(i), ' ') + "- \n";
+  for (const std::string& yaml : {deep_flow, "drive: " + deep_flow, "- " + deep_block}) {
+    RunResult r = AnalyzeWith(dir, "drive.yaml", yaml);
+    EXPECT_EQ(r.exit_code, 2) << r.output.substr(0, 300);
+    EXPECT_EQ(Lines(r.output), 1u) << r.output.substr(0, 300);
+    EXPECT_NE(r.output.find("drive.yaml"), std::string::npos) << r.output.substr(0, 300);
+    const std::string cfg = dir.Write("tracker.yaml", "vehicle: " + yaml);
+    r = RunHeedLimited(kHostileVmKb, "track -q " + dir_->Sub("study/drive_A/objects.csv") +
+                                         " --config " + cfg + " --out " + dir.Sub("t.csv"));
+    EXPECT_EQ(r.exit_code, 2) << r.output.substr(0, 300);
+    EXPECT_NE(r.output.find("tracker.yaml"), std::string::npos) << r.output.substr(0, 300);
+  }
+  const std::string deep_json = std::string(1000000, '[') + std::string(1000000, ']');
+  const std::string model = dir.Write("model.json", "{\"format\": " + deep_json + "}");
+  RunResult r = RunHeedLimited(kHostileVmKb, "analyze -q " + dir_->Sub("study/drive_A") +
+                                                 " --sites " + Sites() + " --model " + model +
+                                                 " --out " + dir.Sub("o"));
+  EXPECT_EQ(r.exit_code, 2) << r.output.substr(0, 300);
+  EXPECT_NE(r.output.find("model.json"), std::string::npos) << r.output.substr(0, 300);
+  const std::string sites = dir.Write("sites.geojson", deep_json);
+  r = RunHeedLimited(kHostileVmKb, "analyze -q " + dir_->Sub("study/drive_A") + " --sites " +
+                                       sites + " --model " + Model() + " --out " + dir.Sub("o"));
+  EXPECT_EQ(r.exit_code, 2) << r.output.substr(0, 300);
+  EXPECT_NE(r.output.find("sites.geojson"), std::string::npos) << r.output.substr(0, 300);
+  EXPECT_FALSE(fs::exists(dir.Sub("o")));
+}
+
+TEST_F(CliHostileTest, SitePolygonWithAMillionVertices) {
+  ScratchDir dir;
+  // The study's sites plus a far-away site (no case there) whose ring has 10^6 vertices: the
+  // same cases as with the study's sites alone, in bounded memory.
+  auto sites = io::ReadSitesGeoJson(Sites());
+  ASSERT_TRUE(sites) << sites.status().message();
+  Site far;
+  far.name = "far_away";
+  Polygon ring;
+  for (int i = 0; i < 1000000; ++i) {
+    const double a = 2 * std::numbers::pi * i / 1000000.0;
+    ring.vertices.push_back({1e6 + 100 * std::cos(a), 1e6 + 100 * std::sin(a)});
+  }
+  far.rings.push_back(std::move(ring));
+  sites->push_back(std::move(far));
+  const std::string big = dir.Sub("big.geojson");
+  ASSERT_TRUE(io::WriteSitesGeoJson(big, *sites).ok());
+  ASSERT_GT(fs::file_size(big), 20u << 20);
+  const std::string args = "analyze -q " + dir_->Sub("study/drive_A") + " --model " + Model();
+  RunResult r = RunHeedLimited(kHostileVmKb, args + " --sites " + Sites() + " --out " +
+                                                 dir.Sub("small"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunHeedLimited(kHostileVmKb, args + " --sites " + big + " --out " + dir.Sub("big"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(ReadFile(dir.Sub("big/cases.csv")), ReadFile(dir.Sub("small/cases.csv")));
 }
 
 }  // namespace

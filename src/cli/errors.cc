@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <string>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
@@ -16,6 +17,13 @@ int ExitCode(const Status& s) { return static_cast<int>(s.code()); }
 int ReportError(const Status& s) {
   fmt::print(stderr, "heed: error: {}\n", s.message());
   return ExitCode(s);
+}
+
+int CommandLineError(const std::string& what) {
+  std::string line = what;
+  std::replace(line.begin(), line.end(), '\n', ' ');
+  fmt::print(stderr, "heed: error: {} (see heed --help)\n", line);
+  return static_cast<int>(ErrorCode::kInvalidInput);
 }
 
 std::function<void(size_t, size_t)> ProgressPrinter(bool quiet, const char* command,

@@ -25,6 +25,14 @@ std::string_view Trim(std::string_view s) {
   return s;
 }
 
+// A field as quoted in an error message: a hostile 1 MB field is cut, so the message stays one
+// readable line.
+std::string Shown(std::string_view f) {
+  constexpr size_t kMax = 40;
+  if (f.size() <= kMax) return std::string(f);
+  return fmt::format("{}... ({} bytes)", f.substr(0, kMax), f.size());
+}
+
 }  // namespace
 
 bool ParseDouble(std::string_view s, double* out) {
@@ -143,7 +151,14 @@ bool CsvReader::Refill() {
     begin_ = 0;
     end_ = rest;
   }
-  if (end_ == capacity()) buf_.resize(capacity() * 2 + kPad);  // a very long line
+  if (end_ == capacity()) {  // a very long line
+    if (capacity() >= kMaxLineBytes) {
+      status_ = InvalidInput(fmt::format("{}:{}: line longer than {} MiB (not a CSV file?)", path_,
+                                         line_ + 1, kMaxLineBytes >> 20));
+      return false;
+    }
+    buf_.resize(std::min(capacity() * 2, kMaxLineBytes) + kPad);
+  }
   const size_t got = std::fread(buf_.data() + end_, 1, capacity() - end_, file_);
   end_ += got;
   if (got == 0) {
@@ -372,7 +387,7 @@ Result<double> CsvReader::Double(int col, const double* empty_value) const {
   double v = 0.0;
   if (!ParseDouble(f, &v)) {
     if (Trim(f).empty()) return RowError(col, "empty value");
-    return RowError(col, fmt::format("'{}' is not a number", f));
+    return RowError(col, fmt::format("'{}' is not a number", Shown(f)));
   }
   return v;
 }
@@ -389,7 +404,7 @@ Result<long long> CsvReader::Int(int col, const long long* empty_value) const {
     if (ParseDouble(f, &d) && d == static_cast<double>(static_cast<long long>(d))) {
       return static_cast<long long>(d);
     }
-    return RowError(col, fmt::format("'{}' is not an integer", Field(col)));
+    return RowError(col, fmt::format("'{}' is not an integer", Shown(Field(col))));
   }
   return v;
 }

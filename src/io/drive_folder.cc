@@ -21,6 +21,10 @@
 
 namespace heed::io {
 namespace fs = std::filesystem;
+
+namespace internal {
+std::atomic<size_t> min_part_bytes{256 << 10};
+}  // namespace internal
 namespace {
 
 // Checks the time column of the current row: finite, and increasing relative to `prev`.
@@ -83,8 +87,8 @@ struct alignas(64) PartInfo {  // one per thread: not sharing cache lines
 std::vector<Part> SplitRows(const CsvReader& header_reader, size_t n) {
   const size_t begin = header_reader.offset(), end = header_reader.file_size();
   std::vector<Part> parts;
-  constexpr size_t kMinPart = 256 << 10;
-  if (n <= 1 || end <= begin || end - begin < 2 * kMinPart) return {{begin, end}};
+  const size_t min_part = internal::min_part_bytes.load(std::memory_order_relaxed);
+  if (n <= 1 || end <= begin || end - begin < 2 * min_part) return {{begin, end}};
   std::FILE* f = std::fopen(header_reader.path().c_str(), "rb");
   if (f == nullptr) return {{begin, end}};
   std::vector<size_t> cuts = {begin};
@@ -542,6 +546,9 @@ Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& fold
   if (!root.IsMap()) return InvalidInput(fmt::format("{}: top level must be a mapping", path));
   static const std::set<std::string> kKnown = {"drive", "driver", "eye_point_m", "laps"};
   for (const auto& kv : root) {
+    if (!kv.first.IsScalar()) {  // `[a]: 1`, `~: 1`: as<std::string> would throw
+      return YamlError(path, kv.first, "?", "a key must be a plain name, not a list or mapping");
+    }
     const auto key = kv.first.as<std::string>();
     if (!kKnown.contains(key)) {
       return YamlError(path, kv.first, key,
@@ -688,7 +695,9 @@ Result<Polygon> ParseRing(const nlohmann::json& ring, const std::string& where) 
 
 }  // namespace
 
-Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path) {
+namespace {
+Result<std::vector<Site>> ParseSitesGeoJsonUnguarded(const std::string& text,
+                                                     const std::string& path) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
@@ -761,6 +770,18 @@ Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::
   if (sites.empty())
     return InvalidInput(fmt::format("{}: the FeatureCollection has no features", path));
   return sites;
+}
+
+}  // namespace
+
+Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path) {
+  // A value of the wrong type where a key is read (`"version": "x"`, `"type": 3`) throws
+  // nlohmann::json::type_error: bad input, not a crash.
+  try {
+    return ParseSitesGeoJsonUnguarded(text, path);
+  } catch (const nlohmann::json::exception& e) {
+    return InvalidInput(fmt::format("{}: malformed GeoJSON: {}", path, e.what()));
+  }
 }
 
 Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path) {

@@ -112,7 +112,9 @@ std::string ModelToJson(const attention::CascadeModel& m, const attention::Analy
   return j.dump(2) + "\n";
 }
 
-Result<attention::CascadeModel> ModelFromJson(const std::string& text, const std::string& path) {
+namespace {
+Result<attention::CascadeModel> ModelFromJsonUnguarded(const std::string& text,
+                                                       const std::string& path) {
   json j;
   try {
     j = json::parse(text);
@@ -163,6 +165,18 @@ Result<attention::CascadeModel> ModelFromJson(const std::string& text, const std
     *p.dst = std::move(*c);
   }
   return m;
+}
+
+}  // namespace
+
+Result<attention::CascadeModel> ModelFromJson(const std::string& text, const std::string& path) {
+  // A value of the wrong type where a key is read (`"version": "x"`, `"type": 3`) throws
+  // nlohmann::json::type_error: bad input, not a crash.
+  try {
+    return ModelFromJsonUnguarded(text, path);
+  } catch (const nlohmann::json::exception& e) {
+    return InvalidInput(fmt::format("{}: malformed model: {}", path, e.what()));
+  }
 }
 
 Result<attention::CascadeModel> ReadModelJson(const std::string& path) {

@@ -1,5 +1,8 @@
 #include "heed/report/html_report.h"
 
+#include <fcntl.h>  // renameat2
+#include <stdio.h>
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -488,9 +491,22 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
   const std::string stem = html_path.stem().string();
   const fs::path fig_dir = html_path.parent_path() / (stem + "_figures");
   const fs::path tmp_dir = html_path.parent_path() / ("." + stem + "_figures.tmp");
-  fs::remove_all(tmp_dir, ec);
+  fs::remove_all(tmp_dir, ec);  // a killed run's leftover
   fs::create_directories(tmp_dir, ec);
   if (ec) return IoError(fmt::format("{}: cannot create ({})", tmp_dir.string(), ec.message()));
+  const fs::path tmp_html =
+      html_path.parent_path() / ("." + html_path.filename().string() + ".tmp");
+  // On any failure (a full disk) the temporaries go: nothing half-written stays behind.
+  struct RemoveUnlessCommitted {
+    const fs::path &dir, &html;
+    bool committed = false;
+    ~RemoveUnlessCommitted() {
+      if (committed) return;
+      std::error_code ignore;
+      fs::remove_all(dir, ignore);
+      fs::remove(html, ignore);
+    }
+  } temporaries{tmp_dir, tmp_html};
   ReportSummary summary;
   summary.cases = cases->size();
   summary.drives = drives.size();
@@ -640,17 +656,21 @@ Result<ReportSummary> WriteHtmlReport(const std::string& analysis_dir,
   }
   h += "</table><p class=\"note\">Written by heed report.</p></body></html>\n";
 
-  // All or nothing: the figures folder and the page are renamed into place at the end.
-  const fs::path tmp_html =
-      html_path.parent_path() / ("." + html_path.filename().string() + ".tmp");
+  // All or nothing: the figures folder and the page are renamed into place at the end. A
+  // previous figures folder is swapped with the new one in one step (never absent in between:
+  // a kill there leaves the old or the new one), then removed.
   HEED_RETURN_IF_ERROR(WriteFile(tmp_html, h));
-  fs::remove_all(fig_dir, ec);
-  fs::rename(tmp_dir, fig_dir, ec);
-  if (ec)
-    return IoError(
-        fmt::format("{}: cannot rename into place ({})", fig_dir.string(), ec.message()));
+  if (renameat2(AT_FDCWD, tmp_dir.c_str(), AT_FDCWD, fig_dir.c_str(), RENAME_EXCHANGE) != 0) {
+    fs::remove_all(fig_dir, ec);  // no previous folder (or a filesystem without the exchange)
+    fs::rename(tmp_dir, fig_dir, ec);
+    if (ec)
+      return IoError(
+          fmt::format("{}: cannot rename into place ({})", fig_dir.string(), ec.message()));
+  }
   fs::rename(tmp_html, html_path, ec);
   if (ec) return IoError(fmt::format("{}: cannot rename into place ({})", out_html, ec.message()));
+  temporaries.committed = true;
+  fs::remove_all(tmp_dir, ec);  // the previous figures, after the exchange
   summary.bytes = h.size();
   summary.figures_dir = fig_dir.string();
   return summary;

@@ -60,7 +60,13 @@ Result<TrackerConfig> LoadTrackerConfig(const std::string& path) {
   if (root.IsNull()) return c;
   if (!root.IsMap()) return InvalidInput(path + ": expected a map of classes");
   const std::map<std::string, int> classes = {{"vehicle", 0}, {"pedestrian", 1}, {"cyclist", 2}};
+  // A key that is a list, a mapping or null (`[a]: 1`, `~: 1`) cannot be read as a name.
+  auto not_a_name = [&path](const YAML::Node& key) {
+    return InvalidInput(path + ":" + std::to_string(key.Mark().line + 1) +
+                        ": a key must be a plain name, not a list or mapping");
+  };
   for (const auto& kv : root) {
+    if (!kv.first.IsScalar()) return not_a_name(kv.first);
     const std::string cls = kv.first.as<std::string>();
     const auto it = classes.find(cls);
     if (it == classes.end()) {
@@ -82,6 +88,7 @@ Result<TrackerConfig> LoadTrackerConfig(const std::string& path) {
                                              {"merge_threshold", &o.merge_threshold},
                                              {"extract_threshold", &o.extract_threshold}};
     for (const auto& f : kv.second) {
+      if (!f.first.IsScalar()) return not_a_name(f.first);
       const std::string key = f.first.as<std::string>();
       const std::string where = path + ": key '" + cls + "." + key + "'";
       try {

@@ -26,6 +26,9 @@ void RegisterDetect(CLI::App& app, CommandContext& ctx);  // vision plugin
 
 // Prints "heed: error: MESSAGE" on stderr and returns the exit code.
 int ReportError(const Status& s);
+// A command-line mistake (CLI11 parse error): "heed: error: WHAT (see heed --help)" on one line,
+// exit code 2 (bad input).
+int CommandLineError(const std::string& what);
 
 // Progress of `command` on stderr, "heed COMMAND: WHAT done/total": on a terminal one line that
 // updates itself, in a log a line every 10 %. Null when quiet.

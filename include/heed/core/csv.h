@@ -280,6 +280,13 @@ class alignas(64) CsvReader {
   size_t capacity() const { return buf_.size() - kPad; }  // usable bytes of buf_
   static constexpr size_t kPad = 16;
 
+ public:
+  // The longest line read (a longer one is an error naming the file and line): with it the
+  // reader's memory stays under ~2 x this plus 16 bytes per field of the current line.
+  static constexpr size_t kMaxLineBytes = size_t{16} << 20;
+
+ private:
+
   std::string path_;
   std::FILE* file_ = nullptr;
   std::vector<char> buf_;

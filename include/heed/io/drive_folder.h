@@ -2,6 +2,7 @@
 // the sites GeoJSON into core types, and writes drive folders (used by the simulator).
 #pragma once
 
+#include <atomic>
 #include <cstdio>
 #include <functional>
 #include <string>
@@ -74,5 +75,11 @@ class DriveFolderWriter {
 };
 
 Status WriteSitesGeoJson(const std::string& path, const std::vector<Site>& sites);
+
+namespace internal {
+// The smallest part the streaming readers split a CSV into (256 KiB): smaller files stay one
+// part. The fuzz targets lower it so that every small input is read in parts on threads.
+extern std::atomic<size_t> min_part_bytes;
+}  // namespace internal
 
 }  // namespace heed::io

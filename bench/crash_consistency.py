@@ -1,0 +1,275 @@
+#!/usr/bin/python3
+"""Crash consistency of heed's outputs: kills `heed analyze`, `heed report`, `heed headpose`
+and `heed track` with SIGKILL at random moments and checks that every output is then either the
+previous complete result (byte-equal to a reference run) or absent, never partial; then fills
+a small tmpfs (a full disk) and checks for one clear error line, exit code 4 and nothing left.
+
+Each trial starts from one of two states, alternately: no output at all (then the outputs of
+a command must appear all together or not at all) or the previous complete result. The kill
+delays are spread uniformly over 0..1.1 x the command's run time (measured first, median of
+3 runs). Leftover hidden temporaries (.NAME.tmp-PID) of killed runs are counted, and a final
+complete run checks whether it cleans them.
+
+usage: bench/crash_consistency.py [--heed build/release/heed] [--trials 100]
+                                  [--commands analyze,report,headpose,track] [--work DIR]
+                                  [--no-disk-full] [--seed 1]
+Exits 1 when any check fails. Needs root for the tmpfs mounts (else --no-disk-full).
+"""
+import argparse
+import filecmp
+import os
+import random
+import shutil
+import signal
+import statistics
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CROPS = os.path.join(ROOT, "..", "shared", "data", "aflw2000_dev", "crops")
+
+
+def run(cmd, **kw):
+    return subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def tree(path):
+    """Relative paths of the files under `path` (a file: itself), hidden ones included."""
+    if os.path.isfile(path):
+        return {""}
+    out = set()
+    for d, _, files in os.walk(path):
+        for f in files:
+            out.add(os.path.relpath(os.path.join(d, f), path))
+    return out
+
+
+def is_temp(rel):
+    return any(part.startswith(".") for part in rel.split(os.sep))
+
+
+class Command:
+    """One heed command: `argv(out)` writes the outputs `outputs` (relative to out_root)."""
+
+    def __init__(self, name, argv, out_root, outputs):
+        self.name, self.argv, self.out_root, self.outputs = name, argv, out_root, outputs
+
+    def out_paths(self):
+        return [os.path.join(self.out_root, o) for o in self.outputs]
+
+
+def setup(heed, work, images):
+    """The inputs: a simulated study, its analysis, a few dozen face crops, detections."""
+    if not os.path.isdir(CROPS):
+        sys.exit(f"crash_consistency: missing {CROPS} (../shared/data, see its README)")
+    study = os.path.join(work, "study")
+    r = run([heed, "simulate", "-q", "--seed", "1", "--out", study])
+    if r.returncode != 0:
+        sys.exit("crash_consistency: heed simulate failed: " + r.stderr)
+    drives = sorted(os.path.join(study, d) for d in os.listdir(study) if d.startswith("drive_"))
+    sites = os.path.join(study, "sites.geojson")
+    analysis_in = os.path.join(work, "analysis_in")
+    r = run([heed, "analyze", "-q", *drives, "--sites", sites, "--out", analysis_in])
+    if r.returncode != 0:
+        sys.exit("crash_consistency: heed analyze failed: " + r.stderr)
+    crops = os.path.join(work, "crops")
+    os.makedirs(crops)
+    for f in sorted(os.listdir(CROPS))[:images]:
+        os.symlink(os.path.join(CROPS, f), os.path.join(crops, f))
+    return drives, sites, analysis_in, crops
+
+
+def commands(heed, work, drives, sites, analysis_in, crops):
+    out = os.path.join(work, "out")
+    return {
+        "analyze": Command("analyze",
+                           lambda o: [heed, "analyze", "-q", *drives, "--sites", sites,
+                                      "--out", o],
+                           out, ["cases.csv", "drivers.csv", "model.json", "analysis.json"]),
+        "report": Command("report",
+                          lambda o: [heed, "report", "-q", analysis_in, "--out",
+                                     os.path.join(o, "report.html")],
+                          out, ["report.html", "report_figures"]),
+        "headpose": Command("headpose",
+                            lambda o: [heed, "headpose", "-q", crops, "--out",
+                                       os.path.join(o, "head.csv"), "--fps", "30"],
+                            out, ["head.csv"]),
+        "track": Command("track",
+                         lambda o: [heed, "track", "-q", os.path.join(drives[0], "objects.csv"),
+                                    "--out", os.path.join(o, "tracks.csv")],
+                         out, ["tracks.csv"]),
+    }
+
+
+def reference(cmd, work):
+    """Three complete runs into a reference folder: the outputs and the median run time."""
+    ref = os.path.join(work, "ref_" + cmd.name)
+    times = []
+    for _ in range(3):
+        shutil.rmtree(ref, ignore_errors=True)
+        os.makedirs(ref)
+        t0 = time.monotonic()
+        r = run(cmd.argv(ref))
+        times.append(time.monotonic() - t0)
+        if r.returncode != 0:
+            sys.exit(f"crash_consistency: reference run of heed {cmd.name} failed: {r.stderr}")
+    for o in cmd.outputs:
+        if not os.path.exists(os.path.join(ref, o)):
+            sys.exit(f"crash_consistency: heed {cmd.name} wrote no {o}")
+    return ref, statistics.median(times)
+
+
+def same(a, b):
+    """Byte-equal files, or folders with byte-equal files."""
+    if os.path.isfile(a) or os.path.isfile(b):
+        return os.path.isfile(a) and os.path.isfile(b) and filecmp.cmp(a, b, shallow=False)
+    ta, tb = tree(a), tree(b)
+    return ta == tb and all(filecmp.cmp(os.path.join(a, f), os.path.join(b, f), shallow=False)
+                            for f in ta)
+
+
+def check_outputs(cmd, ref, out, start_absent):
+    """Problems of the outputs in `out` ([] when consistent) and the leftover temporaries."""
+    problems = []
+    present = []
+    for o in cmd.outputs:
+        p, r = os.path.join(out, o), os.path.join(ref, o)
+        if not os.path.exists(p):
+            present.append(False)
+            continue
+        present.append(True)
+        if not same(p, r):
+            problems.append(f"{o} is partial or differs from the reference")
+    if start_absent and any(present) and not all(present):
+        have = [o for o, p in zip(cmd.outputs, present) if p]
+        problems.append(f"only some outputs appeared: {', '.join(have)}")
+    if not start_absent and not all(present):
+        gone = [o for o, p in zip(cmd.outputs, present) if not p]
+        problems.append(f"previous result lost: {', '.join(gone)}")
+    temps = sorted(f for f in tree(out) if is_temp(f)) if os.path.isdir(out) else []
+    return problems, temps
+
+
+def kill_trials(cmd, ref, runtime, trials, rng):
+    out = cmd.out_root
+    survived, temps_seen, finished = 0, 0, 0
+    failures = []
+    for i in range(trials):
+        start_absent = i % 2 == 0
+        shutil.rmtree(out, ignore_errors=True)
+        os.makedirs(out)
+        if not start_absent:
+            for o in cmd.outputs:
+                src, dst = os.path.join(ref, o), os.path.join(out, o)
+                (shutil.copytree if os.path.isdir(src) else shutil.copy2)(src, dst)
+        delay = rng.uniform(0, 1.1 * runtime)
+        p = subprocess.Popen(cmd.argv(out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(delay)
+        if p.poll() is None:
+            p.send_signal(signal.SIGKILL)
+        else:
+            finished += 1
+        p.wait()
+        problems, temps = check_outputs(cmd, ref, out, start_absent)
+        temps_seen += 1 if temps else 0
+        if problems:
+            failures.append(f"trial {i} (kill at {delay:.3f} s, start "
+                            f"{'empty' if start_absent else 'previous'}): {'; '.join(problems)}")
+        else:
+            survived += 1
+    # A stale temporary of a killed run: does the next complete run clean it?
+    shutil.rmtree(out, ignore_errors=True)
+    os.makedirs(out)
+    p = subprocess.Popen(cmd.argv(out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(runtime * 0.5)
+    p.kill()
+    p.wait()
+    stale_before = sorted(f for f in tree(out) if is_temp(f))
+    r = run(cmd.argv(out))
+    stale_after = sorted(f for f in tree(out) if is_temp(f))
+    problems, _ = check_outputs(cmd, ref, out, True)
+    if r.returncode != 0 or problems:
+        failures.append(f"the run after a kill failed: {r.stderr.strip()} {problems}")
+    return {"survived": survived, "trials": trials, "finished_before_kill": finished,
+            "trials_with_temps": temps_seen, "stale_before": stale_before,
+            "stale_after": stale_after, "failures": failures}
+
+
+def disk_full(cmd, ref, work):
+    """The command writing into a tmpfs with 0, ~half or all-but-a-little of its output's size
+    free: exit 4, one line on stderr, no output, no temporaries."""
+    size = sum(os.path.getsize(os.path.join(ref, o, f)) for o in cmd.outputs
+               for f in tree(os.path.join(ref, o)))
+    mnt = os.path.join(work, "full_" + cmd.name)
+    os.makedirs(mnt, exist_ok=True)
+    results = []
+    # tmpfs counts whole 4 KiB pages: the filesystem is the output's size rounded up plus 64 KiB
+    # for the folders; a filler file leaves `free` bytes.
+    fs_bytes = (size // 4096 + 17) * 4096
+    for label, free in [("0 bytes free", 0), ("half the output free", size // 2),
+                        ("all but 4 KiB free", max(0, size - 4096))]:
+        subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={fs_bytes}", "tmpfs", mnt],
+                       check=True)
+        try:
+            out = os.path.join(mnt, "out")
+            os.makedirs(out)
+            st = os.statvfs(mnt)
+            avail = st.f_bavail * st.f_frsize
+            with open(os.path.join(mnt, "filler"), "wb") as f:
+                f.write(b"\0" * max(0, avail - free - 4096 * (1 + len(cmd.outputs))))
+            r = run(cmd.argv(out))
+            left = sorted(tree(out))
+            lines = [l for l in r.stderr.splitlines() if l.strip()]
+            ok = (r.returncode == 4 and len(lines) == 1 and not left)
+            if r.returncode == 0:  # it fitted after all: must be complete
+                ok = all(same(os.path.join(out, o), os.path.join(ref, o)) for o in cmd.outputs)
+            results.append({"case": label, "exit": r.returncode, "stderr": lines,
+                            "left": left, "ok": ok})
+        finally:
+            subprocess.run(["umount", mnt], check=True)
+    return results
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--heed", default=os.path.join(ROOT, "build", "release", "heed"))
+    ap.add_argument("--trials", type=int, default=100)
+    ap.add_argument("--commands", default="analyze,report,headpose,track")
+    ap.add_argument("--images", type=int, default=36, help="face crops for heed headpose")
+    ap.add_argument("--work", default="")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--no-disk-full", action="store_true")
+    a = ap.parse_args()
+    rng = random.Random(a.seed)
+    work = a.work or os.path.join("/tmp", f"heed_crash_{os.getpid()}")
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    heed = os.path.abspath(a.heed)
+    cmds = commands(heed, work, *setup(heed, work, a.images))
+    failed = False
+    print(f"{'command':<10} {'run s':>6} {'survived':>10} {'ran out':>8} {'w/ temps':>9}  "
+          "stale temp after next run")
+    for name in a.commands.split(","):
+        cmd = cmds[name]
+        ref, runtime = reference(cmd, work)
+        k = kill_trials(cmd, ref, runtime, a.trials, rng)
+        stale = ("none left" if not k["stale_before"] else
+                 f"{len(k['stale_before'])} -> {len(k['stale_after'])}")
+        print(f"{name:<10} {runtime:6.2f} {k['survived']:>4}/{k['trials']:<5} "
+              f"{k['finished_before_kill']:>8} {k['trials_with_temps']:>9}  {stale}")
+        for f in k["failures"][:10]:
+            print(f"    FAIL {f}")
+        failed |= bool(k["failures"])
+        if not a.no_disk_full:
+            for d in disk_full(cmd, ref, work):
+                print(f"    disk full ({d['case']}): exit {d['exit']}, "
+                      f"{'ok' if d['ok'] else 'FAIL'}: {' | '.join(d['stderr'])[:200]}"
+                      f"{' left: ' + ', '.join(d['left']) if d['left'] else ''}")
+                failed |= not d["ok"]
+    shutil.rmtree(work, ignore_errors=True)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

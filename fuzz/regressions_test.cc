@@ -1,0 +1,70 @@
+// Every input under fuzz/regressions/TARGET/ (crashes and failed checks the fuzz targets found,
+// fixed since) fed to that target's parser in the ordinary test build: each gives a clear
+// error naming its file, or a result, never a crash. Under the asan preset this is the same
+// check as the fuzz target's.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <functional>
+#include <map>
+
+#include "fuzz/fuzz_util.h"
+#include "heed/headpose/pose.h"
+#include "heed/io/boxes.h"
+#include "heed/io/drive_folder.h"
+#include "heed/io/kitti.h"
+#include "heed/io/model_json.h"
+#include "heed/tracking/config.h"
+#include "src/testing/test_util.h"
+
+namespace heed {
+namespace {
+namespace fs = std::filesystem;
+
+// The parser of each target on the file at `path` (the regression input): its status.
+const std::map<std::string, std::function<Status(const std::string&)>>& Parsers() {
+  static const std::map<std::string, std::function<Status(const std::string&)>> kParsers = {
+      {"head_csv", [](const std::string& p) { return io::ReadHeadCsv(p).status(); }},
+      {"objects_csv",
+       [](const std::string& p) {
+         size_t unknown = 0;
+         return io::ReadObjectsCsv(p, &unknown).status();
+       }},
+      {"ego_csv", [](const std::string& p) { return io::ReadEgoCsv(p).status(); }},
+      {"drive_yaml", [](const std::string& p) { return io::ReadDriveYaml(p, "r").status(); }},
+      {"sites_geojson", [](const std::string& p) { return io::ReadSitesGeoJson(p).status(); }},
+      {"model_json", [](const std::string& p) { return io::ReadModelJson(p).status(); }},
+      {"tracker_yaml",
+       [](const std::string& p) { return tracking::LoadTrackerConfig(p).status(); }},
+      {"boxes_csv", [](const std::string& p) { return io::ReadBoxesCsv(p).status(); }},
+      {"kitti_calib", [](const std::string& p) { return io::ReadKittiCalib(p).status(); }},
+      {"kitti_labels", [](const std::string& p) { return io::ReadKittiLabels(p).status(); }},
+      {"kitti_velodyne", [](const std::string& p) { return io::ReadKittiVelodyne(p).status(); }},
+      {"face_model", [](const std::string& p) { return headpose::LoadFaceModel(p).status(); }},
+  };
+  return kParsers;
+}
+
+TEST(FuzzRegressions, EveryFoundInputGivesAClearErrorOrAResult) {
+  const fs::path root = fs::path(HEED_SOURCE_DIR) / "fuzz" / "regressions";
+  ASSERT_TRUE(fs::is_directory(root)) << root << " is missing";
+  size_t inputs = 0;
+  for (const auto& target : fs::directory_iterator(root)) {
+    const std::string name = target.path().filename().string();
+    const auto it = Parsers().find(name);
+    ASSERT_NE(it, Parsers().end()) << "no parser for the regressions of " << name;
+    for (const auto& f : fs::directory_iterator(target.path())) {
+      ++inputs;
+      const std::string path = f.path().string();
+      const Status st = it->second(path);
+      if (!st.ok()) {
+        EXPECT_NE(st.message().find(path), std::string::npos) << name << ": " << st.message();
+        EXPECT_EQ(st.message().find('\n'), std::string::npos) << name << ": " << st.message();
+      }
+    }
+  }
+  EXPECT_GT(inputs, 0u) << "no regression inputs under " << root;
+}
+
+}  // namespace
+}  // namespace heed
