@@ -147,7 +147,7 @@ TEST_F(CliTest, HelpOnEverySubcommand) {
 TEST(CliExitCodes, CommandLineMistakesExitTwoWithOneLine) {
   ScratchDir dir;
   const std::string missing = dir.Sub("no_such_drive");
-  for (const std::string args :
+  for (const std::string& args :
        {std::string("analyze ") + missing + " --out " + dir.Sub("o"),
         std::string("analyze --no-such-option"), std::string("no-such-command"), std::string(""),
         std::string("simulate --seed notanumber --out ") + dir.Sub("s"),
