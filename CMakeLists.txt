@@ -55,6 +55,7 @@ add_library(heed_lib
   src/report/svg.cc
   src/report/tables.cc
   src/sim/study.cc
+  src/sim/worlds.cc
   src/tracking/config.cc
   src/tracking/gmphd.cc
   src/tracking/kitti.cc
@@ -150,6 +151,7 @@ if(HEED_BUILD_TESTS)
     src/io/boxes_test.cc
     src/io/model_json_test.cc
     src/sim/study_test.cc
+    src/sim/worlds_test.cc
     src/tracking/config_test.cc
     src/tracking/gmphd_test.cc
     src/tracking/kitti_test.cc

@@ -51,6 +51,293 @@ std::vector<double> PathAheadBearing(const std::vector<EgoPose>& ego, double ahe
   return out;
 }
 
+
+// Least-squares slope of y over x (0 with fewer than 2 points or no spread).
+double Slope(const std::vector<double>& x, const std::vector<double>& y) {
+  const size_t n = x.size();
+  if (n < 2) return 0.0;
+  double mx = 0, my = 0;
+  for (size_t i = 0; i < n; ++i) {
+    mx += x[i];
+    my += y[i];
+  }
+  mx /= static_cast<double>(n);
+  my /= static_cast<double>(n);
+  double sxx = 0, sxy = 0;
+  for (size_t i = 0; i < n; ++i) {
+    sxx += (x[i] - mx) * (x[i] - mx);
+    sxy += (x[i] - mx) * (y[i] - my);
+  }
+  return sxx > 1e-12 ? sxy / sxx : 0.0;
+}
+
+// A road user as the head sees it: bearing and angular half-width from the eye, per detection.
+struct Sighting {
+  double t, bearing, half_width;
+  bool in_roi;
+};
+struct UserTrack {
+  std::vector<Sighting> dets;  // time order
+  int side = 0;
+  bool moving = false;
+  bool in_roi = false;  // seen in the ROI at least once
+};
+
+// The confirmed road users of a case, wherever they are in front of the car (not only in the
+// ROI): a driver looking at a car 30 m away looks at something. The eye point is recovered from
+// the ROI detections (their bearing and distance are measured from it).
+std::vector<UserTrack> UsersOf(const std::vector<DetectionGaze>& detections,
+                               const std::vector<EgoPose>& ego, const EvidenceOptions& o) {
+  Vec2 eye{0, 0};
+  for (const DetectionGaze& d : detections) {
+    if (!d.in_roi) continue;
+    eye = {d.x_m - d.angles.distance_m * std::cos(d.angles.bearing_rad),
+           d.y_m - d.angles.distance_m * std::sin(d.angles.bearing_rad)};
+    break;
+  }
+  std::map<int64_t, std::vector<const DetectionGaze*>> by_id;
+  for (const DetectionGaze& d : detections) {
+    if (d.id >= 0 && d.cls != ObjectClass::kUnknown && d.x_m > 0) by_id[d.id].push_back(&d);
+  }
+  std::vector<UserTrack> out;
+  for (const auto& [id, dets] : by_id) {
+    if (dets.size() < static_cast<size_t>(o.min_track_detections)) continue;
+    if (dets.back()->t - dets.front()->t < o.min_track_span_s) continue;
+    UserTrack u;
+    double mean_y = 0;
+    for (const DetectionGaze* d : dets) {
+      Sighting s{d->t, d->angles.bearing_rad, d->angles.half_width_rad, d->in_roi};
+      if (!d->in_roi) {
+        const double dx = d->x_m - eye.x, dy = d->y_m - eye.y, dist = std::hypot(dx, dy);
+        const double r = d->cls == ObjectClass::kVehicle
+                             ? 1.0
+                             : (d->cls == ObjectClass::kCyclist ? 0.6 : 0.3);  // M5 defaults
+        s.bearing = std::atan2(dy, dx);
+        s.half_width = dist > r ? std::atan(r / dist) : kPi / 2;
+      }
+      u.in_roi = u.in_roi || d->in_roi;
+      mean_y += d->y_m;
+      u.dets.push_back(s);
+    }
+    u.side = mean_y >= 0 ? 1 : -1;
+    const EgoPose e0 = EgoAt(ego, dets.front()->t), e1 = EgoAt(ego, dets.back()->t);
+    const Vec2 p0 = ToMap(e0, dets.front()->x_m, dets.front()->y_m);
+    const Vec2 p1 = ToMap(e1, dets.back()->x_m, dets.back()->y_m);
+    const double span = dets.back()->t - dets.front()->t;
+    u.moving = std::hypot(p1.x - p0.x, p1.y - p0.y) / span >= o.moving_speed_mps;
+    out.push_back(std::move(u));
+  }
+  return out;
+}
+
+// What the head rests on, sample by sample: a road user it looks at (and follows when the road
+// user moves across the view), the road ahead, or nothing. Fills the engagement fields of `ev`.
+void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& hc, double t0,
+                       double t1, const EvidenceOptions& o, CaseEvidence* ev) {
+  const ConditionedHead& head = hc.head();
+  const auto& t = head.t;
+  const size_t b = static_cast<size_t>(std::lower_bound(t.begin(), t.end(), t0) - t.begin());
+  const size_t e = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), t1) - t.begin());
+  if (e < b + 3) return;
+  const size_t n = e - b;
+  std::vector<double> dt(n);
+  for (size_t i = 0; i < n; ++i) {
+    dt[i] = i + 1 < n ? std::min(t[b + i + 1] - t[b + i], 0.2) : dt[i - 1];
+  }
+  enum : uint8_t { kNothing = 0, kAhead = 1, kEngaged = 2, kDown = 3 };
+  std::vector<uint8_t> cat(n, kNothing);
+  std::vector<uint8_t> incidental(n, 0), available(n, 0), ahead_user(n, 0);
+  std::vector<int8_t> engaged_side(n, 0);
+  std::vector<uint8_t> roi_engaged(n, 0), pursuit(n, 0);
+  const double ahead = DegToRad(o.ahead_deg);
+  const double on0 = DegToRad(o.on_user_deg);
+  double side_presence[2] = {0, 0};
+  for (const UserTrack& u : users) {
+    const auto& d = u.dets;
+    if (u.moving) {  // time in view on each side of the car (by its bearing at the time)
+      for (size_t q = 0; q + 1 < d.size(); ++q) {
+        side_presence[d[q].bearing >= 0 ? 0 : 1] += std::min(d[q + 1].t - d[q].t, 0.5);
+      }
+    }
+    ++ev->users_present;
+    // Per head sample in the track's time span: on it or not (nearest detection in time).
+    size_t k = 0;
+    std::vector<int> on(n, 0);  // 0 not on, 1 on
+    std::vector<double> bear(n, 0.0);
+    std::vector<uint8_t> roi(n, 0);
+    for (size_t i = 0; i < n; ++i) {
+      const double ti = t[b + i];
+      if (ti < d.front().t - o.frame_max_age_s || ti > d.back().t + o.frame_max_age_s) continue;
+      while (k + 1 < d.size() && std::abs(d[k + 1].t - ti) <= std::abs(d[k].t - ti)) ++k;
+      if (std::abs(d[k].t - ti) > o.frame_max_age_s) continue;
+      const double br = d[k].bearing;
+      const double th = head.yaw_rad[b + i];
+      const double path = th - hc.rel_yaw()[b + i];  // bearing of the path ahead
+      const bool user_ahead = std::abs(WrapRad(br - path)) <= ahead;
+      if (!user_ahead && d[k].in_roi) available[i] = 1;
+      const double off = std::abs(WrapRad(br - th)) - d[k].half_width;
+      if (off <= on0 + o.gain_slack * std::abs(br)) {
+        on[i] = user_ahead ? 2 : 1;
+        bear[i] = br;
+        roi[i] = d[k].in_roi ? 1 : 0;
+      }
+    }
+    // Runs of samples on this road user.
+    bool glanced = false;
+    for (size_t i = 0; i < n;) {
+      if (!on[i]) {
+        ++i;
+        continue;
+      }
+      size_t j = i;
+      int n_ahead = 0;
+      while (j < n && on[j]) n_ahead += on[j++] == 2 ? 1 : 0;
+      double dur = 0.0;
+      for (size_t q = i; q < j; ++q) dur += dt[q];
+      if (dur >= o.min_glance_s) {
+        // Does the head follow the road user's bearing?
+        std::vector<double> tx, by, hy;
+        for (size_t q = i; q < j; ++q) {
+          tx.push_back(t[b + q]);
+          by.push_back(RadToDeg(bear[q]));
+          hy.push_back(RadToDeg(head.yaw_rad[b + q]));
+        }
+        const double beta = Slope(tx, by), eta = Slope(tx, hy);
+        const bool moving_across = std::abs(beta) >= o.follow_rate_deg_s;
+        const bool followed = !moving_across || eta / beta >= o.follow_ratio;
+        const bool is_ahead = 2 * n_ahead > static_cast<int>(j - i);
+        double credit = moving_across ? dur : std::min(dur, o.static_glance_max_s);
+        for (size_t q = i; q < j; ++q) {
+          if (!followed) {
+            incidental[q] = 1;
+            continue;
+          }
+          if (is_ahead) {
+            ahead_user[q] = 1;
+            continue;
+          }
+          if (moving_across) pursuit[q] = 1;
+          if (credit <= 0) break;
+          credit -= dt[q];
+          cat[q] = kEngaged;
+          engaged_side[q] = static_cast<int8_t>(bear[q] >= 0 ? 1 : -1);  // side of the car
+          roi_engaged[q] = roi_engaged[q] || roi[q];
+        }
+        if (followed && !is_ahead) glanced = true;
+      }
+      i = j;
+    }
+    if (glanced) ++ev->users_glanced;
+  }
+  // Categories, rests, side looks.
+  double total = 0, engaged = 0, engaged_roi = 0, inc = 0, ah = 0, nothing = 0, rest = 0, avail = 0;
+  double side_t[2] = {0, 0};
+  size_t glances = 0;  // runs of engaged samples
+  const double side_lim = DegToRad(o.side_look_deg);
+  for (size_t i = 0; i < n; ++i) {
+    if (hc.HeadDownAt(t[b + i])) {
+      cat[i] = kDown;
+    } else if (std::abs(hc.rel_yaw()[b + i]) <= ahead ||
+               (cat[i] != kEngaged && ahead_user[i])) {
+      cat[i] = kAhead;  // the head on the road ahead, whatever lies near that direction
+    }
+  }
+  for (size_t i = 0; i < n;) {
+    size_t j = i;
+    double dur = 0.0;
+    while (j < n && cat[j] == cat[i]) dur += dt[j++];
+    if (cat[i] == kEngaged) ++glances;
+    for (size_t q = i; q < j; ++q) {
+      total += dt[q];
+      avail += available[q] ? dt[q] : 0.0;
+      switch (cat[q]) {
+        case kEngaged:
+          engaged += dt[q];
+          engaged_roi += roi_engaged[q] ? dt[q] : 0.0;
+          side_t[engaged_side[q] > 0 ? 0 : 1] += dt[q];
+          break;
+        case kAhead:
+          ah += dt[q];
+          break;
+        case kNothing: {
+          nothing += dt[q];
+          inc += incidental[q] ? dt[q] : 0.0;
+          if (dur >= o.rest_s) {
+            rest += dt[q];
+          } else {
+            const double y = head.yaw_rad[b + q];  // a short check to one side of the car
+            if (std::abs(y) > side_lim) side_t[y > 0 ? 0 : 1] += dt[q];
+          }
+          break;
+        }
+        default:
+          break;
+      }
+    }
+    i = j;
+  }
+  if (total <= 0) return;
+  // Gaze shifts and still holds off the road ahead, on the yaw smoothed over +-smooth_s.
+  std::vector<double> ys(n);
+  {
+    size_t lo = 0, hi = 0;
+    double sum = 0;
+    for (size_t i = 0; i < n; ++i) {
+      while (hi < n && t[b + hi] <= t[b + i] + o.shift_smooth_s) sum += head.yaw_rad[b + hi++];
+      while (t[b + lo] < t[b + i] - o.shift_smooth_s) sum -= head.yaw_rad[b + lo++];
+      ys[i] = sum / static_cast<double>(hi - lo);
+    }
+  }
+  size_t shifts = 0;
+  const double shift = DegToRad(o.shift_deg);
+  for (size_t i = 0, j = 0; i < n;) {
+    j = std::max(j, i + 1);
+    while (j < n && t[b + j] < t[b + i] + o.shift_window_s) ++j;
+    if (j >= n) break;
+    if (t[b + j] - t[b + i] <= 2 * o.shift_window_s && std::abs(ys[j] - ys[i]) >= shift) {
+      ++shifts;
+      i = j;  // one shift counted once
+    } else {
+      ++i;
+    }
+  }
+  double still = 0;
+  const double range = DegToRad(o.hold_range_deg);
+  for (size_t i = 0; i < n;) {
+    auto off = [&](size_t q) { return (cat[q] == kNothing || cat[q] == kEngaged) && !pursuit[q]; };
+    if (!off(i)) {
+      ++i;
+      continue;
+    }
+    double lo = ys[i], hi = ys[i], dur = dt[i];
+    size_t j = i + 1;
+    while (j < n && off(j) && t[b + j] - t[b + j - 1] <= head.max_gap_s) {
+      const double nlo = std::min(lo, ys[j]), nhi = std::max(hi, ys[j]);
+      if (nhi - nlo > range) break;
+      lo = nlo;
+      hi = nhi;
+      dur += dt[j++];
+    }
+    if (dur >= o.still_off_s) still += dur;
+    i = j;
+  }
+  ev->shift_rate_per_min = static_cast<double>(shifts) / (total / 60.0);
+  ev->still_off_share = still / total;
+  ev->head_time_s = total;
+  ev->engaged_share = engaged / total;
+  ev->roi_engaged_share = engaged_roi / total;
+  ev->incidental_share = inc / total;
+  ev->ahead_share = ah / total;
+  ev->nothing_share = nothing / total;
+  ev->rest_share = rest / total;
+  ev->available_share = avail / total;
+  ev->glance_rate_per_min = static_cast<double>(glances) / (total / 60.0);
+  ev->engaged_left_share = side_t[0] / total;
+  ev->engaged_right_share = side_t[1] / total;
+  ev->both_sides_demanded =
+      side_presence[0] >= o.side_demand_s && side_presence[1] >= o.side_demand_s;
+}
+
 }  // namespace
 
 std::string EvidenceOptions::Validate() const {
@@ -68,6 +355,14 @@ std::string EvidenceOptions::Validate() const {
   if (!(evidence_scale > 0 && hold_share_scale > 0 && head_down_scale > 0 &&
         both_sides_scale > 0)) {
     return "the decision scales must be > 0";
+  }
+  if (!(shift_rate_scale > 0 && still_off_scale > 0 && engaged_hold_scale > 0 &&
+        both_sides_engaged_scale > 0)) {
+    return "the engagement scales must be > 0";
+  }
+  if (!(on_user_deg > 0 && gain_slack >= 0 && ahead_deg > 0 && rest_s > 0 &&
+        frame_max_age_s > 0 && static_glance_max_s > 0 && follow_ratio >= 0)) {
+    return "the engagement angles and times must be > 0";
   }
   return {};
 }
@@ -276,6 +571,7 @@ CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
     }
     ev.objects.push_back(ob);
   }
+  ComputeEngagement(UsersOf(detections, ego, o), head, t_start, t_end, o, &ev);
   ev.n_objects = ev.objects.size();
   if (w_side[0] > 0) ev.evidence_left = looked_side[0] / w_side[0];
   if (w_side[1] > 0) ev.evidence_right = looked_side[1] / w_side[1];
@@ -291,11 +587,24 @@ CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
   }
   if (w_all > 0) ev.pursuit_share = w_pursuit / w_all;
   // The decision's components; the smallest sets the score and names the reason.
-  const std::pair<double, const char*> parts[] = {
-      {ev.evidence / o.evidence_scale, "looked"},
-      {1.0 - ev.forward_hold_share / o.hold_share_scale, "forward"},
-      {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"},
-      {std::min(ev.look_left_share, ev.look_right_share) / o.both_sides_scale, "both_ways"}};
+  std::vector<std::pair<double, const char*>> parts;
+  if (o.legacy_decision) {
+    parts = {{ev.evidence / o.evidence_scale, "looked"},
+             {1.0 - ev.forward_hold_share / o.hold_share_scale, "forward"},
+             {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"},
+             {std::min(ev.look_left_share, ev.look_right_share) / o.both_sides_scale,
+              "both_ways"}};
+  } else {
+    parts = {{ev.shift_rate_per_min / o.shift_rate_scale, "scanning"},
+             {1.0 - ev.still_off_share / o.still_off_scale, "stares"},
+             {1.0 - ev.forward_hold_share / o.engaged_hold_scale, "forward"},
+             {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"}};
+    if (ev.both_sides_demanded) {
+      parts.emplace_back(std::min(ev.engaged_left_share, ev.engaged_right_share) /
+                             o.both_sides_engaged_scale,
+                         "both_ways");
+    }
+  }
   const auto* worst = &parts[0];
   for (const auto& p : parts) {
     if (p.first < worst->first) worst = &p;

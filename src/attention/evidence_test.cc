@@ -88,7 +88,9 @@ TEST(EvidenceTest, FacingForwardPastParkedCarsIsNotLooking) {
     s.objects.push_back({100 + k, ObjectClass::kVehicle, [x](double) { return Vec2{x, 3.0}; }});
   }
   s.yaw_deg = [](double) { return 0.3; };  // the head stays on the road ahead
-  const CaseEvidence ev = s.Evidence();
+  EvidenceOptions legacy;
+  legacy.legacy_decision = true;
+  const CaseEvidence ev = s.Evidence(legacy);
   ASSERT_GE(ev.objects.size(), 4u);
   EXPECT_GT(ev.forward_hold_share, 0.9);
   size_t seen_in_zones = 0;
@@ -130,7 +132,7 @@ TEST(EvidenceTest, HeadDownIsNotLooking) {
   s.duration = 4.0;
   s.objects.push_back({9, ObjectClass::kVehicle, [](double) { return Vec2{12.0, 0.5}; }});
   s.pitch_deg = [](double) { return -40.0; };  // looking at a phone, yaw near 0
-  const CaseEvidence ev = s.Evidence();
+  const CaseEvidence ev = s.Evidence();  // eyes_up decides in both decisions
   ASSERT_EQ(ev.objects.size(), 1u);
   EXPECT_GT(ev.objects[0].fv_s, 3.0);  // the head points at it ...
   EXPECT_FALSE(ev.objects[0].looked_at);  // ... but the eyes are down
@@ -145,7 +147,9 @@ TEST(EvidenceTest, OneSideOnlyFailsBothWays) {
   s.objects.push_back({2, ObjectClass::kPedestrian, [](double) { return Vec2{8.0, -5.0}; }});
   const double left = RadToDeg(std::atan2(5.0, 8.0));
   s.yaw_deg = [left](double t) { return std::fmod(t, 2.0) < 1.0 ? left : 0.0; };
-  const CaseEvidence ev = s.Evidence();
+  EvidenceOptions legacy;
+  legacy.legacy_decision = true;
+  const CaseEvidence ev = s.Evidence(legacy);
   EXPECT_GT(ev.look_left_share, 0.3);
   EXPECT_EQ(ev.look_right_share, 0.0);
   EXPECT_EQ(ev.limiting, "both_ways");
@@ -154,11 +158,156 @@ TEST(EvidenceTest, OneSideOnlyFailsBothWays) {
   EXPECT_NEAR(ev.evidence_left, 1.0, 1e-9);
 }
 
+// --- Engagement with the scene (the default decision) ----------------------------------------
+
+double BearingDeg(Vec2 p) { return RadToDeg(std::atan2(p.y, p.x)); }
+
+TEST(EngagementTest, GlancesSpreadOverRoadUsersAreEngagement) {
+  Scene s;
+  s.duration = 12.0;
+  // Three standing pedestrians; the head goes ahead (1 s) and to one of them (0.8 s) in turn,
+  // more often to the left ones than to the right one.
+  const Vec2 p[3] = {{10.0, 4.0}, {12.0, 6.0}, {9.0, -3.0}};
+  for (int k = 0; k < 3; ++k) {
+    s.objects.push_back({20 + k, ObjectClass::kPedestrian, [q = p[k]](double) { return q; }});
+  }
+  s.yaw_deg = [p](double t) {
+    const int slot = static_cast<int>(t / 1.8);
+    if (std::fmod(t, 1.8) < 1.0) return 0.0;
+    const int who[4] = {0, 1, 0, 2};
+    return BearingDeg(p[who[slot % 4]]);
+  };
+  const CaseEvidence ev = s.Evidence();
+  EXPECT_EQ(ev.users_present, 3u);
+  EXPECT_EQ(ev.users_glanced, 3u);
+  EXPECT_NEAR(ev.engaged_share, 0.8 / 1.8, 0.06);
+  EXPECT_NEAR(ev.glance_rate_per_min, 60.0 / 1.8, 3.0);
+  EXPECT_LT(ev.rest_share, 0.01);
+  EXPECT_EQ(ev.still_off_share, 0.0);
+  EXPECT_GT(ev.shift_rate_per_min, 50.0);  // two shifts every 1.8 s
+  EXPECT_FALSE(ev.both_sides_demanded);  // nobody moves: no crossing traffic to check
+  EXPECT_GE(ev.attention_score, 0.5) << ev.limiting;
+}
+
+TEST(EngagementTest, StareIntoAnEmptyDirectionIsARest) {
+  Scene s;
+  s.duration = 10.0;
+  s.objects.push_back({1, ObjectClass::kPedestrian, [](double) { return Vec2{10.0, -3.0}; }});
+  s.yaw_deg = [](double) { return 30.0; };  // nothing there
+  const CaseEvidence ev = s.Evidence();
+  EXPECT_EQ(ev.engaged_share, 0.0);
+  EXPECT_GT(ev.rest_share, 0.95);
+  EXPECT_GT(ev.nothing_share, 0.95);
+  EXPECT_EQ(ev.shift_rate_per_min, 0.0);
+  EXPECT_GT(ev.still_off_share, 0.95);
+  EXPECT_EQ(ev.limiting, "stares");
+  EXPECT_LT(ev.attention_score, 0.5);
+}
+
+TEST(EngagementTest, FixedStarePastDenseParkedCarsIsNotEngagement) {
+  Scene s;
+  s.speed = 6.0;
+  s.duration = 12.0;
+  // Parked cars every 6 m along the left kerb; the head stares 25 deg left all the time.
+  for (int k = 0; k < 16; ++k) {
+    const double x = 8.0 + 6.0 * k;
+    s.objects.push_back({100 + k, ObjectClass::kVehicle, [x](double) { return Vec2{x, 5.5}; }});
+  }
+  s.yaw_deg = [](double) { return 25.0; };
+  const CaseEvidence ev = s.Evidence();
+  size_t in_zones = 0;
+  for (const auto& o : ev.objects) in_zones += (o.fv_s + o.pv_s) > 0 ? 1 : 0;
+  EXPECT_GT(in_zones, 5u);  // the paper's metric counts them as observed
+  EXPECT_LT(ev.engaged_share, 0.05);  // the head never follows one as it passes
+  EXPECT_GT(ev.incidental_share, 0.3);
+  EXPECT_GT(ev.rest_share, 0.6);
+  EXPECT_GT(ev.still_off_share, 0.9);
+  EXPECT_LT(ev.attention_score, 0.5);
+}
+
+TEST(EngagementTest, FollowingACrossingCarIsEngagementAStillHeadIsNot) {
+  auto scene = [](bool follow) {
+    Scene s;
+    s.duration = 4.0;
+    auto pos = [](double t) { return Vec2{10.0, -6.0 + 4.0 * t}; };  // crossing right to left
+    s.objects.push_back({5, ObjectClass::kVehicle, pos});
+    s.yaw_deg = [pos, follow](double t) { return follow ? BearingDeg(pos(t)) : 25.0; };
+    return s.Evidence();
+  };
+  const CaseEvidence follow = scene(true), still = scene(false);
+  EXPECT_GT(follow.engaged_share, 0.55);  // off the road ahead for most of its crossing
+  EXPECT_GT(still.incidental_share, 0.1);  // it swept through the still head's view
+  EXPECT_EQ(still.engaged_share, 0.0);
+}
+
+TEST(EngagementTest, HeadTurningLessThanTheGazeStillOnTheRoadUser) {
+  // A pedestrian at a bearing of 40 deg; the head turns 0.8 of the way (the eyes do the rest).
+  auto scene = [](const EvidenceOptions& o) {
+    Scene s;
+    s.duration = 6.0;
+    const Vec2 p{9.0, 7.55};
+    s.objects.push_back({3, ObjectClass::kPedestrian, [p](double) { return p; }});
+    s.yaw_deg = [p](double t) { return std::fmod(t, 2.0) < 1.0 ? 0.0 : 0.8 * BearingDeg(p); };
+    return s.Evidence(o);
+  };
+  EvidenceOptions strict;
+  strict.gain_slack = 0.0;
+  EXPECT_GT(scene({}).engaged_share, 0.4);
+  EXPECT_EQ(scene(strict).engaged_share, 0.0);  // the paper's fixed 5 deg would miss it
+}
+
+TEST(EngagementTest, StaringAtTheLeadCarIsTheRoadAhead) {
+  Scene s;
+  s.speed = 8.0;
+  s.duration = 10.0;
+  s.objects.push_back({7, ObjectClass::kVehicle, [](double t) { return Vec2{15.0 + 8.0 * t, 0.0}; }});
+  s.yaw_deg = [](double) { return 0.0; };
+  const CaseEvidence ev = s.Evidence();
+  EXPECT_EQ(ev.engaged_share, 0.0);
+  EXPECT_GT(ev.ahead_share, 0.95);
+  EXPECT_GT(ev.forward_hold_share, 0.9);
+  EXPECT_EQ(ev.shift_rate_per_min, 0.0);
+  EXPECT_TRUE(ev.limiting == "scanning" || ev.limiting == "forward") << ev.limiting;
+  EXPECT_LT(ev.attention_score, 0.5);
+}
+
+TEST(EngagementTest, BothWaysOnlyWhenTrafficComesFromBothSides) {
+  // Pedestrians walking on the left, looked at in turn with the road ahead.
+  auto scene = [](bool car_on_the_right) {
+    Scene s;
+    s.duration = 10.0;
+    auto walker = [](double t) { return Vec2{8.0 + 1.2 * t, 4.0}; };
+    s.objects.push_back({1, ObjectClass::kPedestrian, walker});
+    if (car_on_the_right) {  // traffic on the right, never looked at
+      s.objects.push_back({2, ObjectClass::kVehicle, [](double t) {
+                             return Vec2{20.0 - 3.0 * t, -6.0};
+                           }});
+    }
+    s.yaw_deg = [walker](double t) {
+      return std::fmod(t, 2.0) < 1.0 ? 0.0 : BearingDeg(walker(t));
+    };
+    return s.Evidence();
+  };
+  const CaseEvidence one = scene(false), both = scene(true);
+  EXPECT_FALSE(one.both_sides_demanded);
+  EXPECT_GE(one.attention_score, 0.5) << one.limiting;  // one-sided, but nothing on the other
+  EXPECT_TRUE(both.both_sides_demanded);
+  EXPECT_EQ(both.engaged_right_share, 0.0);
+  EXPECT_EQ(both.limiting, "both_ways");
+  EXPECT_LT(both.attention_score, 0.5);
+}
+
 TEST(EvidenceTest, OptionsValidate) {
   EvidenceOptions o;
   EXPECT_EQ(o.Validate(), "");
   o.incidental_weight = 2;
   EXPECT_NE(o.Validate().find("incidental_weight"), std::string::npos);
+  EvidenceOptions e;
+  e.shift_rate_scale = 0;
+  EXPECT_NE(e.Validate().find("engagement scales"), std::string::npos);
+  e = {};
+  e.ahead_deg = -1;
+  EXPECT_NE(e.Validate().find("engagement angles"), std::string::npos);
 }
 
 }  // namespace

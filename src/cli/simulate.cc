@@ -5,6 +5,7 @@
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
 #include "heed/sim/study.h"
+#include "heed/sim/worlds.h"
 
 namespace heed::cli {
 
@@ -15,6 +16,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
     double hours = 0.0;
     bool hard = false;
     bool quiet = false;
+    std::string world;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -31,6 +33,10 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("--hard", args->hard,
                 "Low laps draw hard behaviours: daydreaming forward, phone glances, one-side "
                 "checks, looking away");
+  sub->add_option("--world", args->world,
+                  "Instead of the paper's study: a study drawn from a world family (site, traffic,\n"
+                  "perception, head-pose noise, driver behaviours): junction, crossroads,\n"
+                  "roundabout, crossing, harsh, sparse. Writes world.txt with what was drawn");
   sub->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   ctx.runs.emplace_back(sub, [args]() {
     sim::StudyOptions o;
@@ -46,7 +52,12 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
         fmt::print(stderr, "simulated {}/{} laps\n", done, total);
       }
     };
-    auto s = sim::WriteStudy(args->out, o, progress);
+    Result<sim::StudySummary> s = [&]() -> Result<sim::StudySummary> {
+      if (args->world.empty()) return sim::WriteStudy(args->out, o, progress);
+      auto w = sim::DrawWorld(args->world, args->seed);
+      if (!w) return w.status();
+      return sim::WriteWorldStudy(args->out, *w, args->seed, progress);
+    }();
     if (!s) return ReportError(s.status());
     if (!quiet) {
       fmt::print("simulated {} drive(s), {} laps, {:.1f} min of driving: {} head rows, {} "

@@ -69,7 +69,10 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
   std::string out =
       "case_id,evidence,evidence_left,evidence_right,evidence_vehicle,evidence_pedestrian,"
       "n_objects,mean_time_to_first_glance_s,pursuit_share,head_down_share,forward_hold_share,"
-      "look_left_share,look_right_share,side_balance,attention_score,limiting\n";
+      "look_left_share,look_right_share,side_balance,attention_score,limiting,"
+      "engaged_share,incidental_share,ahead_share,nothing_share,rest_share,available_share,"
+      "glance_rate_per_min,users_glanced,users_present,both_sides_demanded,engaged_left_share,"
+      "engaged_right_share,roi_engaged_share,shift_rate_per_min,still_off_share\n";
   for (const auto& c : cases) {
     if (!c.evidence) continue;
     const auto& e = *c.evidence;
@@ -80,6 +83,14 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
                        Num(e.head_down_share), Num(e.forward_hold_share), Num(e.look_left_share),
                        Num(e.look_right_share), Num(e.side_balance), Num(e.attention_score),
                        e.limiting);
+    out.pop_back();  // the engagement columns follow
+    out += fmt::format(",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", Num(e.engaged_share),
+                       Num(e.incidental_share), Num(e.ahead_share), Num(e.nothing_share),
+                       Num(e.rest_share), Num(e.available_share), Num(e.glance_rate_per_min),
+                       e.users_glanced, e.users_present, e.both_sides_demanded ? 1 : 0,
+                       Num(e.engaged_left_share), Num(e.engaged_right_share),
+                       Num(e.roi_engaged_share), Num(e.shift_rate_per_min),
+                       Num(e.still_off_share));
   }
   return out;
 }

@@ -50,6 +50,38 @@ struct EvidenceOptions {
   double head_down_scale = 0.2;
   double both_sides_scale = 0.2;
   double regular_threshold = 0.5;
+  // Engagement with the scene (head sample by head sample; see docs/method.md). A head sample
+  // is on a road user when its yaw is within on_user_deg + gain_slack * |bearing| of the road
+  // user's edge (the head turns less far than the eyes: gains down to ~0.85 are covered).
+  double on_user_deg = 5.0;
+  double gain_slack = 0.15;
+  double min_track_span_s = 1.0;     // a road user is in view at least this long (not clutter)
+  double frame_max_age_s = 0.35;     // a head sample uses the perception step this recent
+  double ahead_deg = 7.0;            // within this of the path ahead: on the road ahead
+  double min_glance_s = 0.15;        // an alignment shorter than this is a sweep past
+  double follow_rate_deg_s = 5.0;    // the road user's bearing moving faster than this ...
+  double follow_ratio = 0.4;         // ... needs the head to move at least this share along
+  double static_glance_max_s = 2.5;  // a still look at a still road user counts up to this
+  double rest_s = 1.5;               // on nothing (not ahead, no road user) this long: a rest
+  double side_demand_s = 2.0;        // moving road users this long on each side: check both
+  double shift_deg = 8.0;            // a gaze shift: the smoothed yaw moves this far ...
+  double shift_window_s = 0.25;      // ... within this time
+  double shift_smooth_s = 0.15;      // smoothing of the yaw for shifts and still holds
+  double still_off_s = 2.0;          // off the road ahead, yaw within hold_range_deg this long
+  // The decision (each component scaled so that 0.5 is its pass mark):
+  //   scanning  = shift_rate_per_min / shift_rate_scale   (>= 30 gaze shifts a minute)
+  //   stares    = 1 - still_off_share / still_off_scale   (<= 20 % of the time in still holds
+  //               off the road ahead that follow nothing)
+  //   forward   = 1 - forward_hold_share / engaged_hold_scale  (<= 50 % in forward holds)
+  //   eyes_up   = 1 - head_down_share / head_down_scale   (<= 10 % head down)
+  //   both_ways = min(engaged left, engaged right) / both_sides_engaged_scale (>= 2 % of the
+  //               time each side), only when moving road users were on both sides
+  // Chosen on the junction, crossroads and crossing worlds only (docs/method.md).
+  double shift_rate_scale = 60.0;
+  double still_off_scale = 0.4;
+  double engaged_hold_scale = 1.0;
+  double both_sides_engaged_scale = 0.04;
+  bool legacy_decision = false;      // the previous decision (looked/forward/eyes_up/both_ways)
   std::string Validate() const;
 };
 
@@ -87,6 +119,21 @@ struct CaseEvidence {
   double side_balance = 0.0;         // min / max of the two: 0 = one side only
   double attention_score = 0.0;      // see EvidenceOptions
   std::string limiting;              // the component that sets the score
+  // Engagement with the scene (shares of the head time in the case).
+  double head_time_s = 0.0;
+  double engaged_share = 0.0;        // on a road user off the road ahead, and following it
+  double roi_engaged_share = 0.0;    // the same, the road user in the ROI (M4)
+  double incidental_share = 0.0;     // aligned with a moving road user the head did not follow
+  double ahead_share = 0.0;          // on the road ahead (a lead vehicle included)
+  double nothing_share = 0.0;        // neither the road ahead nor a road user
+  double rest_share = 0.0;           // in runs on nothing of at least rest_s
+  double available_share = 0.0;      // a confirmed road user in the ROI off the road ahead
+  double glance_rate_per_min = 0.0;  // glances at road users (off the road ahead) per minute
+  double shift_rate_per_min = 0.0;   // gaze shifts (shift_deg within shift_window_s) per minute
+  double still_off_share = 0.0;      // still holds off the road ahead (not following anything)
+  size_t users_glanced = 0, users_present = 0;
+  bool both_sides_demanded = false;
+  double engaged_left_share = 0.0, engaged_right_share = 0.0;  // incl. side looks
   std::vector<ObjectEvidence> objects;
 };
 
@@ -105,6 +152,9 @@ class HeadContext {
   double ForwardHoldShare(double t0, double t1) const;
   // Shares of conditioned samples in [t0, t1] looking left (> deg) and right (< -deg).
   std::pair<double, double> SideShares(double t0, double t1, double deg) const;
+  const ConditionedHead& head() const { return *head_; }
+  // Conditioned yaw minus the bearing of the path ahead, per conditioned sample.
+  const std::vector<double>& rel_yaw() const { return rel_yaw_; }
 
  private:
   std::vector<double> down_t_;   // times of head-down samples

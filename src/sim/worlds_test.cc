@@ -1,0 +1,116 @@
+#include "heed/sim/worlds.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "heed/attention/analysis.h"
+#include "heed/io/drive_folder.h"
+#include "heed/pipeline/analyze_folder.h"
+#include "src/testing/test_util.h"
+
+namespace heed::sim {
+namespace {
+
+namespace fs = std::filesystem;
+using heed::testing::ReadFile;
+using heed::testing::ScratchDir;
+
+// A small world (2 drivers x 3 laps) to keep the tests quick.
+WorldParams Small(const std::string& family, uint64_t seed) {
+  auto w = DrawWorld(family, seed);
+  EXPECT_TRUE(w.ok()) << w.status().message();
+  w->drivers = 2;
+  w->laps_per_driver = 3;
+  w->low_share = 0.5;
+  return *w;
+}
+
+TEST(WorldsTest, FamiliesDrawDifferentWorldsDeterministically) {
+  std::set<std::string> sites;
+  for (const std::string& f : WorldFamilies()) {
+    auto a = DrawWorld(f, 3), b = DrawWorld(f, 3), c = DrawWorld(f, 4);
+    ASSERT_TRUE(a.ok() && b.ok() && c.ok()) << f;
+    EXPECT_EQ(a->head_gain, b->head_gain) << f;
+    EXPECT_NE(a->head_gain, c->head_gain) << f;
+    EXPECT_GE(a->head_gain, 0.85) << f;
+    EXPECT_LE(a->head_gain, 1.0) << f;
+    EXPECT_FALSE(a->low_modes.empty()) << f;
+    sites.insert(SiteKindName(a->site));
+  }
+  EXPECT_GE(sites.size(), 4u);  // the four site-specific families cover every kind of site
+  auto bad = DrawWorld("nowhere", 1);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("unknown world family 'nowhere'"), std::string::npos);
+}
+
+TEST(WorldsTest, StudyIsDeterministicAndHasTheDrawnTruth) {
+  ScratchDir dir;
+  const WorldParams w = Small("crossroads", 2);
+  auto a = WriteWorldStudy(dir.Sub("a"), w, 2);
+  auto b = WriteWorldStudy(dir.Sub("b"), w, 2);
+  ASSERT_TRUE(a.ok()) << a.status().message();
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(a->laps, 6u);
+  EXPECT_EQ(ReadFile(dir.Sub("a/drive_A/head.csv")), ReadFile(dir.Sub("b/drive_A/head.csv")));
+  EXPECT_EQ(ReadFile(dir.Sub("a/drive_B/objects.csv")), ReadFile(dir.Sub("b/drive_B/objects.csv")));
+  const std::string truth = ReadFile(dir.Sub("a/truth.csv"));
+  EXPECT_EQ(truth.rfind("driver,lap,attention,scenario,behaviour\n", 0), 0u);
+  size_t low = 0, pos = 0;
+  while ((pos = truth.find(",low,", pos)) != std::string::npos) ++low, ++pos;
+  EXPECT_EQ(low, 3u);
+  EXPECT_NE(ReadFile(dir.Sub("a/world.txt")).find("site: crossroads"), std::string::npos);
+  // Every drive folder reads back.
+  for (const auto& d : a->drive_dirs) {
+    auto drive = io::ReadDriveFolder(d);
+    ASSERT_TRUE(drive.ok()) << drive.status().message();
+    EXPECT_EQ(drive->meta.laps.size(), 3u);
+    EXPECT_GT(drive->objects.size(), 100u);
+  }
+}
+
+// The decision never reads the truth: the same labels with truth.csv scrambled or removed.
+TEST(WorldsTest, HeedLabelsDoNotDependOnTheTruth) {
+  ScratchDir dir;
+  const WorldParams w = Small("junction", 5);
+  auto s = WriteWorldStudy(dir.Sub("w"), w, 5);
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  auto label = [&]() {
+    attention::AnalysisOptions o;
+    o.method = attention::Method::kHeed;
+    auto sites = io::ReadSitesGeoJson(s->sites_path);
+    EXPECT_TRUE(sites.ok());
+    std::vector<attention::CaseResult> cases;
+    for (const auto& d : s->drive_dirs) {
+      auto a = pipeline::AnalyzeDriveFolder(d, *sites, o);
+      EXPECT_TRUE(a.ok()) << a.status().message();
+      for (auto& c : a->cases) cases.push_back(std::move(c));
+    }
+    auto cls = attention::ClassifyCases(cases, o, nullptr);
+    EXPECT_TRUE(cls.ok()) << cls.status().message();
+    std::string out;
+    for (size_t i = 0; i < cases.size(); ++i) {
+      out += cases[i].c.id + "=" + cls->labels[i].attention + ":" +
+             std::to_string(cases[i].evidence->attention_score) + "\n";
+    }
+    return out;
+  };
+  const std::string before = label();
+  EXPECT_EQ(std::count(before.begin(), before.end(), '\n'), 6);
+  {
+    std::ofstream t(s->truth_path);  // every lap claimed low, and wrong behaviours
+    t << "driver,lap,attention,scenario,behaviour\n";
+    for (const char* d : {"A", "B"}) {
+      for (int l = 1; l <= 3; ++l) t << d << "," << l << ",low,II,phone\n";
+    }
+  }
+  EXPECT_EQ(label(), before);
+  fs::remove(s->truth_path);
+  fs::remove(dir.Sub("w/world.txt"));
+  EXPECT_EQ(label(), before);
+}
+
+}  // namespace
+}  // namespace heed::sim

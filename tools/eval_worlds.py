@@ -1,0 +1,191 @@
+#!/usr/bin/python3
+"""Agreement of `heed analyze --method heed` and of the paper's cascade with the truth, per world
+family, with leave-one-family-out tuning of the decision's pass marks.
+
+    /usr/bin/python3 tools/eval_worlds.py --heed build/release/heed --work /tmp/heed-worlds \
+        --families junction,crossroads,roundabout,crossing,harsh,sparse --seeds 1-4 --json OUT.json
+
+For each family and seed: `heed simulate --world FAMILY --seed N`, then `heed analyze` with the
+site, once with the paper's method and once with `--method heed`; the driver-by-lap attention is
+compared with truth.csv (which the analysis never reads). Prints:
+1. family x method with the shipped constants (and the worst family);
+2. leave-one-family-out: for each family, the pass marks are chosen by a grid search on the
+   OTHER families only (most laps agreeing; ties: the shipped values), then applied to it;
+3. agreement per truth behaviour.
+Deterministic: the studies depend only on family and seed.
+"""
+import argparse
+import csv
+import itertools
+import json
+import os
+import subprocess
+import sys
+
+# EvidenceOptions' defaults (include/heed/attention/evidence.h) and the grid searched per fold.
+SHIPPED = dict(shift_rate_scale=60.0, still_off_scale=0.4, engaged_hold_scale=1.0,
+               head_down_scale=0.2, both_sides_engaged_scale=0.04)
+GRID = dict(shift_rate_scale=[40, 50, 60, 70, 80, 90], still_off_scale=[0.2, 0.3, 0.4, 0.6],
+            engaged_hold_scale=[0.4, 0.6, 0.8, 1.0], head_down_scale=[0.2],
+            both_sides_engaged_scale=[0.02, 0.04, 0.08])
+
+
+def seeds_of(spec):
+    out = []
+    for part in spec.split(","):
+        if "-" in part:
+            a, b = part.split("-")
+            out.extend(range(int(a), int(b) + 1))
+        else:
+            out.append(int(part))
+    return out
+
+
+def labels_of(out):
+    got = {}
+    for r in csv.DictReader(open(os.path.join(out, "drivers.csv"))):
+        for k, v in r.items():
+            if k.startswith("lap_") and v:
+                got[(r["driver"], int(k[4:]))] = v
+    return got
+
+
+def score(ev, c):
+    """The decision of `--method heed` (evidence.cc) recomputed from cases_evidence.csv."""
+    parts = [float(ev["shift_rate_per_min"]) / c["shift_rate_scale"],
+             1 - float(ev["still_off_share"]) / c["still_off_scale"],
+             1 - float(ev["forward_hold_share"]) / c["engaged_hold_scale"],
+             1 - float(ev["head_down_share"]) / c["head_down_scale"]]
+    if ev["both_sides_demanded"] == "1":
+        parts.append(min(float(ev["engaged_left_share"]), float(ev["engaged_right_share"]))
+                     / c["both_sides_engaged_scale"])
+    return min(parts)
+
+
+def run_study(heed, work, family, seed):
+    study = os.path.join(work, f"{family}_{seed}")
+    if not os.path.exists(os.path.join(study, "world.txt")):
+        subprocess.run([heed, "simulate", "-q", "--world", family, "--seed", str(seed), "--out",
+                        study], check=True)
+    drives = sorted(os.path.join(study, d) for d in os.listdir(study) if d.startswith("drive_"))
+    res = {}
+    for method in ("paper", "heed"):
+        out = os.path.join(work, f"{family}_{seed}_{method}")
+        r = subprocess.run([heed, "analyze", "-q", *drives, "--sites",
+                            os.path.join(study, "sites.geojson"), "--out", out, "--method",
+                            method], capture_output=True, text=True)
+        res[method] = labels_of(out) if r.returncode == 0 else {}
+        if r.returncode != 0:
+            print(f"warning: {family} seed {seed} {method}: {r.stderr.strip()}", file=sys.stderr)
+    ev = {}
+    for r in csv.DictReader(open(os.path.join(work, f"{family}_{seed}_heed", "cases_evidence.csv"))):
+        drive, lap, _ = r["case_id"].split("/")
+        ev[(drive[len("drive_"):], int(lap[3:]))] = r
+    laps = []
+    for t in csv.DictReader(open(os.path.join(study, "truth.csv"))):
+        key = (t["driver"], int(t["lap"]))
+        laps.append(dict(family=family, seed=seed, driver=key[0], lap=key[1],
+                         truth=t["attention"], behaviour=t["behaviour"],
+                         paper=res["paper"].get(key, ""), heed=res["heed"].get(key, ""),
+                         ev=ev.get(key)))
+    return laps
+
+
+def label_with(lap, c):
+    if lap["ev"] is None or lap["heed"] in ("", "insufficient"):
+        return lap["heed"]
+    return "regular" if score(lap["ev"], c) >= 0.5 else "low"
+
+
+def agree(laps, c=None):
+    if c is None:
+        return sum(l["heed"] == l["truth"] for l in laps)
+    return sum(label_with(l, c) == l["truth"] for l in laps)
+
+
+def tune(laps):
+    keys = list(GRID)
+    best, best_n = dict(SHIPPED), agree(laps, SHIPPED)
+    for vals in itertools.product(*(GRID[k] for k in keys)):
+        c = dict(zip(keys, vals))
+        n = agree(laps, c)
+        if n > best_n:
+            best, best_n = c, n
+    return best
+
+
+def pct(a, n):
+    return f"{a}/{n} ({100 * a / n:.0f} %)" if n else "-"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--heed", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--families", default="junction,crossroads,roundabout,crossing,harsh,sparse")
+    ap.add_argument("--seeds", default="1-4")
+    ap.add_argument("--json", help="write the figures and every lap's result here")
+    ap.add_argument("--no-lofo", action="store_true")
+    args = ap.parse_args()
+    os.makedirs(args.work, exist_ok=True)
+    fams = args.families.split(",")
+    laps = {f: [] for f in fams}
+    for f in fams:
+        for s in seeds_of(args.seeds):
+            laps[f].extend(run_study(args.heed, args.work, f, s))
+    report = dict(seeds=args.seeds, shipped=SHIPPED, families={})
+    print("| family | laps | `--method heed` | paper's cascade | heed, pass marks tuned on the "
+          "other families |")
+    print("|---|---:|---:|---:|---:|")
+    worst = dict(heed=None, paper=None, lofo=None)
+    for f in fams:
+        ls = laps[f]
+        n = len(ls)
+        h = agree(ls)
+        p = sum(l["paper"] == l["truth"] for l in ls)
+        row = dict(laps=n, heed=h, paper=p)
+        lofo_s = "-"
+        if not args.no_lofo and len(fams) > 1:
+            train = [l for g in fams if g != f for l in laps[g]]
+            c = tune(train)
+            lo = agree(ls, c)
+            row["lofo"] = lo
+            row["lofo_constants"] = c
+            lofo_s = pct(lo, n)
+        report["families"][f] = row
+        for k in worst:
+            if k in row and (worst[k] is None or row[k] / row["laps"] < worst[k][1]):
+                worst[k] = (f, row[k] / row["laps"])
+        print(f"| {f} | {n} | {pct(h, n)} | {pct(p, n)} | {lofo_s} |")
+    allv = [l for f in fams for l in laps[f]]
+    n = len(allv)
+    print(f"| all | {n} | {pct(agree(allv), n)} | "
+          f"{pct(sum(l['paper'] == l['truth'] for l in allv), n)} | "
+          f"{pct(sum(report['families'][f].get('lofo', 0) for f in fams), n)} |")
+    print("| worst | | " + " | ".join(
+        f"{worst[k][0]} {100 * worst[k][1]:.0f} %" if worst[k] else "-"
+        for k in ("heed", "paper", "lofo")) + " |")
+    report["worst"] = {k: v for k, v in worst.items() if v}
+    print()
+    print("| truth behaviour | laps | `--method heed` | paper's cascade |")
+    print("|---|---:|---:|---:|")
+    by = {}
+    for l in allv:
+        by.setdefault(l["behaviour"], []).append(l)
+    for b, ls in sorted(by.items()):
+        print(f"| {b} | {len(ls)} | {pct(sum(l['heed'] == l['truth'] for l in ls), len(ls))} | "
+              f"{pct(sum(l['paper'] == l['truth'] for l in ls), len(ls))} |")
+    if not args.no_lofo:
+        print()
+        for f in fams:
+            print(f"pass marks tuned without {f}: {report['families'][f].get('lofo_constants')}")
+    if args.json:
+        report["laps"] = [{k: v for k, v in l.items() if k != "ev"} |
+                          {"limiting": (l["ev"] or {}).get("limiting", "")} for l in allv]
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
