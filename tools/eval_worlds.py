@@ -22,23 +22,15 @@ import os
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from eval_study import seeds_of  # noqa: E402  (the same seed ranges as the study evaluation)
+
 # EvidenceOptions' defaults (include/heed/attention/evidence.h) and the grid searched per fold.
 SHIPPED = dict(shift_rate_scale=60.0, still_off_scale=0.4, engaged_hold_scale=1.0,
                head_down_scale=0.2, both_sides_engaged_scale=0.04)
 GRID = dict(shift_rate_scale=[40, 50, 60, 70, 80, 90], still_off_scale=[0.2, 0.3, 0.4, 0.6],
             engaged_hold_scale=[0.4, 0.6, 0.8, 1.0], head_down_scale=[0.2],
             both_sides_engaged_scale=[0.02, 0.04, 0.08])
-
-
-def seeds_of(spec):
-    out = []
-    for part in spec.split(","):
-        if "-" in part:
-            a, b = part.split("-")
-            out.extend(range(int(a), int(b) + 1))
-        else:
-            out.append(int(part))
-    return out
 
 
 def labels_of(out):
@@ -161,7 +153,8 @@ def main():
     n = len(allv)
     print(f"| all | {n} | {pct(agree(allv), n)} | "
           f"{pct(sum(l['paper'] == l['truth'] for l in allv), n)} | "
-          f"{pct(sum(report['families'][f].get('lofo', 0) for f in fams), n)} |")
+          + (pct(sum(report['families'][f]['lofo'] for f in fams), n)
+             if all('lofo' in report['families'][f] for f in fams) else "-") + " |")
     print("| worst | | " + " | ".join(
         f"{worst[k][0]} {100 * worst[k][1]:.0f} %" if worst[k] else "-"
         for k in ("heed", "paper", "lofo")) + " |")
