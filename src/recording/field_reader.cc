@@ -707,6 +707,7 @@ Result<FieldReader> FieldReader::Compile(const MessageSchema& schema, const Spec
 }
 
 Status FieldReader::Read(std::span<const uint8_t> data, Output* out) const {
+  if (impl_ == nullptr) return InvalidInput("field reader used without Compile()");
   const Impl& impl = *impl_;
   Plan::Cursor c;
   c.data = data.data();

@@ -190,6 +190,8 @@ TEST(FieldReader, CompileErrorsNameThePath_badarg) {
                      "field path 'objects[].tags': 'tags' is an array (give an index into a "
                      "fixed-size array of numbers, or read arrays of messages with array_path)");
   ExpectCompileError(s, {{}, "", {"id"}}, "element paths without an array_path");
+  FieldReader::Output out;
+  EXPECT_FALSE(FieldReader().Read(std::vector<uint8_t>{1, 2}, &out).ok());
   ExpectCompileError(s, {{"header.stamp.x"}, "", {}},
                      "field path 'header.stamp.x': no field 'x' in time");
 }

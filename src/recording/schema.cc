@@ -472,12 +472,18 @@ class Parser {
         return Error(f.line, "type '" + schema.types[m].name + "' contains itself");
       }
       if (state[m] == 0) {
+        // The decoders recurse once per level: a hostile definition must not exhaust the stack.
+        if (stack.size() >= kMaxNesting) {
+          return Error(f.line, "types nested more than " + std::to_string(kMaxNesting) + " deep");
+        }
         state[m] = 1;
         stack.push_back({m, 0});
       }
     }
     return Status::Ok();
   }
+
+  static constexpr size_t kMaxNesting = 100;
 
   std::string root_type_;
   WireFormat format_;

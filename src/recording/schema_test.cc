@@ -204,6 +204,13 @@ TEST(ParseSchema, Errors_badarg) {
       "MSG: pkg/B\n"
       "A a\n",
       WireFormat::kRos1, "line 7: type 'pkg/A' contains itself");
+  // 150 types each holding the next: refused before any decoder recurses that deep.
+  std::string deep = "T0 t\n";
+  for (int k = 0; k < 150; ++k) {
+    deep += "===\nMSG: pkg/T" + std::to_string(k) + "\nT" + std::to_string(k + 1) + " t\n";
+  }
+  deep += "===\nMSG: pkg/T150\nint32 x\n";
+  ExpectError(deep, WireFormat::kRos1, "types nested more than 100 deep");
 }
 
 }  // namespace
