@@ -60,62 +60,40 @@ double Cpu() {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-Run HeedRead(const std::string& path) {
+// decode = false: copies each message's bytes out once (what the rosbag_storage run does);
+// decode = true: decodes every message into a Value tree (what `heed inspect --jsonl` does
+// before writing JSON), as python3-rosbag's read_messages deserializes every message with genpy.
+Run HeedRead(const std::string& path, bool decode) {
   Run r;
   const double t0 = Now(), c0 = Cpu();
-  auto rec = heed::recording::OpenRosBag(path);
-  if (!rec.ok()) {
-    std::fprintf(stderr, "%s\n", rec.status().message().c_str());
+  auto die = [](const std::string& what) {
+    std::fprintf(stderr, "%s\n", what.c_str());
     std::exit(1);
+  };
+  auto rec = heed::recording::OpenRosBag(path);
+  if (!rec.ok()) die(rec.status().message());
+  std::vector<heed::recording::MessageSchema> schemas;
+  for (const auto& t : (*rec)->topics()) {
+    if (!decode) break;
+    auto s = heed::recording::ParseSchema(t.type, t.definition, t.format);
+    if (!s.ok()) die(t.name + ": " + s.status().message());
+    schemas.push_back(std::move(*s));
   }
   std::vector<uint8_t> copy;
   auto s = (*rec)->Read({}, [&](const RawMessage& m) {
-    copy.assign(m.data.begin(), m.data.end());
-    r.checksum = Mix(r.checksum, copy.data(), copy.size());
-    ++r.messages;
-    r.bytes += copy.size();
-    return heed::Status::Ok();
-  });
-  if (!s.ok()) {
-    std::fprintf(stderr, "%s\n", s.status().message().c_str());
-    std::exit(1);
-  }
-  r.seconds = Now() - t0;
-  r.cpu_seconds = Cpu() - c0;
-  return r;
-}
-
-// Reads and decodes every message into a Value tree (what `heed inspect --jsonl` does before
-// writing JSON), as python3-rosbag's read_messages deserializes every message with genpy.
-Run HeedReadDecode(const std::string& path) {
-  Run r;
-  const double t0 = Now(), c0 = Cpu();
-  auto rec = heed::recording::OpenRosBag(path);
-  if (!rec.ok()) {
-    std::fprintf(stderr, "%s\n", rec.status().message().c_str());
-    std::exit(1);
-  }
-  std::vector<heed::recording::MessageSchema> schemas;
-  for (const auto& t : (*rec)->topics()) {
-    auto s = heed::recording::ParseSchema(t.type, t.definition, t.format);
-    if (!s.ok()) {
-      std::fprintf(stderr, "%s: %s\n", t.name.c_str(), s.status().message().c_str());
-      std::exit(1);
+    if (decode) {
+      auto v = heed::recording::Decode(schemas[m.topic], m.data);
+      if (!v.ok()) return v.status();
+      r.checksum += v->items.size();
+    } else {
+      copy.assign(m.data.begin(), m.data.end());
+      r.checksum = Mix(r.checksum, copy.data(), copy.size());
     }
-    schemas.push_back(std::move(*s));
-  }
-  auto s = (*rec)->Read({}, [&](const RawMessage& m) {
-    auto v = heed::recording::Decode(schemas[m.topic], m.data);
-    if (!v.ok()) return v.status();
-    r.checksum += v->items.size();
     ++r.messages;
     r.bytes += m.data.size();
     return heed::Status::Ok();
   });
-  if (!s.ok()) {
-    std::fprintf(stderr, "%s\n", s.status().message().c_str());
-    std::exit(1);
-  }
+  if (!s.ok()) die(s.status().message());
   r.seconds = Now() - t0;
   r.cpu_seconds = Cpu() - c0;
   return r;
@@ -205,7 +183,7 @@ int main(int argc, char** argv) {
     return Make(args[1], mb);
   }
   if (args.size() == 2 && args[0] == "--heed-decode") {
-    const Run r = HeedReadDecode(args[1]);
+    const Run r = HeedRead(args[1], true);
     std::printf("%.6f %.6f %llu\n", r.seconds, r.cpu_seconds,
                 static_cast<unsigned long long>(r.messages));
     return 0;
@@ -217,7 +195,7 @@ int main(int argc, char** argv) {
   std::printf("%-30s %8s %7s %13s %13s %11s %11s %7s\n", "bag", "messages", "MB",
               "heed wall/cpu", "rosbag w/cpu", "heed msg/s", "rosbag m/s", "ratio");
   for (const std::string& path : args) {
-    const Run h = Best([&] { return HeedRead(path); });
+    const Run h = Best([&] { return HeedRead(path, false); });
     const Run r = Best([&] { return RosbagStorageRead(path); });
     if (h.messages != r.messages || h.bytes != r.bytes) {
       std::fprintf(stderr, "%s: the readers disagree: %llu vs %llu messages\n", path.c_str(),
