@@ -427,7 +427,7 @@ class ReplayTest : public ::testing::Test {
     delete dir_;
     dir_ = nullptr;
   }
-  static std::string Replay(const std::string& folder, const MonitorOptions& o) {
+  static std::string ReplayFolder(const std::string& folder, const MonitorOptions& o) {
     std::string out;
     auto r = ReplayDrive(folder, o, {}, {}, [&](const std::vector<MonitorEvent>& ev) {
       for (const auto& e : ev) out += FormatEvent(e) + "\n";
@@ -443,10 +443,29 @@ ScratchDir* ReplayTest::dir_ = nullptr;
 std::string ReplayTest::drive_, ReplayTest::sites_;
 
 TEST_F(ReplayTest, PhoneLapsGiveDistractionsAndTwoReplaysAreIdentical) {
-  const std::string a = Replay(drive_, {});
-  const std::string b = Replay(drive_, {});
+  const std::string a = ReplayFolder(drive_, {});
+  const std::string b = ReplayFolder(drive_, {});
   EXPECT_EQ(a, b);
   EXPECT_NE(a.find(",distraction,"), std::string::npos) << a;
+}
+
+TEST_F(ReplayTest, AnInMemoryDriveReplaysLikeItsFolder) {
+  auto drive = io::ReadDriveFolder(drive_);
+  ASSERT_TRUE(drive.ok()) << drive.status().message();
+  DriveItems items(*drive);
+  std::string out;
+  auto r = monitor::Replay(items, {}, {}, drive->meta.eye_point_m, {},
+                  [&](const std::vector<MonitorEvent>& ev) {
+                    for (const auto& e : ev) out += FormatEvent(e) + "\n";
+                    return Status::Ok();
+                  });
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  size_t steps = 0;
+  for (size_t i = 0; i < drive->objects.size(); ++i) {
+    steps += i == 0 || drive->objects[i].t != drive->objects[i - 1].t;
+  }
+  EXPECT_EQ(r->messages, drive->head.size() + drive->ego.size() + steps);
+  EXPECT_EQ(out, ReplayFolder(drive_, {}));
 }
 
 TEST_F(ReplayTest, TruncatingTheInputLeavesEarlierEventsUnchanged) {

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <thread>
 
 #include "heed/core/csv.h"
@@ -232,23 +233,44 @@ std::string ReplayOptions::Validate() const {
   return {};
 }
 
-Result<ReplaySummary> ReplayDrive(const std::string& folder, const MonitorOptions& options,
-                                  const std::vector<Site>& sites, const ReplayOptions& replay,
-                                  const EventSink& sink, const StateHook& hook) {
+bool DriveItems::Next(StreamItem* item) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double te = ego_ < d_.ego.size() ? d_.ego[ego_].t : inf;
+  const double to = objects_ < d_.objects.size() ? d_.objects[objects_].t : inf;
+  const double th = head_ < d_.head.size() ? d_.head[head_].t : inf;
+  if (te == inf && to == inf && th == inf) return false;
+  if (te <= to && te <= th) {
+    item->type = StreamItem::Type::kEgo;
+    item->t = te;
+    item->ego = d_.ego[ego_++];
+  } else if (to <= th) {
+    item->type = StreamItem::Type::kStep;
+    item->t = to;
+    item->step.clear();
+    while (objects_ < d_.objects.size() && d_.objects[objects_].t == to) {
+      item->step.push_back(d_.objects[objects_++]);
+    }
+  } else {
+    item->type = StreamItem::Type::kHead;
+    item->t = th;
+    item->head = d_.head[head_++];
+  }
+  return true;
+}
+
+Result<ReplaySummary> Replay(ItemSource& source, const MonitorOptions& options,
+                             const std::vector<Site>& sites, Vec2 eye_m, const ReplayOptions& replay,
+                             const EventSink& sink, const StateHook& hook) {
   if (const std::string e = options.Validate(); !e.empty()) {
     return InvalidInput("monitor options: " + e);
   }
   if (const std::string e = replay.Validate(); !e.empty()) return InvalidInput("replay: " + e);
-  auto meta = io::ReadDriveMeta(folder);
-  if (!meta) return meta.status();
-  auto stream = DriveStream::Open(folder);
-  if (!stream) return stream.status();
-  Monitor monitor(options, sites, meta->eye_point_m);
+  Monitor monitor(options, sites, eye_m);
   ReplaySummary summary;
   using Clock = std::chrono::steady_clock;
   const Clock::time_point wall0 = Clock::now();
   StreamItem item;
-  while ((*stream)->Next(&item)) {
+  while (source.Next(&item)) {
     if (replay.realtime) {
       if (std::isnan(summary.first_t)) summary.first_t = item.t;
       const auto due = wall0 + std::chrono::duration_cast<Clock::duration>(
@@ -269,7 +291,7 @@ Result<ReplaySummary> ReplayDrive(const std::string& folder, const MonitorOption
         st = monitor.OnEgo(item.ego);
         break;
     }
-    if (!st.ok()) return st.WithContext(folder);
+    if (!st.ok()) return st.WithContext(fmt::format("input {}", summary.messages + 1));
     std::vector<MonitorEvent> events = monitor.TakeEvents();
     summary.latency.Add(std::chrono::duration<double>(Clock::now() - received).count());
     ++summary.messages;
@@ -281,9 +303,24 @@ Result<ReplaySummary> ReplayDrive(const std::string& folder, const MonitorOption
     }
     if (hook) hook(monitor);
   }
-  if (!(*stream)->status().ok()) return (*stream)->status();
-  summary.unknown_class_rows = (*stream)->unknown_class_rows();
+  if (!source.status().ok()) return source.status();
   summary.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  return summary;
+}
+
+Result<ReplaySummary> ReplayDrive(const std::string& folder, const MonitorOptions& options,
+                                  const std::vector<Site>& sites, const ReplayOptions& replay,
+                                  const EventSink& sink, const StateHook& hook) {
+  if (const std::string e = options.Validate(); !e.empty()) {
+    return InvalidInput("monitor options: " + e);
+  }
+  auto meta = io::ReadDriveMeta(folder);
+  if (!meta) return meta.status();
+  auto stream = DriveStream::Open(folder);
+  if (!stream) return stream.status();
+  auto summary = Replay(**stream, options, sites, meta->eye_point_m, replay, sink, hook);
+  if (!summary) return summary.status();
+  summary->unknown_class_rows = (*stream)->unknown_class_rows();
   return summary;
 }
 

@@ -30,18 +30,40 @@ struct StreamItem {
   std::vector<Detection> step;  // every detection of one time (unknown classes included)
 };
 
-// Reads a drive folder's three CSV files row by row and yields their rows merged by time (at
-// equal times: ego pose, then the perception step, then the head sample, so that a sample sees
-// the step of its own time). Errors name the file, the line and the column.
-class DriveStream {
+// A source of inputs in time order (at equal times: ego pose, then the perception step, then
+// the head sample, so that a sample sees the step of its own time).
+class ItemSource {
+ public:
+  virtual ~ItemSource() = default;
+  // The next item; false at the end or on an error (then status() is not ok).
+  virtual bool Next(StreamItem* item) = 0;
+  virtual const Status& status() const = 0;
+};
+
+// The rows of an in-memory drive (M2 order: head and ego strictly increasing, objects
+// non-decreasing in t), merged by time.
+class DriveItems : public ItemSource {
+ public:
+  explicit DriveItems(const Drive& drive) : d_(drive) {}
+  bool Next(StreamItem* item) override;
+  const Status& status() const override { return status_; }
+
+ private:
+  const Drive& d_;
+  size_t head_ = 0, objects_ = 0, ego_ = 0;
+  Status status_;
+};
+
+// Reads a drive folder's three CSV files row by row and yields their rows merged by time.
+// Errors name the file, the line and the column.
+class DriveStream : public ItemSource {
  public:
   static Result<std::unique_ptr<DriveStream>> Open(const std::string& folder);
   ~DriveStream();
   DriveStream(const DriveStream&) = delete;
   DriveStream& operator=(const DriveStream&) = delete;
-  // The next item in time order; false at the end or on an error (then status() is not ok).
-  bool Next(StreamItem* item);
-  const Status& status() const { return status_; }
+  bool Next(StreamItem* item) override;
+  const Status& status() const override { return status_; }
   size_t unknown_class_rows() const { return unknown_rows_; }
 
  private:
@@ -87,6 +109,11 @@ struct ReplaySummary {
 // (for a live display). Either may be empty.
 using EventSink = std::function<Status(const std::vector<MonitorEvent>&)>;
 using StateHook = std::function<void(const Monitor&)>;
+
+// Replays the items of `source` into a monitor built from `options`, `sites` and `eye_m`.
+Result<ReplaySummary> Replay(ItemSource& source, const MonitorOptions& options,
+                             const std::vector<Site>& sites, Vec2 eye_m, const ReplayOptions& replay,
+                             const EventSink& sink, const StateHook& hook = {});
 
 // Replays `folder` into a monitor built from `options`, `sites` and the folder's drive.yaml eye
 // point. Errors in the data stop the replay and come back as a Status.
