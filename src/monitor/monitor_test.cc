@@ -609,6 +609,14 @@ TEST(MonitorCli, BadInputIsOneLineExitTwoAndNothingWritten) {
   EXPECT_EQ(num.exit_code, 2) << num.output;
   EXPECT_NE(num.output.find("objects.csv:3: column 'x_m'"), std::string::npos) << num.output;
   EXPECT_FALSE(fs::exists(events));
+
+  // A bad dashboard address.
+  dir.Write("bad/objects.csv", "t,class,x_m,y_m\n1.0,car,5,1\n");
+  CliRun serve =
+      Heed(dir, "monitor " + drive + " --events " + events + " --serve 127.0.0.1:99999");
+  EXPECT_EQ(serve.exit_code, 2) << serve.output;
+  EXPECT_NE(serve.output.find("--serve"), std::string::npos) << serve.output;
+  EXPECT_FALSE(fs::exists(events));
 }
 
 }  // namespace
