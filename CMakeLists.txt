@@ -60,6 +60,7 @@ add_library(heed_lib
   src/tracking/kitti.cc
   src/tracking/metrics.cc
   src/tracking/vo_ma.cc
+  src/tracking/track_detections.cc
 )
 target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # PIC because the vision plugin links it too; without semantic interposition the compiler may
@@ -76,6 +77,9 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(BZip2 REQUIRED)
 add_library(heed_recording
   src/recording/recording.cc
+  src/recording/geo.cc
+  src/recording/topic_map.cc
+  src/recording/to_drive.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
   BZip2::BZip2)
@@ -173,6 +177,7 @@ if(HEED_BUILD_TESTS)
   # The recording readers' tests (their own executable: quick to link while they change).
   add_executable(heed_recording_tests
     src/recording/recording_test.cc
+    src/recording/topic_map_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

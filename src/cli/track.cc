@@ -15,6 +15,7 @@
 #include "heed/io/output_dir.h"
 #include "heed/tracking/config.h"
 #include "heed/tracking/gmphd.h"
+#include "heed/tracking/track_detections.h"
 
 namespace heed::cli {
 namespace {
@@ -100,49 +101,32 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
       if (!c) return ReportError(c.status());
       config = *c;
     }
-    std::vector<tracking::GmPhdFilter> filters;
-    for (const tracking::TrackClassOptions& c : config.classes) {
-      filters.emplace_back(c.ToFilterOptions(),
-                           std::make_shared<tracking::ConstantVelocity>(c.sigma_a_mps2),
-                           std::make_shared<tracking::AdaptiveBirth>(
-                               c.birth_weight, c.birth_pos_sd_m, c.birth_vel_sd_mps));
+    std::vector<Detection> detections;
+    detections.reserve(rows->size());
+    static constexpr ObjectClass kClasses[3] = {ObjectClass::kVehicle, ObjectClass::kPedestrian,
+                                                ObjectClass::kCyclist};
+    for (const Row& r : *rows) {
+      Detection d;
+      d.t = r.t;
+      d.cls = kClasses[r.cls];
+      d.x_m = r.x;
+      d.y_m = r.y;
+      detections.push_back(d);
     }
-    static const char* kNames[3] = {"vehicle", "pedestrian", "cyclist"};
-    std::map<std::pair<int, uint64_t>, int64_t> ids;
+    const tracking::TrackedDetections tracked =
+        tracking::TrackDetections(detections, ego, config);
     std::string out = "t,id,class,x_m,y_m\n";
-    size_t n_states = 0, scans = 0;
-    double prev_t = kNaN;
-    for (size_t i = 0; i < rows->size();) {
-      const double t = (*rows)[i].t;
-      const EgoPose pose = InterpolateEgo(ego, t);
-      const double c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
-      std::vector<tracking::Vec2> z[3];
-      for (; i < rows->size() && (*rows)[i].t == t; ++i) {
-        const Row& r = (*rows)[i];
-        z[r.cls].emplace_back(pose.x_m + c * r.x - s * r.y, pose.y_m + s * r.x + c * r.y);
-      }
-      const double dt = std::isnan(prev_t) ? 0.1 : t - prev_t;
-      prev_t = t;
-      ++scans;
-      for (int k = 0; k < 3; ++k) {
-        const auto st = filters[static_cast<size_t>(k)].Step(z[k], dt);
-        for (const auto& x : st.states) {
-          const double dx = x.m(0) - pose.x_m, dy = x.m(1) - pose.y_m;
-          const auto key = std::make_pair(k, x.label);
-          auto it = ids.find(key);
-          if (it == ids.end()) it = ids.emplace(key, static_cast<int64_t>(ids.size())).first;
-          out += fmt::format("{:.6f},{},{},{:.3f},{:.3f}\n", t, it->second, kNames[k],
-                             c * dx + s * dy, -s * dx + c * dy);
-          ++n_states;
-        }
-      }
+    for (const Detection& d : tracked.states) {
+      out += fmt::format("{:.6f},{},{},{:.3f},{:.3f}\n", d.t, d.id, ObjectClassName(d.cls), d.x_m,
+                         d.y_m);
     }
+    const size_t n_states = tracked.states.size(), scans = tracked.scans;
     if (const Status st = io::WriteFileAtomically(args->out, out); !st.ok()) return ReportError(st);
     if (!args->quiet) {
       fmt::print(
           "{} scans, {} detections ({} of unknown class ignored) -> {} tracked states, {} "
           "track ids in {}\n",
-          scans, rows->size(), unknown, n_states, ids.size(), args->out);
+          scans, rows->size(), unknown, n_states, tracked.track_ids, args->out);
     }
     return 0;
   });
