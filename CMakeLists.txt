@@ -80,6 +80,7 @@ add_library(heed_recording
   src/recording/geo.cc
   src/recording/topic_map.cc
   src/recording/to_drive.cc
+  src/recording/drive_recording.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
   BZip2::BZip2)
@@ -119,8 +120,10 @@ add_library(heed_cli
   src/cli/simulate.cc
   src/cli/track.cc
   src/cli/localise.cc
+  src/cli/recording.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
+target_link_libraries(heed_cli PUBLIC heed_recording)
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 # The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).

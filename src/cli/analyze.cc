@@ -9,10 +9,12 @@
 #include <set>
 
 #include "heed/cli/cli.h"
+#include "heed/cli/recording.h"
 #include "heed/io/drive_folder.h"
 #include "heed/io/model_json.h"
 #include "heed/io/output_dir.h"
 #include "heed/pipeline/analyze_folder.h"
+#include "heed/recording/recording.h"
 
 namespace heed::cli {
 
@@ -51,13 +53,34 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
     model = std::move(*m);
   }
   AnalyzeReport report;
+  // Recordings among the drives (M10): read with the topic map, analysed in memory.
+  std::optional<recording::TopicMap> topic_map;
+  bool any_recording = false;
+  for (const auto& d : req.drive_dirs) any_recording = any_recording || recording::IsRecordingPath(d);
+  if (any_recording) {
+    if (req.topics_path.empty()) {
+      return InvalidInput("analyze: recordings need --topics FILE (the topic map, METHOD.md M10)");
+    }
+    auto m = recording::ReadTopicMap(req.topics_path);
+    if (!m) return m.status();
+    HEED_RETURN_IF_ERROR(InstallImageHeadIfNeeded(*m));
+    topic_map = std::move(*m);
+  }
   std::set<std::string> drive_names;
   const size_t n = req.drive_dirs.size();
   for (size_t i = 0; i < n; ++i) {
     log(fmt::format("[{}/{}] reading {}", i + 1, n, req.drive_dirs[i]));
-    auto analyzed = pipeline::AnalyzeDriveFolder(req.drive_dirs[i], sites, options);
-    if (!analyzed) return analyzed.status();
-    attention::DriveAnalysis a = std::move(*analyzed);
+    attention::DriveAnalysis a;
+    if (recording::IsRecordingPath(req.drive_dirs[i])) {
+      auto d = ReadRecordingForAnalysis(req.drive_dirs[i], *topic_map, true, req.quiet);
+      if (!d) return d.status();
+      for (const auto& w : d->warnings) report.warnings.push_back(w);
+      a = attention::AnalyzeDrive(d->drive, sites, options);
+    } else {
+      auto analyzed = pipeline::AnalyzeDriveFolder(req.drive_dirs[i], sites, options);
+      if (!analyzed) return analyzed.status();
+      a = std::move(*analyzed);
+    }
     stage("drive read and analysed");
     if (!drive_names.insert(a.summary.drive).second) {
       return InvalidInput(
@@ -123,6 +146,8 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
       {"sites",
        req.sites_path.empty() ? std::string() : std::filesystem::absolute(req.sites_path).string()},
       {"drives", nlohmann::json::array()},
+      {"topics", req.topics_path.empty() ? std::string()
+                                         : std::filesystem::absolute(req.topics_path).string()},
       {"model", req.model_path}};
   for (const auto& d : req.drive_dirs) {
     inputs["drives"].push_back(std::filesystem::absolute(d).string());
@@ -167,10 +192,12 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
       "Analyse drive folders with the paper's method (METHOD.md M3-M8): writes OUT_DIR/cases.csv,\n"
       "OUT_DIR/drivers.csv (the paper's Table II) and OUT_DIR/model.json.");
   sub->add_option("drives", req->drive_dirs,
-                  "Drive folders (head.csv, objects.csv, ego.csv, "
-                  "optional drive.yaml)")
+                  "Drive folders (head.csv, objects.csv, ego.csv, optional drive.yaml) or "
+                  "recordings (.bag, .mcap, rosbag2 folders; with --topics)")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(CLI::ExistingPath);
+  sub->add_option("--topics", req->topics_path,
+                  "Topic map YAML for the recordings among the drives (METHOD.md M10)");
   sub->add_option("--sites", req->sites_path,
                   "GeoJSON FeatureCollection of site polygons (map frame); default: each lap is "
                   "one case at site 'all'");

@@ -11,12 +11,17 @@
 #include <string>
 
 #include "heed/cli/commands.h"
+#include "heed/cli/recording.h"
+#include "heed/recording/image_head.h"
 #include "heed/core/memory.h"
 
 namespace heed::cli {
 
 namespace {
-Status LoadVisionPlugin(CLI::App& app, CommandContext& ctx) {
+// libheed_vision.so, loaded once for the life of the process.
+Result<void*> OpenVisionPlugin() {
+  static void* handle = nullptr;
+  if (handle != nullptr) return handle;
   std::string path;
   if (const char* env = std::getenv("HEED_VISION_PLUGIN"); env != nullptr && *env != '\0') {
     path = env;
@@ -28,12 +33,20 @@ Status LoadVisionPlugin(CLI::App& app, CommandContext& ctx) {
               : std::filesystem::path(".");
     path = (dir / "libheed_vision.so").string();
   }
-  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (handle == nullptr) {
     const char* e = dlerror();
     return IoError(
         path + ": cannot load the vision plugin (headpose, detect): " + (e ? e : "unknown error"));
   }
+  return handle;
+}
+
+Status LoadVisionPlugin(CLI::App& app, CommandContext& ctx) {
+  auto h = OpenVisionPlugin();
+  if (!h) return h.status();
+  void* handle = *h;
+  const std::string path = "libheed_vision.so";
   using Register = void (*)(CLI::App*, CommandContext*);
   auto reg = reinterpret_cast<Register>(dlsym(handle, "heed_register_vision"));
   if (reg == nullptr) return IoError(path + ": not a heed vision plugin");
@@ -41,6 +54,16 @@ Status LoadVisionPlugin(CLI::App& app, CommandContext& ctx) {
   return {};  // the plugin stays loaded for the life of the process
 }
 }  // namespace
+
+Status LoadImageHeadPlugin() {
+  auto h = OpenVisionPlugin();
+  if (!h) return h.status();
+  using Get = recording::ImageHeadFactory (*)();
+  auto get = reinterpret_cast<Get>(dlsym(*h, "heed_image_head_factory"));
+  if (get == nullptr) return IoError("libheed_vision.so: has no head-pose stage for images");
+  recording::SetImageHeadFactory(get());
+  return {};
+}
 
 int RunCli(int argc, char** argv) {
   CLI::App app{
@@ -56,6 +79,8 @@ int RunCli(int argc, char** argv) {
   RegisterEval(app, ctx);
   RegisterTrack(app, ctx);
   RegisterLocalise(app, ctx);
+  RegisterInspect(app, ctx);
+  RegisterIngest(app, ctx);
   // The commands that need OpenCV and dlib (headpose, detect) live in a plugin
   // (libheed_vision.so beside the executable) so that their ~250 shared libraries are loaded
   // only for them.

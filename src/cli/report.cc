@@ -1,13 +1,82 @@
-#include <chrono>
-#include <memory>
-
 #include <fmt/format.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/cli/recording.h"
+#include "heed/io/output_dir.h"
+#include "heed/recording/recording.h"
 #include "heed/report/html_report.h"
 
 namespace heed::cli {
+namespace {
+namespace fs = std::filesystem;
+
+// Removes a folder when it goes out of scope.
+struct TempDir {
+  std::string path;
+  ~TempDir() {
+    std::error_code ec;
+    if (!path.empty()) fs::remove_all(path, ec);
+  }
+};
+
+// The drives of the report as folders: a recording among them (an analysis of recordings,
+// METHOD.md M10) is converted with the topic map analysis.json records into a drive folder
+// under `tmp`, exactly as `heed ingest` writes it.
+Result<std::vector<std::string>> DriveFolders(const std::string& analysis_dir,
+                                              std::vector<std::string> drives, bool quiet,
+                                              TempDir* tmp) {
+  std::string topics;
+  const fs::path aj = fs::path(analysis_dir) / "analysis.json";
+  if (fs::exists(aj)) {
+    try {
+      std::ifstream in(aj);
+      const auto a = nlohmann::json::parse(in);
+      if (drives.empty()) drives = a.at("drives").get<std::vector<std::string>>();
+      topics = a.value("topics", "");
+    } catch (const std::exception& e) {
+      return InvalidInput(fmt::format("{}: malformed: {}", aj.string(), e.what()));
+    }
+  }
+  bool any = false;
+  for (const auto& d : drives) any = any || recording::IsRecordingPath(d);
+  if (!any) return drives;
+  if (topics.empty()) {
+    return InvalidInput(fmt::format("{}: the analysis has recordings but records no topic map "
+                                    "('topics')",
+                                    aj.string()));
+  }
+  auto map = recording::ReadTopicMap(topics);
+  if (!map) return map.status();
+  HEED_RETURN_IF_ERROR(InstallImageHeadIfNeeded(*map));
+  tmp->path = (fs::temp_directory_path() / fmt::format("heed-report-{}", getpid())).string();
+  std::vector<std::string> out;
+  for (size_t i = 0; i < drives.size(); ++i) {
+    if (!recording::IsRecordingPath(drives[i])) {
+      out.push_back(drives[i]);
+      continue;
+    }
+    auto d = ReadRecordingForAnalysis(drives[i], *map, true, quiet);
+    if (!d) return d.status();
+    const std::string dir = (fs::path(tmp->path) / fmt::format("drive_{}", i)).string();
+    io::OutputDir o(dir);
+    for (const auto& [name, content] : recording::DriveFolderFiles(*d)) {
+      HEED_RETURN_IF_ERROR(o.Add(name, content));
+    }
+    HEED_RETURN_IF_ERROR(o.Commit());
+    out.push_back(dir);
+  }
+  return out;
+}
+
+}  // namespace
 
 void RegisterReport(CLI::App& app, CommandContext& ctx) {
   struct Args {
@@ -33,7 +102,10 @@ void RegisterReport(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("-q,--quiet", args->quiet, "No summary");
   ctx.runs.emplace_back(sub, [args]() {
     const auto t0 = std::chrono::steady_clock::now();
-    auto r = report::WriteHtmlReport(args->analysis, args->drives, args->out, args->options);
+    TempDir tmp;
+    auto drives = DriveFolders(args->analysis, args->drives, args->quiet, &tmp);
+    if (!drives) return ReportError(drives.status());
+    auto r = report::WriteHtmlReport(args->analysis, *drives, args->out, args->options);
     if (!r) return ReportError(r.status());
     if (!args->quiet) {
       const double s =

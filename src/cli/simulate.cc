@@ -1,12 +1,73 @@
-#include <memory>
-
 #include <fmt/format.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <memory>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/io/drive_folder.h"
+#include "heed/io/output_dir.h"
+#include "heed/recording/drive_recording.h"
 #include "heed/sim/study.h"
 
 namespace heed::cli {
+namespace {
+namespace fs = std::filesystem;
+
+// The study written as folders into a hidden staging folder inside OUT, then each drive as a
+// recording OUT/drive_X.bag|.mcap with its keys in OUT/drive_X.yaml (M10), the sites and the
+// truth moved beside them and OUT/topics.yaml that reads them.
+Result<sim::StudySummary> WriteStudyAsRecordings(const std::string& out_dir,
+                                                 const sim::StudyOptions& o,
+                                                 const sim::Progress& progress,
+                                                 recording::RecordingFormat format, bool quiet) {
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) return IoError(fmt::format("{}: cannot create folder ({})", out_dir, ec.message()));
+  const fs::path stage = fs::path(out_dir) / fmt::format(".simulate-{}", getpid());
+  struct Cleanup {
+    fs::path p;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(p, e);
+    }
+  } cleanup{stage};
+  auto s = sim::WriteStudy(stage.string(), o, progress);
+  if (!s) return s.status();
+  sim::StudySummary out = *s;
+  out.drive_dirs.clear();
+  const char* ext = format == recording::RecordingFormat::kBag ? ".bag" : ".mcap";
+  recording::DriveRecordingOptions ro;
+  ro.format = format;
+  for (const std::string& dir : s->drive_dirs) {
+    auto drive = io::ReadDriveFolder(dir);
+    if (!drive) return drive.status();
+    const std::string stem = fs::path(dir).filename().string();
+    const std::string path = (fs::path(out_dir) / (stem + ext)).string();
+    auto w = recording::WriteDriveRecording(*drive, path, ro);
+    if (!w) return w.status();
+    fs::copy_file(fs::path(dir) / "drive.yaml", fs::path(out_dir) / (stem + ".yaml"),
+                  fs::copy_options::overwrite_existing, ec);
+    if (ec) return IoError(fmt::format("{}: cannot write ({})", stem + ".yaml", ec.message()));
+    if (!quiet) {
+      fmt::print(stderr, "wrote {} ({} messages, {:.1f} MiB)\n", path, w->messages,
+                 static_cast<double>(w->bytes) / (1024.0 * 1024.0));
+    }
+    out.drive_dirs.push_back(path);
+  }
+  for (const char* f : {"sites.geojson", "truth.csv"}) {
+    fs::rename(stage / f, fs::path(out_dir) / f, ec);
+    if (ec) return IoError(fmt::format("{}: cannot move into place ({})", f, ec.message()));
+  }
+  out.sites_path = (fs::path(out_dir) / "sites.geojson").string();
+  out.truth_path = (fs::path(out_dir) / "truth.csv").string();
+  HEED_RETURN_IF_ERROR(io::WriteFileAtomically((fs::path(out_dir) / "topics.yaml").string(),
+                                               recording::DriveRecordingTopicMap()));
+  return out;
+}
+
+}  // namespace
 
 void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
   struct Args {
@@ -15,6 +76,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
     double hours = 0.0;
     bool hard = false;
     bool quiet = false;
+    std::string format = "folder";
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -31,6 +93,11 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("--hard", args->hard,
                 "Low laps draw hard behaviours: daydreaming forward, phone glances, one-side "
                 "checks, looking away");
+  sub->add_option("--format", args->format,
+                  "folder: drive folders; bag / mcap: each drive as a ROS 1 bag / ROS 2 MCAP "
+                  "recording (drive_X.bag + drive_X.yaml) with OUT/topics.yaml (METHOD.md M10)")
+      ->check(CLI::IsMember({"folder", "bag", "mcap"}))
+      ->capture_default_str();
   sub->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   ctx.runs.emplace_back(sub, [args]() {
     sim::StudyOptions o;
@@ -46,7 +113,12 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
         fmt::print(stderr, "simulated {}/{} laps\n", done, total);
       }
     };
-    auto s = sim::WriteStudy(args->out, o, progress);
+    auto s = args->format == "folder"
+                 ? sim::WriteStudy(args->out, o, progress)
+                 : WriteStudyAsRecordings(args->out, o, progress,
+                                          args->format == "bag" ? recording::RecordingFormat::kBag
+                                                                : recording::RecordingFormat::kMcap,
+                                          quiet);
     if (!s) return ReportError(s.status());
     if (!quiet) {
       fmt::print("simulated {} drive(s), {} laps, {:.1f} min of driving: {} head rows, {} "

@@ -17,7 +17,8 @@ int RunCli(int argc, char** argv);
 int ExitCode(const Status& s);
 
 struct AnalyzeRequest {
-  std::vector<std::string> drive_dirs;
+  std::vector<std::string> drive_dirs;  // drive folders or recordings (METHOD.md M10)
+  std::string topics_path;              // topic map of the recordings among drive_dirs
   std::string sites_path;  // empty: each lap is one case at site "all"
   std::string out_dir;
   std::string model_path;  // empty: fit the cascade

@@ -21,6 +21,8 @@ void RegisterReport(CLI::App& app, CommandContext& ctx);
 void RegisterEval(CLI::App& app, CommandContext& ctx);
 void RegisterTrack(CLI::App& app, CommandContext& ctx);
 void RegisterLocalise(CLI::App& app, CommandContext& ctx);
+void RegisterInspect(CLI::App& app, CommandContext& ctx);  // recording.cc
+void RegisterIngest(CLI::App& app, CommandContext& ctx);
 void RegisterHeadpose(CLI::App& app, CommandContext& ctx);
 void RegisterDetect(CLI::App& app, CommandContext& ctx);  // vision plugin
 

@@ -1,0 +1,312 @@
+// heed inspect / heed ingest (METHOD.md M10), and the recording side of heed analyze.
+#include "heed/cli/recording.h"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <random>
+#include <set>
+
+#include "heed/cli/cli.h"
+#include "heed/cli/commands.h"
+#include "heed/io/output_dir.h"
+#include "heed/recording/image_head.h"
+#include "heed/recording/message.h"
+#include "heed/recording/to_drive.h"
+
+namespace heed::cli {
+namespace fs = std::filesystem;
+using recording::Recording;
+
+namespace {
+
+std::string Seconds(int64_t ns) {
+  return fmt::format("{}.{:09d}", ns / 1000000000, static_cast<int>(ns % 1000000000));
+}
+
+std::string TopicTable(const Recording& rec) {
+  int64_t first = 0, last = 0;
+  uint64_t total = 0;
+  bool any = false;
+  size_t wn = 5, wt = 4;
+  for (const auto& t : rec.topics()) {
+    wn = std::max(wn, t.name.size());
+    wt = std::max(wt, t.type.size());
+    total += t.message_count;
+    if (t.message_count == 0) continue;
+    if (!any || t.first_log_time_ns < first) first = t.first_log_time_ns;
+    if (!any || t.last_log_time_ns > last) last = t.last_log_time_ns;
+    any = true;
+  }
+  std::string out = fmt::format("path:     {}\n", rec.path());
+  out += fmt::format("messages: {}\n", total);
+  if (any) {
+    out += fmt::format("start:    {}\nend:      {}\nduration: {:.3f} s\n", Seconds(first),
+                       Seconds(last), static_cast<double>(last - first) * 1e-9);
+  }
+  out += fmt::format("topics:   {}\n", rec.topics().size());
+  out += fmt::format("  {:<{}}  {:<{}}  {:>9}  {:>9}  {}\n", "topic", wn, "type", wt, "messages",
+                     "rate_hz", "encoding");
+  for (const auto& t : rec.topics()) {
+    const double span = static_cast<double>(t.last_log_time_ns - t.first_log_time_ns) * 1e-9;
+    const std::string rate =
+        t.message_count > 1 && span > 0
+            ? fmt::format("{:.2f}", static_cast<double>(t.message_count - 1) / span)
+            : "-";
+    out += fmt::format("  {:<{}}  {:<{}}  {:>9}  {:>9}  {}\n", t.name, wn, t.type, wt,
+                       t.message_count, rate,
+                       t.format == recording::WireFormat::kRos1 ? "ros1" : "cdr");
+  }
+  for (const auto& w : rec.warnings()) out += fmt::format("warning:  {}\n", w);
+  return out;
+}
+
+// A file written through a hidden temporary beside it, renamed into place by Commit().
+class AtomicFile {
+ public:
+  static Result<AtomicFile> Create(const std::string& path) {
+    AtomicFile f;
+    const fs::path p(path);
+    f.path_ = path;
+    f.tmp_ = (p.parent_path() / fmt::format(".{}.tmp-{}", p.filename().string(), getpid()))
+                 .string();
+    f.file_ = std::fopen(f.tmp_.c_str(), "wb");
+    if (f.file_ == nullptr) return IoError(fmt::format("{}: cannot create", path));
+    return f;
+  }
+  AtomicFile(AtomicFile&& o) noexcept : path_(o.path_), tmp_(o.tmp_), file_(o.file_) {
+    o.file_ = nullptr;
+    o.tmp_.clear();
+  }
+  ~AtomicFile() {
+    if (file_ != nullptr) std::fclose(file_);
+    if (!tmp_.empty()) std::remove(tmp_.c_str());
+  }
+  void Write(const std::string& s) { ok_ = std::fwrite(s.data(), 1, s.size(), file_) == s.size() && ok_; }
+  Status Commit() {
+    ok_ = std::fclose(file_) == 0 && ok_;
+    file_ = nullptr;
+    if (!ok_) return IoError(fmt::format("{}: write failed", path_));
+    std::error_code ec;
+    fs::rename(tmp_, path_, ec);
+    if (ec) return IoError(fmt::format("{}: cannot rename into place ({})", path_, ec.message()));
+    tmp_.clear();
+    return Status::Ok();
+  }
+
+ private:
+  AtomicFile() = default;
+  std::string path_, tmp_;
+  std::FILE* file_ = nullptr;
+  bool ok_ = true;
+};
+
+void AppendJsonString(std::string_view s, std::string* out) {
+  out->push_back('"');
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out->push_back('\\');
+      out->push_back(c);
+    } else if (u < 0x20) {
+      *out += fmt::format("\\u{:04x}", u);
+    } else {
+      out->push_back(c);
+    }
+  }
+  out->push_back('"');
+}
+
+// Messages decoded one JSON object a line (M10).
+Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
+                            const std::string& path, bool quiet) {
+  std::vector<bool> selected(rec.topics().size(), true);
+  if (!only_topic.empty()) {
+    const int idx = rec.FindTopic(only_topic);
+    if (idx < 0) {
+      return InvalidInput(
+          fmt::format("{}: topic {} is not in the recording", rec.path(), only_topic));
+    }
+    selected.assign(rec.topics().size(), false);
+    selected[static_cast<size_t>(idx)] = true;
+  }
+  std::vector<std::optional<recording::MessageSchema>> schemas(rec.topics().size());
+  uint64_t total = 0;
+  for (size_t i = 0; i < rec.topics().size(); ++i) {
+    if (!selected[i]) continue;
+    const auto& t = rec.topics()[i];
+    total += t.message_count;
+    auto s = recording::ParseSchema(t.type, t.definition, t.format);
+    if (!s) {
+      return InvalidInput(fmt::format("{}: topic {}: message definition of {}: {}", rec.path(),
+                                      t.name, t.type, s.status().message()));
+    }
+    schemas[i] = std::move(*s);
+  }
+  auto file = AtomicFile::Create(path);
+  if (!file) return file.status();
+  auto progress = ProgressPrinter(quiet, "inspect", "messages");
+  std::vector<uint64_t> index(rec.topics().size(), 0);
+  std::string line;
+  uint64_t done = 0;
+  auto read = rec.Read(selected, [&](const recording::RawMessage& m) -> Status {
+    const auto& schema = *schemas[m.topic];
+    const auto& info = rec.topics()[m.topic];
+    auto v = recording::Decode(schema, m.data);
+    if (!v) {
+      return InvalidInput(fmt::format("{}: topic {} message {}: {}", rec.path(), info.name,
+                                      index[m.topic], v.status().message()));
+    }
+    ++index[m.topic];
+    const int64_t ns = m.log_time_ns;
+    double t = static_cast<double>(ns / 1000000000) + static_cast<double>(ns % 1000000000) * 1e-9;
+    if (schema.root().has_header) {
+      if (const recording::Value* st = v->Find("header.stamp")) {
+        double h = 0;
+        if (st->kind == recording::Value::Kind::kTime) {
+          h = static_cast<double>(st->i) + static_cast<double>(st->u) * 1e-9;
+        } else if (const auto *sec = st->Field("sec"), *nsec = st->Field("nanosec"); sec && nsec) {
+          h = sec->AsDouble().value_or(0) + nsec->AsDouble().value_or(0) * 1e-9;
+        }
+        if (h != 0.0) t = h;
+      }
+    }
+    line.clear();
+    line += "{\"topic\":";
+    AppendJsonString(info.name, &line);
+    line += fmt::format(",\"log_time_ns\":{},\"t\":{},\"msg\":", ns, t);
+    recording::AppendJson(*v, schema.format, &line);
+    line += "}\n";
+    file->Write(line);
+    if (progress) progress(++done, total);
+    return Status::Ok();
+  });
+  if (!read) return read.status();
+  HEED_RETURN_IF_ERROR(file->Commit());
+  return read->messages;
+}
+
+}  // namespace
+
+Result<recording::RecordingDrive> ReadRecordingForAnalysis(const std::string& path,
+                                                           const recording::TopicMap& map,
+                                                           bool need_all_roles, bool quiet) {
+  if (need_all_roles) {
+    std::string missing;
+    if (!map.head.named()) missing += " head";
+    if (!map.ego.named()) missing += " ego";
+    if (!map.objects.named()) missing += " objects";
+    if (!missing.empty()) {
+      return InvalidInput(fmt::format("{}: names no{} role (analyzing {} needs head, ego and "
+                                      "objects)",
+                                      map.path, missing, path));
+    }
+  }
+  recording::ToDriveOptions options;
+  options.progress = ProgressPrinter(quiet, need_all_roles ? "analyze" : "ingest", "messages");
+  return recording::ReadRecordingDrive(path, map, options);
+}
+
+Status InstallImageHeadIfNeeded(const recording::TopicMap& map) {
+  if (map.head.images.empty() || recording::GetImageHeadFactory() != nullptr) return {};
+  return LoadImageHeadPlugin();
+}
+
+void RegisterInspect(CLI::App& app, CommandContext& ctx) {
+  struct Args {
+    std::string recording, topic, jsonl;
+    bool quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand(
+      "inspect",
+      "List a recording's topics, types, message counts and time span (a ROS 1 bag, an MCAP file\n"
+      "or a rosbag2 folder); with --jsonl every message decoded, one JSON object a line.");
+  sub->add_option("recording", args->recording, "The recording")->required();
+  sub->add_option("--topic", args->topic, "Only this topic (with --jsonl)");
+  sub->add_option("--jsonl", args->jsonl,
+                  "Write the messages as JSON lines {topic, log_time_ns, t, msg}");
+  sub->add_flag("-q,--quiet", args->quiet, "No progress");
+  ctx.runs.emplace_back(sub, [args]() {
+    auto rec = recording::OpenRecording(args->recording);
+    if (!rec) return ReportError(rec.status());
+    if (!args->topic.empty() && args->jsonl.empty() && (*rec)->FindTopic(args->topic) < 0) {
+      return ReportError(InvalidInput(fmt::format("{}: topic {} is not in the recording",
+                                                  args->recording, args->topic)));
+    }
+    if (args->jsonl.empty()) {
+      fmt::print("{}", TopicTable(**rec));
+      return 0;
+    }
+    auto n = WriteJsonl(**rec, args->topic, args->jsonl, args->quiet);
+    if (!n) return ReportError(n.status());
+    if (!args->quiet) fmt::print("wrote {} message(s) to {}\n", *n, args->jsonl);
+    return 0;
+  });
+}
+
+void RegisterIngest(CLI::App& app, CommandContext& ctx) {
+  struct Args {
+    std::vector<std::string> recordings;
+    std::string topics, out;
+    bool quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand(
+      "ingest",
+      "Turn recordings into drive folders (METHOD.md M2) with a topic map (M10): one recording\n"
+      "-> OUT is the drive folder; several -> OUT/<drive>/ each. All or nothing.");
+  sub->add_option("recordings", args->recordings, "Recordings (.bag, .mcap, rosbag2 folders)")
+      ->required();
+  sub->add_option("--topics", args->topics, "Topic map YAML (which topic plays which role)")
+      ->required();
+  sub->add_option("--out", args->out, "Drive folder to write (or parent folder)")->required();
+  sub->add_flag("-q,--quiet", args->quiet, "No progress or summary");
+  ctx.runs.emplace_back(sub, [args]() {
+    auto map = recording::ReadTopicMap(args->topics);
+    if (!map) return ReportError(map.status());
+    if (const Status st = InstallImageHeadIfNeeded(*map); !st.ok()) return ReportError(st);
+    std::vector<recording::RecordingDrive> drives;
+    std::set<std::string> names;
+    for (const std::string& r : args->recordings) {
+      auto d = ReadRecordingForAnalysis(r, *map, false, args->quiet);
+      if (!d) return ReportError(d.status());
+      if (!names.insert(d->drive.meta.drive).second) {
+        return ReportError(InvalidInput(fmt::format(
+            "{}: drive name '{}' is used by another recording (set 'drive' in its STEM.yaml)", r,
+            d->drive.meta.drive)));
+      }
+      drives.push_back(std::move(*d));
+    }
+    // Every folder staged first, then committed: nothing half-written on failure.
+    std::vector<std::unique_ptr<io::OutputDir>> outs;
+    for (const auto& d : drives) {
+      const std::string dir = drives.size() == 1
+                                  ? args->out
+                                  : (fs::path(args->out) / d.drive.meta.drive).string();
+      outs.push_back(std::make_unique<io::OutputDir>(dir));
+      for (const auto& [name, content] : recording::DriveFolderFiles(d)) {
+        if (const Status st = outs.back()->Add(name, content); !st.ok()) return ReportError(st);
+      }
+    }
+    for (auto& o : outs) {
+      if (const Status st = o->Commit(); !st.ok()) return ReportError(st);
+    }
+    if (!args->quiet) {
+      for (const auto& d : drives) {
+        for (const auto& w : d.warnings) fmt::print(stderr, "warning: {}\n", w);
+        fmt::print("{}: {} messages -> drive '{}': {} head, {} objects, {} ego rows\n",
+                   d.drive.source, d.messages, d.drive.meta.drive, d.drive.head.size(),
+                   d.drive.objects.size(), d.drive.ego.size());
+      }
+      fmt::print("wrote {}\n", args->out);
+    }
+    return 0;
+  });
+}
+
+}  // namespace heed::cli
