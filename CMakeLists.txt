@@ -77,6 +77,10 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(BZip2 REQUIRED)
 add_library(heed_recording
   src/recording/recording.cc
+  src/recording/schema.cc
+  src/recording/decode.cc
+  src/recording/json.cc
+  src/recording/field_reader.cc
   src/recording/geo.cc
   src/recording/topic_map.cc
   src/recording/to_drive.cc
@@ -180,6 +184,10 @@ if(HEED_BUILD_TESTS)
   # The recording readers' tests (their own executable: quick to link while they change).
   add_executable(heed_recording_tests
     src/recording/recording_test.cc
+    src/recording/schema_test.cc
+    src/recording/decode_test.cc
+    src/recording/golden_test.cc
+    src/recording/field_reader_test.cc
     src/recording/topic_map_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
