@@ -132,7 +132,7 @@ add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 # The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).
 add_library(heed_vision SHARED src/cli/headpose.cc src/cli/detect.cc src/cli/errors.cc
-  src/cli/vision_plugin.cc)
+  src/cli/vision_plugin.cc src/cli/image_head_plugin.cc)
 target_link_libraries(heed_vision PRIVATE heed_headpose CLI11::CLI11)
 set_target_properties(heed_vision PROPERTIES CXX_VISIBILITY_PRESET hidden)
 add_dependencies(heed heed_vision)
@@ -189,6 +189,7 @@ if(HEED_BUILD_TESTS)
     src/recording/golden_test.cc
     src/recording/field_reader_test.cc
     src/recording/topic_map_test.cc
+    src/recording/to_drive_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -8,94 +8,18 @@
 #include <memory>
 #include <vector>
 
+// Until the bag and MCAP writers are merged in (branches bag, mcap), writing is unavailable.
+#if __has_include("heed/recording/bag_writer.h") && __has_include("heed/recording/mcap_writer.h")
+#define HEED_HAVE_WRITERS 1
 #include "heed/recording/bag_writer.h"
 #include "heed/recording/mcap_writer.h"
+#endif
+#include "ros_encoder.h"
 
 namespace heed::recording {
 namespace {
 
-// ROS 1 serialization or ROS 2 CDR (little endian, with its encapsulation header and alignment).
-class Encoder {
- public:
-  explicit Encoder(bool cdr) : cdr_(cdr) { Reset(); }
-  void Reset() {
-    b_.clear();
-    if (cdr_) b_ = {0x00, 0x01, 0x00, 0x00};
-  }
-  template <typename T>
-  void Put(T v) {
-    if (cdr_) {
-      while ((b_.size() - 4) % sizeof(T) != 0) b_.push_back(0);
-    }
-    uint8_t raw[sizeof(T)];
-    std::memcpy(raw, &v, sizeof(T));
-    b_.insert(b_.end(), raw, raw + sizeof(T));
-  }
-  void Str(const std::string& s) {
-    Put<uint32_t>(static_cast<uint32_t>(s.size() + (cdr_ ? 1 : 0)));
-    b_.insert(b_.end(), s.begin(), s.end());
-    if (cdr_) b_.push_back(0);
-  }
-  // std_msgs/Header at time t.
-  void Header(double t, uint32_t seq, const std::string& frame) {
-    const double sec = std::floor(t);
-    const auto nsec = static_cast<uint32_t>(
-        std::min(999999999.0, std::max(0.0, std::nearbyint((t - sec) * 1e9))));
-    if (!cdr_) Put<uint32_t>(seq);
-    if (cdr_) {
-      Put<int32_t>(static_cast<int32_t>(sec));
-    } else {
-      Put<uint32_t>(static_cast<uint32_t>(sec));
-    }
-    Put<uint32_t>(nsec);
-    Str(frame);
-  }
-  void Pose(double x, double y, double qx, double qy, double qz, double qw) {
-    for (double v : {x, y, 0.0, qx, qy, qz, qw}) Put<double>(v);
-  }
-  std::span<const uint8_t> bytes() const { return b_; }
-
- private:
-  bool cdr_;
-  std::vector<uint8_t> b_;
-};
-
-// Message definitions; ROS 2 schemas name "pkg/msg/Type" and use builtin_interfaces/Time.
-constexpr const char* kSep =
-    "================================================================================\n";
-
-std::string HeaderDef(bool ros2) {
-  if (ros2) {
-    return std::string(kSep) + "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring "
-           "frame_id\n" + kSep + "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
-  }
-  return std::string(kSep) + "MSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring frame_id\n";
-}
-std::string PoseDef() {
-  return std::string(kSep) + "MSG: geometry_msgs/Pose\nPoint position\nQuaternion orientation\n" +
-         kSep + "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n" + kSep +
-         "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n";
-}
-std::string PoseStampedDef(bool ros2) {
-  return "std_msgs/Header header\ngeometry_msgs/Pose pose\n" + HeaderDef(ros2) + PoseDef();
-}
-std::string OdometryDef(bool ros2) {
-  return "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
-         "geometry_msgs/TwistWithCovariance twist\n" +
-         HeaderDef(ros2) + kSep +
-         "MSG: geometry_msgs/PoseWithCovariance\nPose pose\nfloat64[36] covariance\n" + PoseDef() +
-         kSep + "MSG: geometry_msgs/TwistWithCovariance\nTwist twist\nfloat64[36] covariance\n" +
-         kSep + "MSG: geometry_msgs/Twist\nVector3 linear\nVector3 angular\n" + kSep +
-         "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
-}
-std::string TrackedObjectArrayDef(bool ros2) {
-  return "# Objects of one perception time step, vehicle frame (heed simulate)\n"
-         "std_msgs/Header header\nheed_msgs/TrackedObject[] objects\n" +
-         HeaderDef(ros2) + kSep +
-         "MSG: heed_msgs/TrackedObject\nint64 id\nstring label\nfloat64 x\nfloat64 y\n"
-         "float64 width\nfloat64 length\n";
-}
-
+#ifdef HEED_HAVE_WRITERS
 // Sink for either container.
 class Out {
  public:
@@ -162,6 +86,7 @@ class McapOut : public Out {
   std::unique_ptr<McapWriter> w_;
 };
 
+#endif
 }  // namespace
 
 std::string DriveRecordingOptions::Validate() const {
@@ -175,6 +100,10 @@ std::string DriveRecordingOptions::Validate() const {
 Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std::string& path,
                                                   const DriveRecordingOptions& options) {
   if (const std::string e = options.Validate(); !e.empty()) return InvalidInput(e);
+#ifndef HEED_HAVE_WRITERS
+  (void)drive;
+  return IoError(path + ": this build has no bag/MCAP writer");
+#else
   const bool ros2 = options.format == RecordingFormat::kMcap;
   std::unique_ptr<Out> out;
   if (ros2) {
@@ -189,17 +118,17 @@ Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std:
     out = std::make_unique<BagOut>(std::move(*w));
   }
   auto head_id = out->Topic(options.topics.head, "geometry_msgs/PoseStamped",
-                            "d3812c3cbc69362b77dc0b19b345f8f5", PoseStampedDef(ros2));
+                            "d3812c3cbc69362b77dc0b19b345f8f5", internal::PoseStampedDef(ros2));
   if (!head_id) return head_id.status();
   auto ego_id = out->Topic(options.topics.ego, "nav_msgs/Odometry",
-                           "cd5e73d190d741a2f92e81eda573aca7", OdometryDef(ros2));
+                           "cd5e73d190d741a2f92e81eda573aca7", internal::OdometryDef(ros2));
   if (!ego_id) return ego_id.status();
   auto obj_id =
       out->Topic(options.topics.objects, "heed_msgs/TrackedObjectArray", "*",
-                 TrackedObjectArrayDef(ros2));
+                 internal::TrackedObjectArrayDef(ros2));
   if (!obj_id) return obj_id.status();
   DriveRecordingSummary sum;
-  Encoder enc(ros2);
+  internal::Encoder enc(ros2);
   // The three streams merged in time order (ties: ego, head, objects).
   size_t ih = 0, ie = 0, io = 0;
   const auto& head = drive.head;
@@ -261,6 +190,7 @@ Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std:
   if (!bytes) return bytes.status();
   sum.bytes = *bytes;
   return sum;
+#endif
 }
 
 std::string DriveRecordingTopicMap(const DriveRecordingTopics& t) {

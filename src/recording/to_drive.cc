@@ -108,14 +108,13 @@ struct Source {
   MessageSchema schema;
   FieldReader reader;
   FieldReader::Output out;
-  int time_slots = 0;  // 0: log time; 1: ROS 1 header.stamp; 2: ROS 2 header.stamp.{sec,nanosec}
+  int time_slots = 0;  // 0: log time; 2: header.stamp.sec and .nsec (ROS 1) / .nanosec (ROS 2)
   size_t index = 0;    // message index within the topic
   double last_t = -std::numeric_limits<double>::infinity();
   bool have_last = false;
 
   double Time(const RawMessage& m) const {
     double t = 0;
-    if (time_slots == 1) t = out.values[0];
     if (time_slots == 2) t = SecNsec(out.values[0], out.values[1]);
     // An unset stamp (0) or an unreadable one: the log time.
     if (time_slots == 0 || !std::isfinite(t) || t == 0.0) t = LogTime(m.log_time_ns);
@@ -225,11 +224,8 @@ Status Converter::Compile(Source* s, std::vector<std::string> paths, const std::
                           const std::string& map_key) {
   std::vector<std::string> time;
   if (s->schema.root().has_header) {
-    if (s->schema.format == WireFormat::kRos1) {
-      time = {"header.stamp"};
-    } else {
-      time = {"header.stamp.sec", "header.stamp.nanosec"};
-    }
+    time = {"header.stamp.sec", s->schema.format == WireFormat::kRos1 ? "header.stamp.nsec"
+                                                                        : "header.stamp.nanosec"};
   }
   s->time_slots = static_cast<int>(time.size());
   FieldReader::Spec spec;
@@ -356,8 +352,8 @@ Status Converter::TfMessage(Source* s, const RawMessage& m, bool is_static) {
   for (size_t i = 0; i < o.elements; ++i) {
     const double* v = &o.element_values[i * w];
     const std::string_view* str = &o.element_strings[i * w];
-    const size_t k = s->schema.format == WireFormat::kRos1 ? 1 : 2;
-    double t = k == 1 ? v[0] : SecNsec(v[0], v[1]);
+    const size_t k = 2;
+    double t = SecNsec(v[0], v[1]);
     if (!std::isfinite(t) || t == 0.0) t = LogTime(m.log_time_ns);
     const std::string parent = StripSlash(str[k]);
     const std::string child = StripSlash(str[k + 1]);
@@ -599,12 +595,10 @@ Result<RecordingDrive> Converter::Run() {
         if (!s) return s.status();
         if (!*s) continue;
         // Element layout: time (1 or 2), frame_id, child_frame_id, translation, rotation.
-        std::vector<std::string> el;
-        if ((*s)->schema.format == WireFormat::kRos1) {
-          el = {"header.stamp"};
-        } else {
-          el = {"header.stamp.sec", "header.stamp.nanosec"};
-        }
+        std::vector<std::string> el = {"header.stamp.sec",
+                                       (*s)->schema.format == WireFormat::kRos1
+                                           ? "header.stamp.nsec"
+                                           : "header.stamp.nanosec"};
         for (const char* p : {"header.frame_id", "child_frame_id", "transform.translation.x",
                               "transform.translation.y", "transform.translation.z",
                               "transform.rotation.x", "transform.rotation.y",
