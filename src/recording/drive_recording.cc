@@ -8,18 +8,13 @@
 #include <memory>
 #include <vector>
 
-// Until the bag and MCAP writers are merged in (branches bag, mcap), writing is unavailable.
-#if __has_include("heed/recording/bag_writer.h") && __has_include("heed/recording/mcap_writer.h")
-#define HEED_HAVE_WRITERS 1
 #include "heed/recording/bag_writer.h"
 #include "heed/recording/mcap_writer.h"
-#endif
 #include "ros_encoder.h"
 
 namespace heed::recording {
 namespace {
 
-#ifdef HEED_HAVE_WRITERS
 // Sink for either container.
 class Out {
  public:
@@ -86,7 +81,6 @@ class McapOut : public Out {
   std::unique_ptr<McapWriter> w_;
 };
 
-#endif
 }  // namespace
 
 std::string DriveRecordingOptions::Validate() const {
@@ -100,10 +94,6 @@ std::string DriveRecordingOptions::Validate() const {
 Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std::string& path,
                                                   const DriveRecordingOptions& options) {
   if (const std::string e = options.Validate(); !e.empty()) return InvalidInput(e);
-#ifndef HEED_HAVE_WRITERS
-  (void)drive;
-  return IoError(path + ": this build has no bag/MCAP writer");
-#else
   const bool ros2 = options.format == RecordingFormat::kMcap;
   std::unique_ptr<Out> out;
   if (ros2) {
@@ -190,7 +180,6 @@ Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std:
   if (!bytes) return bytes.status();
   sum.bytes = *bytes;
   return sum;
-#endif
 }
 
 std::string DriveRecordingTopicMap(const DriveRecordingTopics& t) {
