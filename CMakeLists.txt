@@ -179,6 +179,7 @@ if(HEED_BUILD_TESTS)
     src/headpose/estimator_test.cc
     src/headpose/pose_test.cc
     src/cli/cli_test.cc
+    src/cli/recording_cli_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
