@@ -10,8 +10,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
+#include <algorithm>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include "heed/io/drive_folder.h"
+#include "heed/recording/bag_writer.h"
+#include "src/recording/ros_encoder.h"
 #include "src/testing/test_util.h"
 
 namespace heed::cli {
@@ -285,6 +290,94 @@ for _, m, _ in b.read_messages(topics=['/tf']):
     EXPECT_NEAR(std::remainder(g.h - expected[k].h, 2 * M_PI), 0.0, 1e-9);
   }
   EXPECT_EQ(matched, got.size());
+}
+
+}  // namespace
+}  // namespace heed::cli
+
+namespace heed::cli {
+namespace {
+
+// head.images: a bag the test writes from ../shared/data/aflw2000_dev images, as jpeg
+// CompressedImage and as raw mono8 Image, gives the head.csv of `heed headpose` on the same
+// images as a folder (one estimator in frame order: --threads 1).
+TEST(RecordingImages, CameraTopicsGiveTheHeadposeOfTheImageFolder) {
+  const std::string faces = std::string(HEED_SOURCE_DIR) + "/../shared/data/aflw2000_dev/images";
+  ASSERT_TRUE(fs::is_directory(faces)) << faces << " is missing";
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(faces)) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  ASSERT_GE(files.size(), 6u);
+  files.resize(6);
+  ScratchDir dir;
+  fs::create_directories(dir.Sub("jpeg"));
+  fs::create_directories(dir.Sub("mono"));
+  auto writer = recording::BagWriter::Create(dir.Sub("cam.bag"));
+  ASSERT_TRUE(writer.ok()) << writer.status().message();
+  const std::string hdr = recording::internal::HeaderDef(false);
+  auto jpeg_id = (*writer)->AddConnection(
+      {"/cam/compressed", "sensor_msgs/CompressedImage", "8f7a12909da2c9d3332d540a0977563f",
+       "std_msgs/Header header\nstring format\nuint8[] data\n" + hdr, "", false});
+  auto mono_id = (*writer)->AddConnection(
+      {"/cam/mono", "sensor_msgs/Image", "060021388200f6f0f447d0fcd9c64743",
+       "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 "
+       "is_bigendian\nuint32 step\nuint8[] data\n" + hdr, "", false});
+  ASSERT_TRUE(jpeg_id.ok() && mono_id.ok());
+  recording::internal::Encoder e(false);
+  for (size_t i = 0; i < files.size(); ++i) {
+    const double t = static_cast<double>(i) / 30.0;
+    const std::string bytes = ReadFile(files[i].string());
+    const std::string name = fmt::format("{:03d}", i);
+    fs::copy_file(files[i], dir.Sub("jpeg/" + name + ".jpg"));
+    e.Reset();
+    e.Header(t, 0, "cam");
+    e.Str("jpeg");
+    e.Str(bytes);  // uint8[]: length + bytes, as a string without the NUL
+    ASSERT_TRUE((*writer)->Write(*jpeg_id, static_cast<int64_t>(t * 1e9) + 1, e.bytes()).ok());
+    cv::Mat gray = cv::imread(files[i].string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(gray.empty());
+    cv::imwrite(dir.Sub("mono/" + name + ".png"), gray);
+    e.Reset();
+    e.Header(t, 0, "cam");
+    for (uint32_t v : {static_cast<uint32_t>(gray.rows), static_cast<uint32_t>(gray.cols)}) {
+      e.Put<uint32_t>(v);
+    }
+    e.Str("mono8");
+    e.Put<uint8_t>(0);
+    e.Put<uint32_t>(static_cast<uint32_t>(gray.cols));
+    e.Str(std::string(reinterpret_cast<const char*>(gray.data), gray.total()));
+    ASSERT_TRUE((*writer)->Write(*mono_id, static_cast<int64_t>(t * 1e9) + 2, e.bytes()).ok());
+  }
+  ASSERT_TRUE((*writer)->Close().ok());
+  for (const char* kind : {"jpeg", "mono"}) {
+    const std::string topic = std::string("/cam/") + (kind == std::string("jpeg") ? "compressed"
+                                                                                  : "mono");
+    RunResult r = RunHeed(fmt::format("headpose -q --threads 1 --fps 30 {} --out {}",
+                                      dir.Sub(kind), dir.Sub(std::string(kind) + ".csv")));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = RunHeed(fmt::format("ingest -q {} --topics {} --out {}", dir.Sub("cam.bag"),
+                            dir.Write(std::string(kind) + ".yaml", "head: {images: " + topic + "}\n"),
+                            dir.Sub(std::string(kind) + "_drive")));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    auto want = io::ReadHeadCsv(dir.Sub(std::string(kind) + ".csv"));
+    auto got = io::ReadHeadCsv(dir.Sub(std::string(kind) + "_drive/head.csv"));
+    ASSERT_TRUE(want.ok() && got.ok());
+    ASSERT_EQ(got->size(), want->size()) << kind;
+    size_t faces_found = 0;
+    for (size_t i = 0; i < want->size(); ++i) {
+      const HeadSample &w = (*want)[i], &g = (*got)[i];
+      EXPECT_NEAR(g.t, w.t, 1e-6);
+      ASSERT_EQ(std::isnan(g.yaw_deg), std::isnan(w.yaw_deg)) << kind << " frame " << i;
+      if (std::isnan(w.yaw_deg)) continue;
+      ++faces_found;
+      // head.csv of `heed headpose` rounds to 3 decimals; ingest keeps every digit.
+      EXPECT_NEAR(g.yaw_deg, w.yaw_deg, 5e-4) << kind << " frame " << i;
+      EXPECT_NEAR(g.pitch_deg, w.pitch_deg, 5e-4);
+      EXPECT_NEAR(g.roll_deg, w.roll_deg, 5e-4);
+      EXPECT_NEAR(g.confidence, w.confidence, 5e-4);
+    }
+    EXPECT_GE(faces_found, 3u) << kind;
+  }
 }
 
 }  // namespace
