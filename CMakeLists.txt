@@ -60,6 +60,7 @@ add_library(heed_lib
   src/tracking/kitti.cc
   src/tracking/metrics.cc
   src/tracking/vo_ma.cc
+  src/tracking/track_detections.cc
 )
 target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # PIC because the vision plugin links it too; without semantic interposition the compiler may
@@ -74,11 +75,27 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(BZip2 REQUIRED)
+find_package(ZLIB REQUIRED)  # CRC-32 of MCAP chunks and sections
 add_library(heed_recording
+  src/recording/bag.cc
+  src/recording/bag_writer.cc
   src/recording/recording.cc
+  src/recording/schema.cc
+  src/recording/decode.cc
+  src/recording/json.cc
+  src/recording/field_reader.cc
+  src/recording/geo.cc
+  src/recording/topic_map.cc
+  src/recording/to_drive.cc
+  src/recording/drive_recording.cc
+  src/recording/mcap.cc
+  src/recording/mcap_writer.cc
+  src/recording/open.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
   BZip2::BZip2)
+target_link_libraries(heed_recording PRIVATE ZLIB::ZLIB)
+target_include_directories(heed_recording PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(heed_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Head pose from driver-camera images (OpenCV DNN, dlib).
@@ -126,14 +143,16 @@ add_library(heed_cli
   src/cli/track.cc
   src/cli/localise.cc
   src/cli/monitor.cc
+  src/cli/recording.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
+target_link_libraries(heed_cli PUBLIC heed_recording)
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 # The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).
 add_library(heed_vision SHARED src/cli/headpose.cc src/cli/detect.cc src/cli/errors.cc
-  src/cli/vision_plugin.cc)
+  src/cli/vision_plugin.cc src/cli/image_head_plugin.cc)
 target_link_libraries(heed_vision PRIVATE heed_headpose CLI11::CLI11)
 set_target_properties(heed_vision PROPERTIES CXX_VISIBILITY_PRESET hidden)
 add_dependencies(heed heed_vision)
@@ -176,6 +195,7 @@ if(HEED_BUILD_TESTS)
     src/headpose/pose_test.cc
     src/cli/cli_test.cc
     src/monitor/monitor_test.cc
+    src/cli/recording_cli_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -188,7 +208,15 @@ if(HEED_BUILD_TESTS)
 
   # The recording readers' tests (their own executable: quick to link while they change).
   add_executable(heed_recording_tests
+    src/recording/bag_test.cc
     src/recording/recording_test.cc
+    src/recording/schema_test.cc
+    src/recording/decode_test.cc
+    src/recording/golden_test.cc
+    src/recording/field_reader_test.cc
+    src/recording/topic_map_test.cc
+    src/recording/to_drive_test.cc
+    src/recording/mcap_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -223,4 +251,16 @@ if(HEED_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc)
   target_link_libraries(heed_bench PRIVATE heed_lib benchmark::benchmark)
+  # ROS 1 bag readers compared in one run: heed's against Debian's rosbag_storage (the official
+  # C++ reader, librosbag-storage-dev), only here, never in the heed binary.
+  add_executable(heed_bag_bench bench/bag_bench.cc)
+  target_include_directories(heed_bag_bench PRIVATE /usr/include/pluginlib
+    /usr/include/class_loader /usr/include/rcpputils /usr/include/rcutils
+    /usr/include/ament_index_cpp)
+  target_link_libraries(heed_bag_bench PRIVATE heed_recording rosbag_storage
+    roscpp_serialization rostime cpp_common boost_filesystem console_bridge class_loader)
+  target_compile_definitions(heed_bag_bench PRIVATE HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  # MCAP read throughput (docs/benchmarks.md, "MCAP").
+  target_sources(heed_bench PRIVATE bench/mcap_bench.cc)
+  target_link_libraries(heed_bench PRIVATE heed_recording)
 endif()
