@@ -10,15 +10,18 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <thread>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/cli/recording.h"
 #include "heed/io/drive_folder.h"
 #include "heed/io/output_dir.h"
 #include "heed/monitor/dashboard.h"
 #include "heed/monitor/replay.h"
+#include "heed/recording/recording.h"
 
 namespace heed::cli {
 namespace {
@@ -72,6 +75,7 @@ struct MonitorArgs {
   std::string stats;
   std::string sites;
   std::string policy = "object-aware";
+  std::string topics;  // topic map of a recording (M10)
   bool realtime = false;
   bool strict_glances = false;
   double speed = 1.0;
@@ -90,8 +94,21 @@ int RunMonitor(const MonitorArgs& a) {
         fmt::format("--policy: '{}' is not object-aware or head-only", a.policy)));
   }
   options.excuse_relevant_only = a.strict_glances;
+  // A recording (M10: .bag, .mcap, rosbag2 folder) is read into memory with the topic map and
+  // replayed in time order like a drive folder.
+  std::optional<recording::RecordingDrive> rec;
   std::error_code ec;
-  if (!fs::is_directory(a.source, ec)) {
+  if (recording::IsRecordingPath(a.source)) {
+    if (a.topics.empty()) {
+      return ReportError(InvalidInput(fmt::format(
+          "{}: a recording needs --topics FILE (the topic map, METHOD.md M10)", a.source)));
+    }
+    auto map = recording::ReadTopicMap(a.topics);
+    if (!map) return ReportError(map.status());
+    auto d = ReadRecordingForAnalysis(a.source, *map, true, true);
+    if (!d) return ReportError(d.status());
+    rec = std::move(*d);
+  } else if (!fs::is_directory(a.source, ec)) {
     return ReportError(InvalidInput(fmt::format("{}: no such drive folder", a.source)));
   }
   std::vector<Site> sites;
@@ -112,9 +129,13 @@ int RunMonitor(const MonitorArgs& a) {
   if (!a.serve.empty()) {
     auto dopt = monitor::ParseServeAddress(a.serve);
     if (!dopt) return ReportError(dopt.status());
-    auto meta = io::ReadDriveMeta(a.source);
-    if (!meta) return ReportError(meta.status());
-    auto d = monitor::Dashboard::Start(*dopt, options, meta->eye_point_m);
+    Vec2 eye = rec ? rec->drive.meta.eye_point_m : Vec2{};
+    if (!rec) {
+      auto meta = io::ReadDriveMeta(a.source);
+      if (!meta) return ReportError(meta.status());
+      eye = meta->eye_point_m;
+    }
+    auto d = monitor::Dashboard::Start(*dopt, options, eye);
     if (!d) return ReportError(d.status());
     dashboard = std::move(*d);
     // The URL on stderr even with -q: a caller that asked for port 0 needs it.
@@ -142,7 +163,14 @@ int RunMonitor(const MonitorArgs& a) {
       for_dashboard.clear();
     };
   }
-  auto summary = monitor::ReplayDrive(a.source, options, sites, replay, sink, hook);
+  auto summary = [&]() -> Result<monitor::ReplaySummary> {
+    if (!rec) return monitor::ReplayDrive(a.source, options, sites, replay, sink, hook);
+    monitor::DriveItems items(rec->drive);
+    auto s = monitor::Replay(items, options, sites, rec->drive.meta.eye_point_m, replay, sink,
+                             hook);
+    if (!s) return s.status().WithContext(a.source);
+    return s;
+  }();
   if (!summary) return ReportError(summary.status());
   if (const Status st = events.Commit(); !st.ok()) return ReportError(st);
   if (!a.stats.empty()) {
@@ -184,8 +212,11 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
       "monitor",
       "Live monitor (METHOD.md M11): replays a drive folder in time order and writes the\n"
       "warnings (distraction, vats, unattended, unavailable; low/high escalation) to events.csv.");
-  sub->add_option("SOURCE", args->source, "Drive folder (head.csv, objects.csv, ego.csv)")
+  sub->add_option("SOURCE", args->source,
+                  "Drive folder (head.csv, objects.csv, ego.csv), or a recording (.bag, .mcap,\n"
+                  "rosbag2 folder) with --topics")
       ->required();
+  sub->add_option("--topics", args->topics, "Topic map YAML of a recording (METHOD.md M10)");
   sub->add_option("--events", args->events, "Output events.csv (t,level,kind,detail)")
       ->required();
   sub->add_option("--stats", args->stats,

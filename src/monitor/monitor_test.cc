@@ -577,6 +577,32 @@ TEST_F(ReplayTest, CliWritesEventsAndStatsDeterministically) {
   EXPECT_FALSE(fs::exists(out.Sub("x.csv")));
 }
 
+TEST(MonitorCli, ARecordingReplaysLikeItsDriveFolder) {
+  ScratchDir dir;
+  for (const char* format : {"folder", "bag", "mcap"}) {
+    CliRun sim = Heed(dir, fmt::format("simulate --quiet --hard --seed 3 --format {} --out {}",
+                                       format, dir.Sub(format)));
+    ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  }
+  CliRun f = Heed(dir, "monitor -q " + dir.Sub("folder/drive_A") + " --events " + dir.Sub("f.csv"));
+  ASSERT_EQ(f.exit_code, 0) << f.output;
+  const std::string folder = ReadFile(dir.Sub("f.csv"));
+  EXPECT_GT(std::count(folder.begin(), folder.end(), '\n'), 1) << folder;
+  for (const char* format : {"bag", "mcap"}) {
+    const std::string events = dir.Sub(fmt::format("{}.csv", format));
+    CliRun r = Heed(dir, fmt::format("monitor -q {}/drive_A.{} --topics {}/topics.yaml --events {}",
+                                     dir.Sub(format), format, dir.Sub(format), events));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_EQ(ReadFile(events), folder) << format;
+  }
+  // Without the topic map: one line, exit 2, nothing written.
+  CliRun no_map =
+      Heed(dir, "monitor " + dir.Sub("bag/drive_A.bag") + " --events " + dir.Sub("x.csv"));
+  EXPECT_EQ(no_map.exit_code, 2) << no_map.output;
+  EXPECT_EQ(std::count(no_map.output.begin(), no_map.output.end(), '\n'), 1) << no_map.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("x.csv")));
+}
+
 TEST(MonitorCli, BadInputIsOneLineExitTwoAndNothingWritten) {
   ScratchDir dir;
   const std::string events = dir.Sub("events.csv");
