@@ -75,6 +75,7 @@ add_library(heed_lib
   src/tracking/kitti.cc
   src/tracking/metrics.cc
   src/tracking/vo_ma.cc
+  src/tracking/track_detections.cc
 )
 target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # PIC because the vision plugin links it too; without semantic interposition the compiler may
@@ -98,6 +99,10 @@ add_library(heed_recording
   src/recording/decode.cc
   src/recording/json.cc
   src/recording/field_reader.cc
+  src/recording/geo.cc
+  src/recording/topic_map.cc
+  src/recording/to_drive.cc
+  src/recording/drive_recording.cc
   src/recording/mcap.cc
   src/recording/mcap_writer.cc
   src/recording/open.cc
@@ -153,14 +158,16 @@ add_library(heed_cli
   src/cli/track.cc
   src/cli/localise.cc
   src/cli/monitor.cc
+  src/cli/recording.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
+target_link_libraries(heed_cli PUBLIC heed_recording)
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 # The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).
 add_library(heed_vision SHARED src/cli/headpose.cc src/cli/detect.cc src/cli/errors.cc
-  src/cli/vision_plugin.cc)
+  src/cli/vision_plugin.cc src/cli/image_head_plugin.cc)
 target_link_libraries(heed_vision PRIVATE heed_headpose CLI11::CLI11)
 set_target_properties(heed_vision PROPERTIES CXX_VISIBILITY_PRESET hidden)
 if(NOT HEED_TSAN)  # the TSan build checks the parallel analysis paths, not OpenCV's threads
@@ -207,6 +214,7 @@ if(HEED_BUILD_TESTS)
     src/cli/cli_test.cc
     src/monitor/monitor_test.cc
     fuzz/regressions_test.cc
+    src/cli/recording_cli_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -225,6 +233,8 @@ if(HEED_BUILD_TESTS)
     src/recording/decode_test.cc
     src/recording/golden_test.cc
     src/recording/field_reader_test.cc
+    src/recording/topic_map_test.cc
+    src/recording/to_drive_test.cc
     src/recording/mcap_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)

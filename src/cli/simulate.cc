@@ -1,13 +1,79 @@
-#include <memory>
-
 #include <fmt/format.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <functional>
+#include <memory>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/io/drive_folder.h"
+#include "heed/io/output_dir.h"
+#include "heed/recording/drive_recording.h"
 #include "heed/sim/study.h"
 #include "heed/sim/worlds.h"
 
 namespace heed::cli {
+namespace {
+namespace fs = std::filesystem;
+
+// The study written as folders into a hidden staging folder inside OUT, then each drive as a
+// recording OUT/drive_X.bag|.mcap with its keys in OUT/drive_X.yaml (M10), the sites and the
+// truth moved beside them and OUT/topics.yaml that reads them.
+using FolderStudyWriter = std::function<Result<sim::StudySummary>(const std::string& out)>;
+Result<sim::StudySummary> WriteStudyAsRecordings(const std::string& out_dir,
+                                                 const FolderStudyWriter& write_folders,
+                                                 recording::RecordingFormat format, bool quiet) {
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) return IoError(fmt::format("{}: cannot create folder ({})", out_dir, ec.message()));
+  const fs::path stage = fs::path(out_dir) / fmt::format(".simulate-{}", getpid());
+  struct Cleanup {
+    fs::path p;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(p, e);
+    }
+  } cleanup{stage};
+  auto s = write_folders(stage.string());
+  if (!s) return s.status();
+  sim::StudySummary out = *s;
+  out.drive_dirs.clear();
+  const char* ext = format == recording::RecordingFormat::kBag ? ".bag" : ".mcap";
+  recording::DriveRecordingOptions ro;
+  ro.format = format;
+  for (const std::string& dir : s->drive_dirs) {
+    auto drive = io::ReadDriveFolder(dir);
+    if (!drive) return drive.status();
+    const std::string stem = fs::path(dir).filename().string();
+    const std::string path = (fs::path(out_dir) / (stem + ext)).string();
+    auto w = recording::WriteDriveRecording(*drive, path, ro);
+    if (!w) return w.status();
+    fs::copy_file(fs::path(dir) / "drive.yaml", fs::path(out_dir) / (stem + ".yaml"),
+                  fs::copy_options::overwrite_existing, ec);
+    if (ec) return IoError(fmt::format("{}: cannot write ({})", stem + ".yaml", ec.message()));
+    if (!quiet) {
+      fmt::print(stderr, "wrote {} ({} messages, {:.1f} MiB)\n", path, w->messages,
+                 static_cast<double>(w->bytes) / (1024.0 * 1024.0));
+    }
+    out.drive_dirs.push_back(path);
+  }
+  for (const char* f : {"sites.geojson", "truth.csv"}) {
+    fs::rename(stage / f, fs::path(out_dir) / f, ec);
+    if (ec) return IoError(fmt::format("{}: cannot move into place ({})", f, ec.message()));
+  }
+  if (fs::exists(stage / "world.txt")) {  // --world: what was drawn
+    fs::rename(stage / "world.txt", fs::path(out_dir) / "world.txt", ec);
+    if (ec) return IoError(fmt::format("world.txt: cannot move into place ({})", ec.message()));
+  }
+  out.sites_path = (fs::path(out_dir) / "sites.geojson").string();
+  out.truth_path = (fs::path(out_dir) / "truth.csv").string();
+  HEED_RETURN_IF_ERROR(io::WriteFileAtomically((fs::path(out_dir) / "topics.yaml").string(),
+                                               recording::DriveRecordingTopicMap()));
+  return out;
+}
+
+}  // namespace
 
 void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
   struct Args {
@@ -17,6 +83,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
     bool hard = false;
     bool quiet = false;
     std::string world;
+    std::string format = "folder";
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -37,6 +104,11 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
                   "Instead of the paper's study: a study drawn from a world family (site, traffic,\n"
                   "perception, head-pose noise, driver behaviours): junction, crossroads,\n"
                   "roundabout, crossing, harsh, sparse. Writes world.txt with what was drawn");
+  sub->add_option("--format", args->format,
+                  "folder: drive folders; bag / mcap: each drive as a ROS 1 bag / ROS 2 MCAP "
+                  "recording (drive_X.bag + drive_X.yaml) with OUT/topics.yaml (METHOD.md M10)")
+      ->check(CLI::IsMember({"folder", "bag", "mcap"}))
+      ->capture_default_str();
   sub->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   ctx.runs.emplace_back(sub, [args]() {
     sim::StudyOptions o;
@@ -52,12 +124,18 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
         fmt::print(stderr, "simulated {}/{} laps\n", done, total);
       }
     };
-    Result<sim::StudySummary> s = [&]() -> Result<sim::StudySummary> {
-      if (args->world.empty()) return sim::WriteStudy(args->out, o, progress);
+    const FolderStudyWriter write_folders = [&](const std::string& out) -> Result<sim::StudySummary> {
+      if (args->world.empty()) return sim::WriteStudy(out, o, progress);
       auto w = sim::DrawWorld(args->world, args->seed);
       if (!w) return w.status();
-      return sim::WriteWorldStudy(args->out, *w, args->seed, progress);
-    }();
+      return sim::WriteWorldStudy(out, *w, args->seed, progress);
+    };
+    auto s = args->format == "folder"
+                 ? write_folders(args->out)
+                 : WriteStudyAsRecordings(args->out, write_folders,
+                                          args->format == "bag" ? recording::RecordingFormat::kBag
+                                                                : recording::RecordingFormat::kMcap,
+                                          quiet);
     if (!s) return ReportError(s.status());
     if (!quiet) {
       fmt::print("simulated {} drive(s), {} laps, {:.1f} min of driving: {} head rows, {} "

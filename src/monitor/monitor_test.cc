@@ -427,7 +427,7 @@ class ReplayTest : public ::testing::Test {
     delete dir_;
     dir_ = nullptr;
   }
-  static std::string Replay(const std::string& folder, const MonitorOptions& o) {
+  static std::string ReplayFolder(const std::string& folder, const MonitorOptions& o) {
     std::string out;
     auto r = ReplayDrive(folder, o, {}, {}, [&](const std::vector<MonitorEvent>& ev) {
       for (const auto& e : ev) out += FormatEvent(e) + "\n";
@@ -443,10 +443,29 @@ ScratchDir* ReplayTest::dir_ = nullptr;
 std::string ReplayTest::drive_, ReplayTest::sites_;
 
 TEST_F(ReplayTest, PhoneLapsGiveDistractionsAndTwoReplaysAreIdentical) {
-  const std::string a = Replay(drive_, {});
-  const std::string b = Replay(drive_, {});
+  const std::string a = ReplayFolder(drive_, {});
+  const std::string b = ReplayFolder(drive_, {});
   EXPECT_EQ(a, b);
   EXPECT_NE(a.find(",distraction,"), std::string::npos) << a;
+}
+
+TEST_F(ReplayTest, AnInMemoryDriveReplaysLikeItsFolder) {
+  auto drive = io::ReadDriveFolder(drive_);
+  ASSERT_TRUE(drive.ok()) << drive.status().message();
+  DriveItems items(*drive);
+  std::string out;
+  auto r = monitor::Replay(items, {}, {}, drive->meta.eye_point_m, {},
+                  [&](const std::vector<MonitorEvent>& ev) {
+                    for (const auto& e : ev) out += FormatEvent(e) + "\n";
+                    return Status::Ok();
+                  });
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  size_t steps = 0;
+  for (size_t i = 0; i < drive->objects.size(); ++i) {
+    steps += i == 0 || drive->objects[i].t != drive->objects[i - 1].t;
+  }
+  EXPECT_EQ(r->messages, drive->head.size() + drive->ego.size() + steps);
+  EXPECT_EQ(out, ReplayFolder(drive_, {}));
 }
 
 TEST_F(ReplayTest, TruncatingTheInputLeavesEarlierEventsUnchanged) {
@@ -558,6 +577,32 @@ TEST_F(ReplayTest, CliWritesEventsAndStatsDeterministically) {
   EXPECT_FALSE(fs::exists(out.Sub("x.csv")));
 }
 
+TEST(MonitorCli, ARecordingReplaysLikeItsDriveFolder) {
+  ScratchDir dir;
+  for (const char* format : {"folder", "bag", "mcap"}) {
+    CliRun sim = Heed(dir, fmt::format("simulate --quiet --hard --seed 3 --format {} --out {}",
+                                       format, dir.Sub(format)));
+    ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  }
+  CliRun f = Heed(dir, "monitor -q " + dir.Sub("folder/drive_A") + " --events " + dir.Sub("f.csv"));
+  ASSERT_EQ(f.exit_code, 0) << f.output;
+  const std::string folder = ReadFile(dir.Sub("f.csv"));
+  EXPECT_GT(std::count(folder.begin(), folder.end(), '\n'), 1) << folder;
+  for (const char* format : {"bag", "mcap"}) {
+    const std::string events = dir.Sub(fmt::format("{}.csv", format));
+    CliRun r = Heed(dir, fmt::format("monitor -q {}/drive_A.{} --topics {}/topics.yaml --events {}",
+                                     dir.Sub(format), format, dir.Sub(format), events));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_EQ(ReadFile(events), folder) << format;
+  }
+  // Without the topic map: one line, exit 2, nothing written.
+  CliRun no_map =
+      Heed(dir, "monitor " + dir.Sub("bag/drive_A.bag") + " --events " + dir.Sub("x.csv"));
+  EXPECT_EQ(no_map.exit_code, 2) << no_map.output;
+  EXPECT_EQ(std::count(no_map.output.begin(), no_map.output.end(), '\n'), 1) << no_map.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("x.csv")));
+}
+
 TEST(MonitorCli, BadInputIsOneLineExitTwoAndNothingWritten) {
   ScratchDir dir;
   const std::string events = dir.Sub("events.csv");
@@ -589,6 +634,14 @@ TEST(MonitorCli, BadInputIsOneLineExitTwoAndNothingWritten) {
   CliRun num = Heed(dir, "monitor " + drive + " --events " + events);
   EXPECT_EQ(num.exit_code, 2) << num.output;
   EXPECT_NE(num.output.find("objects.csv:3: column 'x_m'"), std::string::npos) << num.output;
+  EXPECT_FALSE(fs::exists(events));
+
+  // A bad dashboard address.
+  dir.Write("bad/objects.csv", "t,class,x_m,y_m\n1.0,car,5,1\n");
+  CliRun serve =
+      Heed(dir, "monitor " + drive + " --events " + events + " --serve 127.0.0.1:99999");
+  EXPECT_EQ(serve.exit_code, 2) << serve.output;
+  EXPECT_NE(serve.output.find("--serve"), std::string::npos) << serve.output;
   EXPECT_FALSE(fs::exists(events));
 }
 
