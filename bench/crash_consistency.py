@@ -45,6 +45,11 @@ def tree(path):
     return out
 
 
+def files(path):
+    """The files of an output: itself, or those under the folder."""
+    return [path] if os.path.isfile(path) else [os.path.join(path, f) for f in tree(path)]
+
+
 def is_temp(rel):
     return any(part.startswith(".") for part in rel.split(os.sep))
 
@@ -199,16 +204,17 @@ def kill_trials(cmd, ref, runtime, trials, rng):
 def disk_full(cmd, ref, work):
     """The command writing into a tmpfs with 0, ~half or all-but-a-little of its output's size
     free: exit 4, one line on stderr, no output, no temporaries."""
-    size = sum(os.path.getsize(os.path.join(ref, o, f)) for o in cmd.outputs
-               for f in tree(os.path.join(ref, o)))
+    # tmpfs allocates whole 4 KiB pages: what the outputs need, in pages.
+    paths = [f for o in cmd.outputs for f in files(os.path.join(ref, o))]
+    pages = sum(max(1, -(-os.path.getsize(f) // 4096)) for f in paths)
+    size = pages * 4096
     mnt = os.path.join(work, "full_" + cmd.name)
     os.makedirs(mnt, exist_ok=True)
     results = []
-    # tmpfs counts whole 4 KiB pages: the filesystem is the output's size rounded up plus 64 KiB
-    # for the folders; a filler file leaves `free` bytes.
-    fs_bytes = (size // 4096 + 17) * 4096
-    for label, free in [("0 bytes free", 0), ("half the output free", size // 2),
-                        ("all but 4 KiB free", max(0, size - 4096))]:
+    # The filesystem: the outputs' pages plus 64 KiB; a filler file leaves `free` bytes.
+    fs_bytes = size + 16 * 4096
+    for label, free in [("0 bytes free", 0), ("half the output free", pages // 2 * 4096),
+                        ("all but 4 KiB free", (pages - 1) * 4096)]:
         subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={fs_bytes}", "tmpfs", mnt],
                        check=True)
         try:
@@ -217,7 +223,7 @@ def disk_full(cmd, ref, work):
             st = os.statvfs(mnt)
             avail = st.f_bavail * st.f_frsize
             with open(os.path.join(mnt, "filler"), "wb") as f:
-                f.write(b"\0" * max(0, avail - free - 4096 * (1 + len(cmd.outputs))))
+                f.write(b"\0" * max(0, avail - free))
             r = run(cmd.argv(out))
             left = sorted(tree(out))
             lines = [l for l in r.stderr.splitlines() if l.strip()]

@@ -8,6 +8,7 @@
 #include <climits>
 #include <cstdlib>
 #include <filesystem>
+#include <new>
 #include <string>
 
 #include "heed/cli/commands.h"
@@ -96,7 +97,16 @@ int RunCli(int argc, char** argv) {
     PrepareHeap(heap);
   }
   for (const auto& run : ctx.runs) {
-    if (run.first->parsed() && run.first->get_subcommands().empty()) return run.second();
+    if (!run.first->parsed() || !run.first->get_subcommands().empty()) continue;
+    try {
+      return run.second();
+    } catch (const std::bad_alloc&) {
+      // Over `ulimit -v` or out of memory: one line, not an abort (outputs are written to
+      // temporaries that unwinding removes, so nothing half-written stays).
+      fmt::print(stderr, "heed: error: out of memory (the input needs more memory than this "
+                         "process may use)\n");
+      return 1;
+    }
   }
   return 1;
 }

@@ -735,9 +735,10 @@ TEST(CliDetectTest, TinyModelOnImagesToBoxesCsv) {
 }
 
 // --- Hostile sizes (issue #14): clear errors or correct results, in bounded memory ----------
-// Each run is the heed binary under `ulimit -v`: kHostileVmKb of address space (the analysis of
-// one simulated drive needs ~400 MB of it; docs/evaluation.md, Reliability).
-constexpr long kHostileVmKb = 1L << 20;  // 1 GiB
+// Each run is the heed binary under `ulimit -v`: kHostileVmKb of address space (measured: one
+// simulated drive's analysis runs in 100 MB of it, with a 40 MB GeoJSON of 10^6 vertices in
+// 300 MB; docs/evaluation.md, Reliability).
+constexpr long kHostileVmKb = 512L << 10;  // 512 MiB
 
 // Drive A with `file` replaced by `content`, analysed with the study's model; the run's result.
 class CliHostileTest : public CliTest {
@@ -864,6 +865,13 @@ TEST_F(CliHostileTest, SitePolygonWithAMillionVertices) {
   r = RunHeedLimited(kHostileVmKb, args + " --sites " + big + " --out " + dir.Sub("big"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(ReadFile(dir.Sub("big/cases.csv")), ReadFile(dir.Sub("small/cases.csv")));
+  // Under too small a limit (200 MiB: the GeoJSON's parse needs more): one line, nothing
+  // written, not an abort.
+  r = RunHeedLimited(200L << 10, args + " --sites " + big + " --out " + dir.Sub("tight"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(r.output, "heed: error: out of memory (the input needs more memory than this "
+                      "process may use)\n");
+  EXPECT_FALSE(fs::exists(dir.Sub("tight")));
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "heed/io/drive_folder.h"
 
 #include <fmt/format.h>
+#include <yaml-cpp/depthguard.h>  // YAML::DeepRecursion
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -539,6 +540,9 @@ Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& fold
     root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
     return IoError(fmt::format("{}: cannot open", path));
+  } catch (const YAML::DeepRecursion& e) {  // yaml-cpp's own guard; its message says "bad file"
+    return InvalidInput(fmt::format("{}:{}: malformed YAML: nested too deeply ({} levels)", path,
+                                    e.mark.line + 1, e.depth()));
   } catch (const YAML::Exception& e) {
     return InvalidInput(fmt::format("{}:{}: malformed YAML: {}", path, e.mark.line + 1, e.msg));
   }

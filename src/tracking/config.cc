@@ -1,5 +1,6 @@
 #include "heed/tracking/config.h"
 
+#include <yaml-cpp/depthguard.h>  // YAML::DeepRecursion
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -53,6 +54,10 @@ Result<TrackerConfig> LoadTrackerConfig(const std::string& path) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
+  } catch (const YAML::DeepRecursion& e) {  // yaml-cpp's own guard; its message says "bad file"
+    return InvalidInput(path + ":" + std::to_string(e.mark.line + 1) +
+                        ": malformed YAML: nested too deeply (" + std::to_string(e.depth()) +
+                        " levels)");
   } catch (const YAML::Exception& e) {
     return InvalidInput(path + ": malformed YAML: " + e.what());
   }
