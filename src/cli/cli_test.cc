@@ -147,12 +147,10 @@ TEST_F(CliTest, HelpOnEverySubcommand) {
 TEST(CliExitCodes, CommandLineMistakesExitTwoWithOneLine) {
   ScratchDir dir;
   const std::string missing = dir.Sub("no_such_drive");
-  for (const std::string args :
+  for (const std::string& args :
        {std::string("analyze ") + missing + " --out " + dir.Sub("o"),
         std::string("analyze --no-such-option"), std::string("no-such-command"), std::string(""),
         std::string("simulate --seed notanumber --out ") + dir.Sub("s"),
-        std::string("track ") + missing + " --out " + dir.Sub("t.csv"),
-        std::string("report ") + missing + " --out " + dir.Sub("r.html"),
         std::string("headpose --no-such-option")}) {
     const RunResult r = RunHeed(args);
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
@@ -160,6 +158,9 @@ TEST(CliExitCodes, CommandLineMistakesExitTwoWithOneLine) {
     EXPECT_EQ(r.output.rfind("heed: error: ", 0), 0u) << args << "\n" << r.output;
   }
   EXPECT_FALSE(fs::exists(dir.Sub("o")));
+  // A missing input that the command itself opens (not a CLI11 check) is an I/O error: 4.
+  EXPECT_EQ(RunHeed("track " + missing + " --out " + dir.Sub("t.csv")).exit_code, 4);
+  EXPECT_EQ(RunHeed("report " + missing + " --out " + dir.Sub("r.html")).exit_code, 4);
   EXPECT_EQ(RunHeed("--help").exit_code, 0);
   EXPECT_EQ(RunHeed("analyze --help").exit_code, 0);
   EXPECT_EQ(RunHeed("--version").exit_code, 0);
