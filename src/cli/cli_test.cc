@@ -14,6 +14,7 @@
 
 #include "heed/io/drive_folder.h"
 #include "heed/io/kitti.h"
+#include "heed/io/output_dir.h"
 #include "heed/perception/kitti_lidar.h"
 #include "src/testing/test_util.h"
 #include "src/testing/tiny_yolo.h"
@@ -873,6 +874,24 @@ TEST_F(CliHostileTest, SitePolygonWithAMillionVertices) {
   EXPECT_EQ(r.output, "heed: error: out of memory (the input needs more memory than this "
                       "process may use)\n");
   EXPECT_FALSE(fs::exists(dir.Sub("tight")));
+}
+
+// A run killed before its rename leaves `.NAME.tmp-PID`; the next complete write of NAME removes
+// those whose PID no longer runs (999999999 is above any pid_max), not a live one's (PID 1).
+TEST(OutputDirTest, StaleTemporariesOfKilledRunsAreRemoved) {
+  ScratchDir dir;
+  const std::string dead = dir.Write(".f.csv.tmp-999999999", "half");
+  const std::string live = dir.Write(".f.csv.tmp-1", "half");
+  ASSERT_TRUE(io::WriteFileAtomically(dir.Sub("f.csv"), "a\n").ok());
+  EXPECT_EQ(ReadFile(dir.Sub("f.csv")), "a\n");
+  EXPECT_FALSE(fs::exists(dead));
+  EXPECT_TRUE(fs::exists(live));
+  const std::string dead2 = dir.Write("out/.cases.csv.tmp-999999999", "half");
+  io::OutputDir out(dir.Sub("out"));
+  ASSERT_TRUE(out.Add("cases.csv", "b\n").ok());
+  ASSERT_TRUE(out.Commit().ok());
+  EXPECT_FALSE(fs::exists(dead2));
+  EXPECT_EQ(ReadFile(dir.Sub("out/cases.csv")), "b\n");
 }
 
 }  // namespace
