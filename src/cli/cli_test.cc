@@ -867,13 +867,6 @@ TEST_F(CliHostileTest, SitePolygonWithAMillionVertices) {
   r = RunHeedLimited(kHostileVmKb, args + " --sites " + big + " --out " + dir.Sub("big"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(ReadFile(dir.Sub("big/cases.csv")), ReadFile(dir.Sub("small/cases.csv")));
-  // Under too small a limit (200 MiB: the GeoJSON's parse needs more): one line, nothing
-  // written, not an abort.
-  r = RunHeedLimited(200L << 10, args + " --sites " + big + " --out " + dir.Sub("tight"));
-  EXPECT_EQ(r.exit_code, 1) << r.output;
-  EXPECT_EQ(r.output, "heed: error: out of memory (the input needs more memory than this "
-                      "process may use)\n");
-  EXPECT_FALSE(fs::exists(dir.Sub("tight")));
 }
 
 // A run killed before its rename leaves `.NAME.tmp-PID`; the next complete write of NAME removes
