@@ -14,6 +14,7 @@
 
 #include "heed/io/drive_folder.h"
 #include "heed/io/kitti.h"
+#include "heed/io/output_dir.h"
 #include "heed/perception/kitti_lidar.h"
 #include "src/testing/test_util.h"
 #include "src/testing/tiny_yolo.h"
@@ -151,8 +152,6 @@ TEST(CliExitCodes, CommandLineMistakesExitTwoWithOneLine) {
        {std::string("analyze ") + missing + " --out " + dir.Sub("o"),
         std::string("analyze --no-such-option"), std::string("no-such-command"), std::string(""),
         std::string("simulate --seed notanumber --out ") + dir.Sub("s"),
-        std::string("track ") + missing + " --out " + dir.Sub("t.csv"),
-        std::string("report ") + missing + " --out " + dir.Sub("r.html"),
         std::string("headpose --no-such-option")}) {
     const RunResult r = RunHeed(args);
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
@@ -160,6 +159,9 @@ TEST(CliExitCodes, CommandLineMistakesExitTwoWithOneLine) {
     EXPECT_EQ(r.output.rfind("heed: error: ", 0), 0u) << args << "\n" << r.output;
   }
   EXPECT_FALSE(fs::exists(dir.Sub("o")));
+  // A missing input that the command itself opens (not a CLI11 check) is an I/O error: 4.
+  EXPECT_EQ(RunHeed("track " + missing + " --out " + dir.Sub("t.csv")).exit_code, 4);
+  EXPECT_EQ(RunHeed("report " + missing + " --out " + dir.Sub("r.html")).exit_code, 4);
   EXPECT_EQ(RunHeed("--help").exit_code, 0);
   EXPECT_EQ(RunHeed("analyze --help").exit_code, 0);
   EXPECT_EQ(RunHeed("--version").exit_code, 0);
@@ -735,9 +737,10 @@ TEST(CliDetectTest, TinyModelOnImagesToBoxesCsv) {
 }
 
 // --- Hostile sizes (issue #14): clear errors or correct results, in bounded memory ----------
-// Each run is the heed binary under `ulimit -v`: kHostileVmKb of address space (the analysis of
-// one simulated drive needs ~400 MB of it; docs/evaluation.md, Reliability).
-constexpr long kHostileVmKb = 1L << 20;  // 1 GiB
+// Each run is the heed binary under `ulimit -v`: kHostileVmKb of address space (measured: one
+// simulated drive's analysis runs in 100 MB of it, with a 40 MB GeoJSON of 10^6 vertices in
+// 300 MB; docs/evaluation.md, Reliability).
+constexpr long kHostileVmKb = 512L << 10;  // 512 MiB
 
 // Drive A with `file` replaced by `content`, analysed with the study's model; the run's result.
 class CliHostileTest : public CliTest {
@@ -864,6 +867,24 @@ TEST_F(CliHostileTest, SitePolygonWithAMillionVertices) {
   r = RunHeedLimited(kHostileVmKb, args + " --sites " + big + " --out " + dir.Sub("big"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(ReadFile(dir.Sub("big/cases.csv")), ReadFile(dir.Sub("small/cases.csv")));
+}
+
+// A run killed before its rename leaves `.NAME.tmp-PID`; the next complete write of NAME removes
+// those whose PID no longer runs (999999999 is above any pid_max), not a live one's (PID 1).
+TEST(OutputDirTest, StaleTemporariesOfKilledRunsAreRemoved) {
+  ScratchDir dir;
+  const std::string dead = dir.Write(".f.csv.tmp-999999999", "half");
+  const std::string live = dir.Write(".f.csv.tmp-1", "half");
+  ASSERT_TRUE(io::WriteFileAtomically(dir.Sub("f.csv"), "a\n").ok());
+  EXPECT_EQ(ReadFile(dir.Sub("f.csv")), "a\n");
+  EXPECT_FALSE(fs::exists(dead));
+  EXPECT_TRUE(fs::exists(live));
+  const std::string dead2 = dir.Write("out/.cases.csv.tmp-999999999", "half");
+  io::OutputDir out(dir.Sub("out"));
+  ASSERT_TRUE(out.Add("cases.csv", "b\n").ok());
+  ASSERT_TRUE(out.Commit().ok());
+  EXPECT_FALSE(fs::exists(dead2));
+  EXPECT_EQ(ReadFile(dir.Sub("out/cases.csv")), "b\n");
 }
 
 }  // namespace
