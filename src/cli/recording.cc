@@ -163,18 +163,7 @@ Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
     }
     ++index[m.topic];
     const int64_t ns = m.log_time_ns;
-    double t = static_cast<double>(ns / 1000000000) + static_cast<double>(ns % 1000000000) * 1e-9;
-    if (schema.root().has_header) {
-      if (const recording::Value* st = v->Find("header.stamp")) {
-        double h = 0;
-        if (st->kind == recording::Value::Kind::kTime) {
-          h = static_cast<double>(st->i) + static_cast<double>(st->u) * 1e-9;
-        } else if (const auto *sec = st->Field("sec"), *nsec = st->Field("nanosec"); sec && nsec) {
-          h = sec->AsDouble().value_or(0) + nsec->AsDouble().value_or(0) * 1e-9;
-        }
-        if (h != 0.0) t = h;
-      }
-    }
+    const double t = recording::MessageTime(schema, *v, ns);
     line.clear();
     line += "{\"topic\":";
     AppendJsonString(info.name, &line);

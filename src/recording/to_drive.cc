@@ -277,18 +277,7 @@ Status Converter::Images(Source* s, const RawMessage& m) {
   auto v = Decode(s->schema, m.data);
   if (!v) return InvalidInput(fmt::format("{}: {}", WhereMessage(*s), v.status().message()));
   ImageFrame f;
-  f.t = LogTime(m.log_time_ns);
-  if (s->schema.root().has_header) {
-    if (const Value* st = v->Find("header.stamp")) {
-      double t = 0;
-      if (st->kind == Value::Kind::kTime) {
-        t = SecNsec(static_cast<double>(st->i), static_cast<double>(st->u));
-      } else if (const Value* sec = st->Field("sec"), *ns = st->Field("nanosec"); sec && ns) {
-        t = SecNsec(sec->AsDouble().value_or(0), ns->AsDouble().value_or(0));
-      }
-      if (t != 0.0) f.t = t;
-    }
-  }
+  f.t = MessageTime(s->schema, *v, m.log_time_ns);
   HEED_RETURN_IF_ERROR(CheckTime(s, f.t, true));
   const Value* data = v->Field("data");
   if (data == nullptr || data->kind != Value::Kind::kPrimitiveArray) {
@@ -735,6 +724,21 @@ bool IsFinite(double v) { return std::isfinite(v); }
 std::string Num(double v) { return IsFinite(v) ? fmt::format("{}", v) : std::string(); }
 
 }  // namespace
+
+double MessageTime(const MessageSchema& schema, const Value& v, int64_t log_time_ns) {
+  if (schema.root().has_header) {
+    if (const Value* st = v.Find("header.stamp")) {
+      double t = 0;
+      if (st->kind == Value::Kind::kTime) {
+        t = SecNsec(static_cast<double>(st->i), static_cast<double>(st->u));
+      } else if (const Value *sec = st->Field("sec"), *ns = st->Field("nanosec"); sec && ns) {
+        t = SecNsec(sec->AsDouble().value_or(0), ns->AsDouble().value_or(0));
+      }
+      if (t != 0.0 && std::isfinite(t)) return t;
+    }
+  }
+  return LogTime(log_time_ns);
+}
 
 void SetImageHeadFactory(ImageHeadFactory factory) { g_image_head_factory = factory; }
 ImageHeadFactory GetImageHeadFactory() { return g_image_head_factory; }

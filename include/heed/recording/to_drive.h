@@ -8,6 +8,7 @@
 
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
+#include "heed/recording/message.h"
 #include "heed/recording/recording.h"
 #include "heed/recording/topic_map.h"
 #include "heed/tracking/config.h"
@@ -43,6 +44,10 @@ Result<RecordingDrive> ToDrive(Recording& recording, const TopicMap& map,
 // Opens `path`, reads its keys and its roles.
 Result<RecordingDrive> ReadRecordingDrive(const std::string& path, const TopicMap& map,
                                           const ToDriveOptions& options = {});
+
+// A decoded message's time (M10): header.stamp (sec + 1e-9 nsec) when it has a std_msgs/Header
+// and the stamp is not 0, else the log time.
+double MessageTime(const MessageSchema& schema, const Value& message, int64_t log_time_ns);
 
 // The drive folder (M2) of the roles a recording names, every number written so that reading it
 // back gives the same doubles (so analysing the folder equals analysing the recording). Files
