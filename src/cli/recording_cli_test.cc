@@ -206,11 +206,13 @@ TEST(RecordingRealBags, OdometryAndFixTracksHaveTheSameShape) {
   // The odometry at each fix time (linear), then the best rigid 2D fit (rotation + shift) of the
   // fix track onto it: the residual says whether the shapes agree.
   std::vector<std::array<double, 4>> pairs;  // odom x, y, fix x, y
+  std::vector<double> dh;                    // fix (IMU) heading minus odometry heading
   size_t j = 0;
   for (const Pose& f : fix) {
     while (j + 1 < odom.size() && odom[j + 1].t < f.t) ++j;
     if (f.t < odom.front().t || j + 1 >= odom.size()) continue;
     const double u = (f.t - odom[j].t) / (odom[j + 1].t - odom[j].t);
+    dh.push_back(std::remainder(f.h - odom[j].h, 2 * M_PI));
     pairs.push_back({odom[j].x + u * (odom[j + 1].x - odom[j].x),
                      odom[j].y + u * (odom[j + 1].y - odom[j].y), f.x, f.y});
   }
@@ -234,6 +236,17 @@ TEST(RecordingRealBags, OdometryAndFixTracksHaveTheSameShape) {
     sq += std::pow(c * bx - s * by - (p[0] - ma[0]), 2) + std::pow(s * bx + c * by - (p[1] - ma[1]), 2);
   }
   const double rms = std::sqrt(sq / pairs.size());
+  // Headings: the IMU yaw minus the odometry heading about their circular mean (a constant
+  // offset is the mounting of the IMU and the frames). Printed, not asserted: this bag's IMU is
+  // mounted rotated (its quaternion has large roll and pitch), so its yaw is not the heading
+  // without the base_link -> imu transform (see the report).
+  double cs = 0, sn = 0;
+  for (double d : dh) cs += std::cos(d), sn += std::sin(d);
+  const double mean = std::atan2(sn, cs);
+  double hsq = 0;
+  for (double d : dh) hsq += std::pow(std::remainder(d - mean, 2 * M_PI), 2);
+  std::printf("heading: IMU yaw - odometry heading: mean %.1f deg, RMS about it %.1f deg\n",
+              mean * 180 / M_PI, std::sqrt(hsq / dh.size()) * 180 / M_PI);
   std::printf("odometry vs fix track: %zu pairs, extent %.1f m, rotation %.1f deg, RMS %.2f m\n",
               pairs.size(), extent, th * 180 / M_PI, rms);
   EXPECT_GT(extent, 20.0);  // the drive covers ground
