@@ -228,8 +228,9 @@ endif()
 
 if(HEED_BUILD_BENCH)
   find_package(benchmark REQUIRED)
-  add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc)
-  target_link_libraries(heed_bench PRIVATE heed_lib benchmark::benchmark)
+  add_executable(heed_bench bench/attention_bench.cc bench/tracking_bench.cc
+    bench/recording_bench.cc)
+  target_link_libraries(heed_bench PRIVATE heed_lib heed_recording benchmark::benchmark)
   # ROS 1 bag readers compared in one run: heed's against Debian's rosbag_storage (the official
   # C++ reader, librosbag-storage-dev), only here, never in the heed binary.
   add_executable(heed_bag_bench bench/bag_bench.cc)
