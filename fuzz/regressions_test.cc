@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "fuzz/fuzz_util.h"
 #include "heed/headpose/pose.h"
@@ -64,6 +66,39 @@ TEST(FuzzRegressions, EveryFoundInputGivesAClearErrorOrAResult) {
     }
   }
   EXPECT_GT(inputs, 0u) << "no regression inputs under " << root;
+}
+
+// The streaming CSV readers split a file into parts parsed on threads; whatever the split, the
+// error is the first in file order. Found by head_csv_fuzz / objects_csv_fuzz: with a later
+// part's first row out of time order and a bad number further into that part, the part's own
+// error was reported instead of the order error before it.
+TEST(FuzzRegressions, StreamingReadersGiveTheFirstErrorWhateverTheParts) {
+  const fs::path root = fs::path(HEED_SOURCE_DIR) / "fuzz" / "regressions";
+  const size_t saved = io::internal::min_part_bytes;
+  io::internal::min_part_bytes = 16;  // every input split
+  size_t inputs = 0;
+  for (const char* name : {"head_csv", "objects_csv"}) {
+    ASSERT_TRUE(fs::is_directory(root / name)) << root / name << " is missing";
+    for (const auto& f : fs::directory_iterator(root / name)) {
+      ++inputs;
+      const std::string path = f.path().string();
+      std::vector<std::string> messages;
+      for (size_t parts : {1, 2, 3, 4}) {
+        const Status st =
+            std::string(name) == "head_csv"
+                ? io::StreamHeadCsv(path, parts, [](size_t, const HeadSample&, uint32_t) {})
+                      .status()
+                : io::StreamObjectsCsv(path, parts, [](size_t, const Detection&, uint32_t) {})
+                      .status();
+        messages.push_back(st.message());
+      }
+      for (size_t i = 1; i < messages.size(); ++i) {
+        EXPECT_EQ(messages[i], messages[0]) << path << " read in " << i + 1 << " parts";
+      }
+    }
+  }
+  io::internal::min_part_bytes = saved;
+  EXPECT_GE(inputs, 2u);
 }
 
 }  // namespace

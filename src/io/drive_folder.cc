@@ -134,35 +134,6 @@ size_t LineAt(const std::string& path, size_t offset) {
   return line;
 }
 
-// Runs `parse(reader, part, info)` over every part, part 0 on the calling thread and the others
-// on threads of their own, and returns the first error in file order with correct line numbers
-// (a later part that failed is parsed again once its first line number is known).
-template <typename ParseFn>
-Status RunParts(const CsvReader& header_reader, const std::vector<Part>& parts,
-                std::vector<PartInfo>* infos, ParseFn&& parse) {
-  const size_t n = parts.size();
-  infos->assign(n, PartInfo{});
-  std::vector<Status> status(n);
-  auto run = [&](size_t k, size_t first_line) -> Status {
-    auto r = CsvReader::OpenRange(header_reader.path(), header_reader.header(), parts[k].begin,
-                                  parts[k].end, first_line);
-    if (!r) return r.status();
-    (*infos)[k] = PartInfo{};
-    HEED_RETURN_IF_ERROR(parse(**r, k, &(*infos)[k]));
-    return (*r)->status();
-  };
-  std::vector<std::thread> threads;
-  for (size_t k = 1; k < n; ++k) threads.emplace_back([&, k] { status[k] = run(k, 0); });
-  status[0] = run(0, header_reader.line() + 1);
-  for (auto& t : threads) t.join();
-  for (size_t k = 0; k < n; ++k) {
-    if (!status[k].ok()) {
-      return k == 0 ? status[0] : run(k, LineAt(header_reader.path(), parts[k].begin));
-    }
-  }
-  return Status::Ok();
-}
-
 // Time order across the boundary between part k-1 and part k.
 Status CheckPartOrder(const CsvReader& header_reader, const std::vector<Part>& parts,
                       const std::vector<PartInfo>& infos, int time_col, bool strictly) {
@@ -188,6 +159,54 @@ Status CheckPartOrder(const CsvReader& header_reader, const std::vector<Part>& p
     last = infos[k].last_t;
   }
   return Status::Ok();
+}
+
+// The time in column `time_col` of the first data row of `part`, when it parses and is finite.
+bool FirstRowTime(const CsvReader& header_reader, const Part& part, int time_col, double* t) {
+  auto r =
+      CsvReader::OpenRange(header_reader.path(), header_reader.header(), part.begin, part.end, 0);
+  if (!r || !(*r)->Next()) return false;
+  Status ignored;
+  return GetDouble(**r, time_col, t, &ignored) && std::isfinite(*t);
+}
+
+// Runs `parse(reader, part, info)` over every part, part 0 on the calling thread and the others
+// on threads of their own, then checks the time order (column `time_col`) across the part
+// boundaries, and returns the first error in file order with correct line numbers (a later part
+// that failed is parsed again once its first line number is known; an order error at its first
+// row, against the part before it, comes before its own errors).
+template <typename ParseFn>
+Status RunParts(const CsvReader& header_reader, const std::vector<Part>& parts,
+                std::vector<PartInfo>* infos, int time_col, bool strictly, ParseFn&& parse) {
+  const size_t n = parts.size();
+  infos->assign(n, PartInfo{});
+  std::vector<Status> status(n);
+  auto run = [&](size_t k, size_t first_line) -> Status {
+    auto r = CsvReader::OpenRange(header_reader.path(), header_reader.header(), parts[k].begin,
+                                  parts[k].end, first_line);
+    if (!r) return r.status();
+    (*infos)[k] = PartInfo{};
+    HEED_RETURN_IF_ERROR(parse(**r, k, &(*infos)[k]));
+    return (*r)->status();
+  };
+  std::vector<std::thread> threads;
+  for (size_t k = 1; k < n; ++k) threads.emplace_back([&, k] { status[k] = run(k, 0); });
+  status[0] = run(0, header_reader.line() + 1);
+  for (auto& t : threads) t.join();
+  for (size_t k = 0; k < n; ++k) {
+    if (status[k].ok()) continue;
+    if (k == 0) return status[0];
+    // Parts 0..k-1 are whole; part k's first row may still be out of order against them.
+    std::vector<PartInfo> upto(infos->begin(), infos->begin() + static_cast<long>(k));
+    PartInfo first_row;
+    if (FirstRowTime(header_reader, parts[k], time_col, &first_row.first_t)) {
+      first_row.rows = 1;
+      upto.push_back(first_row);
+    }
+    HEED_RETURN_IF_ERROR(CheckPartOrder(header_reader, parts, upto, time_col, strictly));
+    return run(k, LineAt(header_reader.path(), parts[k].begin));
+  }
+  return CheckPartOrder(header_reader, parts, *infos, time_col, strictly);
 }
 
 size_t DefaultParts() {
@@ -417,11 +436,11 @@ Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts_wanted
   if (on_rows_estimate) on_rows_estimate(r.EstimateRemainingRows());
   const std::vector<Part> parts = SplitRows(r, parts_wanted == 0 ? DefaultParts() : parts_wanted);
   std::vector<PartInfo> infos;
-  HEED_RETURN_IF_ERROR(RunParts(r, parts, &infos, [&](CsvReader& pr, size_t k, PartInfo* info) {
-    return ParseHeadRows(
-        pr, *cols, [&](const HeadSample& h, uint32_t row) { sink(k, h, row); }, info);
-  }));
-  HEED_RETURN_IF_ERROR(CheckPartOrder(r, parts, infos, cols->t, true));
+  HEED_RETURN_IF_ERROR(
+      RunParts(r, parts, &infos, cols->t, true, [&](CsvReader& pr, size_t k, PartInfo* info) {
+        return ParseHeadRows(
+            pr, *cols, [&](const HeadSample& h, uint32_t row) { sink(k, h, row); }, info);
+      }));
   StreamSummary s;
   size_t total = 0;
   for (const PartInfo& info : infos) {
@@ -453,11 +472,11 @@ Result<StreamSummary> StreamObjectsCsv(const std::string& path, size_t parts_wan
   if (!cols) return cols.status();
   const std::vector<Part> parts = SplitRows(r, parts_wanted == 0 ? DefaultParts() : parts_wanted);
   std::vector<PartInfo> infos;
-  HEED_RETURN_IF_ERROR(RunParts(r, parts, &infos, [&](CsvReader& pr, size_t k, PartInfo* info) {
-    return ParseObjectRows(
-        pr, *cols, [&](const Detection& d, uint32_t row) { sink(k, d, row); }, info);
-  }));
-  HEED_RETURN_IF_ERROR(CheckPartOrder(r, parts, infos, cols->t, false));
+  HEED_RETURN_IF_ERROR(
+      RunParts(r, parts, &infos, cols->t, false, [&](CsvReader& pr, size_t k, PartInfo* info) {
+        return ParseObjectRows(
+            pr, *cols, [&](const Detection& d, uint32_t row) { sink(k, d, row); }, info);
+      }));
   StreamSummary s;
   for (const PartInfo& info : infos) {
     s.rows_per_part.push_back(info.rows);
@@ -490,10 +509,10 @@ Result<std::vector<EgoPose>> ReadEgoCsv(const std::string& path) {
   const std::vector<Part> parts = SplitRows(r, 1);
   std::vector<std::vector<EgoPose>> chunks(parts.size());
   std::vector<PartInfo> infos;
-  HEED_RETURN_IF_ERROR(RunParts(r, parts, &infos, [&](CsvReader& pr, size_t k, PartInfo* info) {
-    return ParseEgoRows(pr, *cols, &chunks[k], info);
-  }));
-  HEED_RETURN_IF_ERROR(CheckPartOrder(r, parts, infos, cols->t, true));
+  HEED_RETURN_IF_ERROR(
+      RunParts(r, parts, &infos, cols->t, true, [&](CsvReader& pr, size_t k, PartInfo* info) {
+        return ParseEgoRows(pr, *cols, &chunks[k], info);
+      }));
   std::vector<EgoPose> out = std::move(chunks[0]);
   for (size_t k = 1; k < chunks.size(); ++k) {
     out.insert(out.end(), chunks[k].begin(), chunks[k].end());
