@@ -26,26 +26,9 @@ using heed::testing::ReadFile;
 using heed::testing::ScratchDir;
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-RunResult RunShell(const std::string& command) {
-  const std::string cmd = command + " 2>&1";
-  RunResult r;
-  std::FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  size_t n = 0;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-RunResult RunHeed(const std::string& args) {
-  return RunShell(std::string(HEED_BINARY) + " " + args);
-}
+using heed::testing::RunHeed;
+using heed::testing::RunResult;
+using heed::testing::RunShell;
 
 // The heed binary under `ulimit -v` (address space, KiB): hostile input must stay in bounds.
 RunResult RunHeedLimited(long vm_kb, const std::string& args) {

@@ -28,22 +28,9 @@ namespace fs = std::filesystem;
 
 const std::string kBags = std::string(HEED_SOURCE_DIR) + "/../shared/data/rosbags";
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-RunResult RunCommand(const std::string& cmd) {
-  RunResult r;
-  std::FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  std::array<char, 4096> buf{};
-  size_t n = 0;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-RunResult RunHeed(const std::string& args) { return RunCommand(std::string(HEED_BINARY) + " " + args); }
+using heed::testing::RunHeed;
+using heed::testing::RunResult;
+using heed::testing::RunShell;
 
 std::string Recordings(const std::string& dir, const char* ext) {
   std::string s;
@@ -285,7 +272,7 @@ for _, m, _ in b.read_messages(topics=['/tf']):
         t = tr.header.stamp.secs + tr.header.stamp.nsecs * 1e-9
         print('%.9f %.12f %.12f %.12f' % (t, p[0, 3], p[1, 3], math.atan2(p[1, 0], p[0, 0])))
 )");
-  r = RunCommand("/usr/bin/python3 " + py + " " + bag + " > " + dir.Sub("py.txt"));
+  r = RunShell("/usr/bin/python3 " + py + " " + bag + " > " + dir.Sub("py.txt"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::vector<Pose> expected;
   std::istringstream in(ReadFile(dir.Sub("py.txt")));
