@@ -3,7 +3,8 @@
 set(HEED_FUZZ_SMOKE_SECONDS 10 CACHE STRING "Seconds per target in the fuzz_smoke test")
 set(HEED_FUZZ_TARGETS
   head_csv objects_csv ego_csv drive_folder drive_yaml sites_geojson model_json tracker_yaml
-  boxes_csv kitti_calib kitti_labels kitti_velodyne face_model)
+  boxes_csv kitti_calib kitti_labels kitti_velodyne face_model
+  ros1_bag mcap ros1_decode cdr_decode msg_schema topic_map)
 
 # The face model parser lives with the OpenCV pose code: only that file, not all of headpose.
 add_library(heed_fuzz_pose STATIC ${PROJECT_SOURCE_DIR}/src/headpose/pose.cc
@@ -17,6 +18,8 @@ foreach(name IN LISTS HEED_FUZZ_TARGETS)
   target_link_options(${name}_fuzz PRIVATE -fsanitize=fuzzer)
   if(name STREQUAL "face_model")
     target_link_libraries(${name}_fuzz PRIVATE heed_fuzz_pose)
+  elseif(name MATCHES "^(ros1_bag|mcap|ros1_decode|cdr_decode|msg_schema|topic_map)$")
+    target_link_libraries(${name}_fuzz PRIVATE heed_recording)
   else()
     target_link_libraries(${name}_fuzz PRIVATE heed_lib)
   endif()

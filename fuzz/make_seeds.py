@@ -18,7 +18,9 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, "..", "shared", "data")
 KITTI = os.path.join(DATA, "kitti_tracking")
+ROSBAGS = os.path.join(DATA, "rosbags")
 MAX_BYTES = 4000
+MAX_RECORDING_BYTES = 2 << 20  # whole .bag/.mcap files as seeds up to this size
 
 
 def fail(msg):
@@ -128,6 +130,114 @@ def sites(poses, name):
     return json.dumps({"type": "FeatureCollection", "features": feats})
 
 
+def recording_seeds(add):
+    """The small .bag/.mcap files of ../shared/data/rosbags whole, their definitions (type line +
+    text, for msg_schema) and the raw bytes of real messages (for ros1_decode: a first byte
+    choosing the fuzz target's schema, 0 = nav_msgs/Odometry)."""
+    if not os.path.isdir(ROSBAGS):
+        fail(f"missing the real data folder {ROSBAGS} (see ../shared/data/README.md)")
+    bags = sorted(glob.glob(os.path.join(ROSBAGS, "*.bag")))
+    mcaps = sorted(glob.glob(os.path.join(ROSBAGS, "ros2", "**", "*.mcap"), recursive=True))
+    for path in bags + mcaps:
+        if os.path.getsize(path) <= MAX_RECORDING_BYTES:
+            with open(path, "rb") as f:
+                add("ros1_bag" if path.endswith(".bag") else "mcap", os.path.basename(path),
+                    f.read())
+    import rosbag  # Debian's python3-rosbag (scripts/setup.sh)
+    odometry = 0
+    for path in bags:
+        with rosbag.Bag(path) as bag:
+            for c in bag._connections.values():
+                add("msg_schema", f"{os.path.basename(path)}_{c.id}",
+                    c.datatype + "\n" + c.msg_def)
+            for topic, msg, _ in bag.read_messages(raw=True):
+                if msg[0] == "nav_msgs/Odometry" and odometry < 8:
+                    add("ros1_decode", f"odometry_{odometry}", b"\0" + bytes(msg[1]))
+                    odometry += 1
+    for path in mcaps:
+        for name, text in mcap_schemas(path):
+            add("msg_schema", f"{os.path.basename(path)}_{name.replace('/', '_')}",
+                name + "\n" + text)
+
+
+class Wire:
+    """A minimal ROS 1 (little endian, no alignment, strings without NUL) or ROS 2 CDR
+    (encapsulation header 00 01 00 00, alignment from after it, strings with NUL) writer."""
+
+    def __init__(self, cdr):
+        self.cdr, self.out = cdr, bytearray(b"\0\1\0\0" if cdr else b"")
+
+    def put(self, fmt, *v):
+        size = struct.calcsize("<" + fmt[-1])
+        if self.cdr:
+            while (len(self.out) - 4) % size:
+                self.out.append(0)
+        self.out += struct.pack("<" + fmt, *v)
+        return self
+
+    def string(self, text):
+        b = text.encode() + (b"\0" if self.cdr else b"")
+        self.put("I", len(b))
+        self.out += b
+        return self
+
+    def header(self, seq, sec, nsec, frame):
+        if not self.cdr:
+            self.put("I", seq)
+        return self.put("I", sec).put("I", nsec).string(frame)
+
+
+def message_seeds(add):
+    """Messages of the decode targets' schemas (fuzz/ros1_decode_fuzz.cc, cdr_decode_fuzz.cc:
+    first byte 0 = Odometry, 1 = PointCloud2, 2 = the custom Tracks type) in both formats."""
+    for cdr, target in ((False, "ros1_decode"), (True, "cdr_decode")):
+        for k in range(3):
+            w = Wire(cdr).header(k, 1700000000 + k, 5000 * k, "odom")
+            w.string("base_link")
+            for i in range(7 + 36 + 6 + 36):
+                w.put("d", 0.25 * i - k)
+            add(target, f"synthetic_odometry_{k}", b"\0" + bytes(w.out))
+            w = Wire(cdr).header(k, 17, 99, "lidar").put("I", 1).put("I", 2 + k).put("I", 3)
+            for name, off in (("x", 0), ("y", 4), ("z", 8)):
+                w.string(name).put("I", off).put("B", 7).put("I", 1)
+            w.put("B", 0).put("I", 12).put("I", 12 * (2 + k)).put("I", 12 * (2 + k))
+            for i in range(3 * (2 + k)):
+                w.out += struct.pack("<f", 0.5 * i)
+            add(target, f"synthetic_pointcloud2_{k}", b"\1" + bytes(w.put("B", 1).out))
+            w = Wire(cdr).header(k, 3, 4, "map").put("I", k + 1)
+            for j in range(k + 1):
+                w.put("Q" if cdr else "I", 10 + j).string(["car", "pedestrian"][j % 2])
+                w.put("f", 1.5 * j).put("d", -2.0 * j).put("3b", 1, -1, j)
+                w.put("I", 1).string("note").put("B", 1)
+                if cdr:
+                    w.put("I", 2).put("i", 7).put("i", -7)
+            if cdr:
+                w.put("I", 2).put("h", 3).put("h", -3).put("I", 0).put("i", 5).put("I", 6)
+            else:
+                for t in (1, 2, 3, 4):
+                    w.put("I", t)
+                w.put("i", -1).put("i", 2).put("I", 2).put("h", 3).put("h", -3)
+            add(target, f"synthetic_tracks_{k}", b"\2" + bytes(w.out))
+
+
+def mcap_schemas(path):
+    """(name, text) of the Schema records of an MCAP file outside chunks (the summary
+    repeats them); a minimal scan, enough for seeds."""
+    data = open(path, "rb").read()
+    pos, out = 8, []
+    while pos + 9 <= len(data):
+        op, length = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
+        body = data[pos + 9: pos + 9 + length]
+        if op == 0x03 and len(body) >= 6:
+            (n,) = struct.unpack_from("<I", body, 2)
+            name = body[6:6 + n].decode(errors="replace")
+            (m,) = struct.unpack_from("<I", body, 6 + n)
+            (k,) = struct.unpack_from("<I", body, 10 + n + m)
+            out.append((name, body[14 + n + m:14 + n + m + k].decode(errors="replace")))
+        pos += 9 + length
+    return out
+
+
 def main():
     if len(sys.argv) != 2:
         fail(__doc__.strip().splitlines()[-1])
@@ -162,6 +272,8 @@ def main():
         add("drive_folder", seq, "\n#--\n".join(
             [head, cut(objects_csv(rows), 1500), cut(ego_csv(poses[:20]), 1000),
              f"drive: kitti_{seq}\ndriver: d{seq}\n"]))
+    recording_seeds(add)
+    message_seeds(add)
     add("face_model", "default", open(os.path.join(ROOT, "data", "headpose", "face_model.json")).read())
     for target_dir in glob.glob(os.path.join(ROOT, "fuzz", "corpus", "*")):
         for f in glob.glob(os.path.join(target_dir, "*")):

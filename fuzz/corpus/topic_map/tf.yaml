@@ -1,0 +1,1 @@
+ego: {pose: /tf, parent: map, child: base_link}
