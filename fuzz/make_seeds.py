@@ -20,7 +20,10 @@ DATA = os.path.join(ROOT, "..", "shared", "data")
 KITTI = os.path.join(DATA, "kitti_tracking")
 ROSBAGS = os.path.join(DATA, "rosbags")
 MAX_BYTES = 4000
-MAX_RECORDING_BYTES = 2 << 20  # whole .bag/.mcap files as seeds up to this size
+# Whole .bag/.mcap files as seeds up to this size; of a larger one its first HEAD bytes (a bag
+# cut short: read by scanning). Inputs of MBs run at a few per second.
+MAX_RECORDING_BYTES = 400 << 10
+RECORDING_HEAD_BYTES = 64 << 10
 
 
 def fail(msg):
@@ -131,7 +134,7 @@ def sites(poses, name):
 
 
 def recording_seeds(add):
-    """The small .bag/.mcap files of ../shared/data/rosbags whole, their definitions (type line +
+    """The small .bag/.mcap files of ../shared/data/rosbags whole (the heads of large ones), their definitions (type line +
     text, for msg_schema) and the raw bytes of real messages (for ros1_decode: a first byte
     choosing the fuzz target's schema, 0 = nav_msgs/Odometry)."""
     if not os.path.isdir(ROSBAGS):
@@ -139,10 +142,11 @@ def recording_seeds(add):
     bags = sorted(glob.glob(os.path.join(ROSBAGS, "*.bag")))
     mcaps = sorted(glob.glob(os.path.join(ROSBAGS, "ros2", "**", "*.mcap"), recursive=True))
     for path in bags + mcaps:
-        if os.path.getsize(path) <= MAX_RECORDING_BYTES:
-            with open(path, "rb") as f:
-                add("ros1_bag" if path.endswith(".bag") else "mcap", os.path.basename(path),
-                    f.read())
+        whole = os.path.getsize(path) <= MAX_RECORDING_BYTES
+        with open(path, "rb") as f:
+            add("ros1_bag" if path.endswith(".bag") else "mcap",
+                os.path.basename(path) + ("" if whole else "_head"),
+                f.read() if whole else f.read(RECORDING_HEAD_BYTES))
     import rosbag  # Debian's python3-rosbag (scripts/setup.sh)
     odometry = 0
     for path in bags:

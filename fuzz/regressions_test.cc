@@ -14,12 +14,21 @@
 #include "heed/io/drive_folder.h"
 #include "heed/io/kitti.h"
 #include "heed/io/model_json.h"
+#include "heed/recording/bag.h"
+#include "heed/recording/mcap.h"
+#include "heed/recording/topic_map.h"
 #include "heed/tracking/config.h"
 #include "src/testing/test_util.h"
 
 namespace heed {
 namespace {
 namespace fs = std::filesystem;
+
+// Opens and reads every message of a recording: the first error.
+Status ReadRecording(Result<std::unique_ptr<recording::Recording>> rec) {
+  if (!rec.ok()) return rec.status();
+  return (*rec)->Read({}, [](const recording::RawMessage&) { return Status::Ok(); }).status();
+}
 
 // The parser of each target on the file at `path` (the regression input): its status.
 const std::map<std::string, std::function<Status(const std::string&)>>& Parsers() {
@@ -41,6 +50,10 @@ const std::map<std::string, std::function<Status(const std::string&)>>& Parsers(
       {"kitti_labels", [](const std::string& p) { return io::ReadKittiLabels(p).status(); }},
       {"kitti_velodyne", [](const std::string& p) { return io::ReadKittiVelodyne(p).status(); }},
       {"face_model", [](const std::string& p) { return headpose::LoadFaceModel(p).status(); }},
+      {"ros1_bag", [](const std::string& p) { return ReadRecording(recording::OpenRosBag(p)); }},
+      {"mcap", [](const std::string& p) { return ReadRecording(recording::OpenMcap(p)); }},
+      {"topic_map",
+       [](const std::string& p) { return recording::ReadTopicMap(p).status(); }},
   };
   return kParsers;
 }
