@@ -167,7 +167,6 @@ class Converter {
   RecordingDrive result_;
 
   enum class EgoKind { kOdometry, kPose, kPoseCov, kTf } ego_kind_ = EgoKind::kPose;
-  bool head_quaternion_only_ = false;
   // TF: the latest transform of each child frame and its parent.
   struct Edge {
     std::string parent;
