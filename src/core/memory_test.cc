@@ -13,7 +13,7 @@
 namespace heed {
 namespace {
 
-#if !defined(__SANITIZE_ADDRESS__)
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
 // The VmFlags line of the mapping of /proc/self/smaps that contains `addr`.
 std::string VmFlagsOf(const void* addr) {
   std::ifstream in("/proc/self/smaps");
@@ -37,8 +37,8 @@ std::string VmFlagsOf(const void* addr) {
 
 TEST(MemoryTest, HeapBlocksComeFromTheHugePagePool) {
   const HeapSummary s = PrepareHeap();
-#if defined(__SANITIZE_ADDRESS__)
-  EXPECT_FALSE(s.tuned);  // the sanitizer's allocator is left alone, by design
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  EXPECT_FALSE(s.tuned);  // the sanitizers' allocators are left alone, by design
   EXPECT_FALSE(s.huge_pages);
 #else
   ASSERT_TRUE(s.tuned);
