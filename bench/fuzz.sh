@@ -5,18 +5,25 @@
 # exits 1 when any target crashed, leaked, timed out or ran out of memory (inputs kept in
 # BUILD/fuzz-artifacts/NAME/).
 #
-# usage: bench/fuzz.sh [--no-build] [--build-dir DIR] [--only NAME,...] SECONDS
+# usage: bench/fuzz.sh [--no-build] [--build-dir DIR] [--only NAME,...] [--runs N --seed S] SECONDS
+# --runs N --seed S: N inputs per target from a fresh corpus with a fixed random seed instead of
+# SECONDS of fuzzing — the same inputs on every machine (the CI smoke test: a failure there is
+# reproducible, never a chance find of a slower or faster machine).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
 build=build/fuzz
 do_build=1
 only=""
+runs=""
+seed=1
 while [ $# -gt 1 ]; do
   case "$1" in
     --no-build) do_build=0; shift ;;
     --build-dir) build=$2; shift 2 ;;
     --only) only=$2; shift 2 ;;
+    --runs) runs=$2; shift 2 ;;
+    --seed) seed=$2; shift 2 ;;
     *) echo "fuzz.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -44,6 +51,11 @@ for t in $targets; do
   [ -x "$bin" ] || { echo "fuzz.sh: $bin is not built" >&2; exit 1; }
   art=$build/fuzz-artifacts/$t
   work=$build/fuzz-corpus/$t
+  budget=(-max_total_time="$seconds")
+  if [ -n "$runs" ]; then
+    work=$tmp/corpus-$t  # fresh: the run depends on the seeds and the seed only
+    budget=(-runs="$runs" -seed="$seed")
+  fi
   mkdir -p "$art" "$work" "$seeds/$t"
   dict=()
   [ -f "fuzz/$t.dict" ] && dict=(-dict="fuzz/$t.dict")
@@ -57,7 +69,7 @@ for t in $targets; do
       failed=1
     fi
   fi
-  if ! "$bin" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
+  if ! "$bin" "${budget[@]}" -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
        -artifact_prefix="$art/" "${dict[@]}" "$work" "$seeds/$t" >"$log" 2>&1; then
     result="CRASH (see $log, inputs in $art)"
     failed=1

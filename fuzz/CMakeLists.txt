@@ -1,6 +1,6 @@
 # libFuzzer targets, one per parser (configure preset `fuzz`: clang, HEED_FUZZ=ON). Each links the
 # instrumented library; bench/fuzz.sh runs them, the ctest `fuzz_smoke` runs each briefly.
-set(HEED_FUZZ_SMOKE_SECONDS 10 CACHE STRING "Seconds per target in the fuzz_smoke test")
+set(HEED_FUZZ_SMOKE_RUNS 2000 CACHE STRING "Inputs per target in the fuzz_smoke test (fixed seed)")
 set(HEED_FUZZ_TARGETS
   head_csv objects_csv ego_csv drive_folder drive_yaml sites_geojson model_json tracker_yaml
   boxes_csv kitti_calib kitti_labels kitti_velodyne face_model
@@ -28,9 +28,10 @@ add_custom_target(heed_fuzz_all)
 list(TRANSFORM HEED_FUZZ_TARGETS APPEND _fuzz OUTPUT_VARIABLE HEED_FUZZ_BINARIES)
 add_dependencies(heed_fuzz_all ${HEED_FUZZ_BINARIES})
 
-# Each target ~10 s on its seeds (generated from ../shared/data and the tests' files, plus the
+# Each target 2 000 inputs with seed 1 (reproducible) after its seeds (generated from
+# ../shared/data and the tests' files, plus the
 # hand-written ones in fuzz/corpus/) and its regressions: any crash fails the test.
 add_test(NAME fuzz_smoke
   COMMAND ${PROJECT_SOURCE_DIR}/bench/fuzz.sh --no-build --build-dir ${PROJECT_BINARY_DIR}
-          ${HEED_FUZZ_SMOKE_SECONDS})
+          --runs ${HEED_FUZZ_SMOKE_RUNS} --seed 1 0)
 set_tests_properties(fuzz_smoke PROPERTIES TIMEOUT 600)

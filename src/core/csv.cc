@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -401,7 +402,9 @@ Result<long long> CsvReader::Int(int col, const long long* empty_value) const {
   if (f.empty() || ec != std::errc() || ptr != f.data() + f.size()) {
     // Accept integral floats such as "3.0" written by some tools.
     double d = 0.0;
-    if (ParseDouble(f, &d) && d == static_cast<double>(static_cast<long long>(d))) {
+    // (within long long's range: casting a larger double is undefined behaviour)
+    if (ParseDouble(f, &d) && d >= -9223372036854775808.0 && d < 9223372036854775808.0 &&
+        d == std::trunc(d)) {
       return static_cast<long long>(d);
     }
     return RowError(col, fmt::format("'{}' is not an integer", Shown(Field(col))));

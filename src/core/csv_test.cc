@@ -35,6 +35,30 @@ TEST(CsvTest, ColumnsByNameAndFields) {
   EXPECT_TRUE(c.status().ok());
 }
 
+// Integers: plain, "+3", integral floats ("3.0"); beyond long long an error, never a cast of an
+// out-of-range double (undefined behaviour; found by boxes_csv_fuzz under UBSan).
+TEST(CsvTest, IntegersAndOutOfRange_badarg) {
+  ScratchDir dir;
+  const auto p = dir.Write("i.csv", "n\n42\n+3\n3.0\n99999999999999999990\n-1e19\n1.5\n");
+  auto r = CsvReader::Open(p);
+  ASSERT_TRUE(r) << r.status().message();
+  CsvReader& c = **r;
+  for (long long want : {42LL, 3LL, 3LL}) {
+    ASSERT_TRUE(c.Next());
+    auto v = c.Int(0);
+    ASSERT_TRUE(v) << v.status().message();
+    EXPECT_EQ(*v, want);
+  }
+  for (int line : {5, 6, 7}) {
+    ASSERT_TRUE(c.Next());
+    auto v = c.Int(0);
+    ASSERT_FALSE(v) << "line " << line << " gave " << *v;
+    EXPECT_NE(v.status().message().find(fmt::format("i.csv:{}:", line)), std::string::npos)
+        << v.status().message();
+    EXPECT_NE(v.status().message().find("not an integer"), std::string::npos);
+  }
+}
+
 TEST(CsvTest, ParseDouble) {
   double v = 0;
   EXPECT_TRUE(ParseDouble(" +4.25 ", &v));
