@@ -59,6 +59,17 @@ TEST(CsvTest, IntegersAndOutOfRange_badarg) {
   }
 }
 
+// The fast integer scanner: at most 18 digits; a longer run is not a number for it (and its
+// accumulation must not overflow: signed overflow found by objects_csv_fuzz under UBSan).
+TEST(CsvTest, ScanIntegerLongRuns_badarg) {
+  long long v = 0;
+  const std::string ok = "-123456789012345678";
+  EXPECT_EQ(ScanInteger(ok.data(), ok.data() + ok.size(), &v), ok.data() + ok.size());
+  EXPECT_EQ(v, -123456789012345678LL);
+  const std::string long_run(90, '5');
+  EXPECT_EQ(ScanInteger(long_run.data(), long_run.data() + long_run.size(), &v), nullptr);
+}
+
 TEST(CsvTest, ParseDouble) {
   double v = 0;
   EXPECT_TRUE(ParseDouble(" +4.25 ", &v));

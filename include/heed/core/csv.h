@@ -166,13 +166,13 @@ inline const char* ScanInteger(const char* p, const char* end, long long* out) {
     ++p;
   }
   const char* first = p;
-  long long v = 0;
+  uint64_t v = 0;  // unsigned: a long run of digits wraps (defined) and is rejected below
   while (p < end && static_cast<unsigned>(*p - '0') < 10u) {
-    v = v * 10 + (*p - '0');
+    v = v * 10 + static_cast<unsigned>(*p - '0');
     ++p;
   }
   if (p == first || p - first > 18) return nullptr;
-  *out = neg ? -v : v;
+  *out = neg ? -static_cast<long long>(v) : static_cast<long long>(v);
   return p;
 }
 
