@@ -32,7 +32,14 @@ using heed::testing::RunShell;
 
 // The heed binary under `ulimit -v` (address space, KiB): hostile input must stay in bounds.
 RunResult RunHeedLimited(long vm_kb, const std::string& args) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // A sanitizer reserves terabytes of address space for its shadow memory, so no `ulimit -v`
+  // can hold it: in these builds the behaviour is checked, the bound in the release build.
+  (void)vm_kb;
+  return RunShell(std::string(HEED_BINARY) + " " + args);
+#else
   return RunShell("ulimit -v " + std::to_string(vm_kb) + " && exec " + HEED_BINARY + " " + args);
+#endif
 }
 
 size_t Lines(const std::string& s) {
