@@ -189,7 +189,8 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
   auto req = std::make_shared<AnalyzeRequest>();
   CLI::App* sub = app.add_subcommand(
       "analyze",
-      "Analyse drive folders with the paper's method (METHOD.md M3-M8): writes OUT_DIR/cases.csv,\n"
+      "Analyse drives (folders, or recordings with --topics) with the paper's method (METHOD.md "
+      "M3-M8): writes OUT_DIR/cases.csv,\n"
       "OUT_DIR/drivers.csv (the paper's Table II) and OUT_DIR/model.json.");
   sub->add_option("drives", req->drive_dirs,
                   "Drive folders (head.csv, objects.csv, ego.csv, optional drive.yaml) or "
@@ -210,9 +211,9 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
          [req](const std::string& m) {
            req->options.method = m == "heed" ? attention::Method::kHeed : attention::Method::kPaper;
          },
-         "paper (default): METHOD.md exactly; heed: per-road-user evidence (directed looks, "
-         "pursuit, relevance, both sides) with an absolute threshold; adds cases_evidence.csv "
-         "and objects_attention.csv")
+         "paper (default): METHOD.md exactly; heed: engagement with the scene (gaze shifts, "
+         "holds on nothing or straight ahead, head down, both sides where traffic demands it), "
+         "label-free; adds cases_evidence.csv and objects_attention.csv")
       ->check(CLI::IsMember({"paper", "heed"}));
   sub->add_option("--evidence-threshold", req->options.evidence.regular_threshold,
                   "--method heed: regular when the attention score reaches this")

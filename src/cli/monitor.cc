@@ -210,7 +210,7 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
   auto args = std::make_shared<MonitorArgs>();
   CLI::App* sub = app.add_subcommand(
       "monitor",
-      "Live monitor (METHOD.md M11): replays a drive folder in time order and writes the\n"
+      "Live monitor (METHOD.md M11): replays a drive folder or a recording in time order and writes the\n"
       "warnings (distraction, vats, unattended, unavailable; low/high escalation) to events.csv.");
   sub->add_option("SOURCE", args->source,
                   "Drive folder (head.csv, objects.csv, ego.csv), or a recording (.bag, .mcap,\n"
