@@ -102,6 +102,7 @@ add_library(heed_recording
   src/recording/geo.cc
   src/recording/topic_map.cc
   src/recording/to_drive.cc
+  src/recording/point_cloud.cc
   src/recording/drive_recording.cc
   src/recording/mcap.cc
   src/recording/mcap_writer.cc

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <deque>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -16,6 +17,7 @@
 #include "heed/recording/geo.h"
 #include "heed/recording/image_head.h"
 #include "heed/recording/message.h"
+#include "heed/recording/point_cloud.h"
 #include "heed/tracking/track_detections.h"
 
 namespace heed::recording {
@@ -110,6 +112,7 @@ struct Source {
   FieldReader::Output out;
   int time_slots = 0;  // 0: log time; 2: header.stamp.sec and .nsec (ROS 1) / .nanosec (ROS 2)
   size_t index = 0;    // message index within the topic
+  bool whole = false;  // decoded whole (images, clouds, camera info), not by `reader`
   double last_t = -std::numeric_limits<double>::infinity();
   bool have_last = false;
 
@@ -157,6 +160,18 @@ class Converter {
   Status FixMessage(Source* s, const RawMessage& m);
   Status ImuMessage(Source* s, const RawMessage& m);
   Status ObjectsMessage(Source* s, const RawMessage& m);
+  Status BoxesMessage(Source* s, const RawMessage& m);
+  Status CloudMessage(Source* s, const RawMessage& m);
+  Status CameraInfoMessage(Source* s, const RawMessage& m);
+  // Localises the pending box messages whose nearest cloud is known (all of them at the end).
+  Status ResolveBoxes(bool at_end);
+  // target_from_source through the transforms read so far, or nullopt.
+  std::optional<Eigen::Matrix4d> LookupTf(const std::string& target,
+                                          const std::string& source) const;
+  Status OpenBoxCloud(const std::function<void(std::unique_ptr<Source>,
+                                               std::function<Status(Source*, const RawMessage&)>)>&
+                          add,
+                      bool have_static_tf);
   Status AddEgo(Source* s, const EgoPose& e, bool replace_equal);
   Status FinishEgoFromFix();
   Status FinishObjects();
@@ -183,6 +198,22 @@ class Converter {
   // Objects before the frame conversion / tracker.
   std::vector<Detection> objects_;
   std::unique_ptr<ImageHeadEstimator> images_;
+  // Boxes + cloud: box messages waiting for their cloud, the recent clouds, the camera.
+  struct BoxScan {
+    double t;
+    size_t index;  // message index on the boxes topic
+    std::vector<perception::Box2D> boxes;
+  };
+  struct Cloud {
+    double t;
+    std::string frame;
+    std::vector<Eigen::Vector3d> points;
+  };
+  std::deque<BoxScan> pending_boxes_;
+  std::deque<Cloud> clouds_;
+  std::optional<CameraCalibration> camera_;
+  double last_box_t_ = -std::numeric_limits<double>::infinity();
+  perception::LocaliserOptions localiser_;
 };
 
 Result<std::unique_ptr<Source>> Converter::Open(const std::string& role, const std::string& topic,
@@ -486,6 +517,250 @@ Status Converter::ObjectsMessage(Source* s, const RawMessage& m) {
   return Status::Ok();
 }
 
+Eigen::Matrix4d ToMatrix(const Transform& t) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = Eigen::Quaterniond(t.q.w, t.q.x, t.q.y, t.q.z).toRotationMatrix();
+  m(0, 3) = t.tx;
+  m(1, 3) = t.ty;
+  m(2, 3) = t.tz;
+  return m;
+}
+
+Eigen::Matrix4d RowMajor(const std::array<double, 16>& a) {
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) m(i, j) = a[static_cast<size_t>(4 * i + j)];
+  }
+  return m;
+}
+
+std::optional<Eigen::Matrix4d> Converter::LookupTf(const std::string& target,
+                                                   const std::string& source) const {
+  // Each frame's ancestors with ancestor_from_frame, up to the root of its tree.
+  auto ancestors = [&](const std::string& frame) {
+    std::vector<std::pair<std::string, Eigen::Matrix4d>> up = {{frame, Eigen::Matrix4d::Identity()}};
+    for (size_t hops = 0; hops < 64; ++hops) {
+      auto it = edges_.find(up.back().first);
+      if (it == edges_.end()) break;
+      up.emplace_back(it->second.parent, ToMatrix(it->second.tf) * up.back().second);
+    }
+    return up;
+  };
+  const auto from_source = ancestors(source), from_target = ancestors(target);
+  for (const auto& [frame, anc_from_source] : from_source) {
+    for (const auto& [f2, anc_from_target] : from_target) {
+      if (f2 == frame) return Eigen::Matrix4d(anc_from_target.inverse() * anc_from_source);
+    }
+  }
+  return std::nullopt;
+}
+
+Status Converter::BoxesMessage(Source* s, const RawMessage& m) {
+  const double t = s->Time(m);
+  HEED_RETURN_IF_ERROR(CheckTime(s, t, false));
+  const BoxCloudRole& role = map_.objects.box_cloud;
+  const BoxFields& f = role.fields;
+  // Element layout: class, x_min/x_center, y_min/y_center, x_max/width, y_max/height, [score].
+  const bool array = !map_.objects.array.empty();
+  const size_t w = array ? s->reader.spec().element_paths.size() : 0;
+  const size_t n = array ? s->out.elements : 1;
+  const size_t base = array ? 0 : static_cast<size_t>(s->time_slots);
+  BoxScan scan{t, s->index, {}};
+  for (size_t i = 0; i < n; ++i) {
+    const double* v = array ? &s->out.element_values[i * w] : &s->out.values[base];
+    const std::string_view* str = array ? &s->out.element_strings[i * w] : &s->out.strings[base];
+    const std::string label = !str[0].empty() ? std::string(str[0])
+                              : std::isfinite(v[0]) ? FormatLabel(v[0])
+                                                    : std::string();
+    const auto it = map_.objects.class_map.find(label);
+    const std::string name = it != map_.objects.class_map.end() ? it->second : label;
+    perception::Box2D b;
+    b.cls = ParseObjectClass(name);
+    if (b.cls == ObjectClass::kUnknown) continue;  // as `heed localise`: not a tracked class
+    if (const auto size = perception::FinerVehicleSize(name)) {
+      b.length_m = size->length_m;
+      b.width_m = size->width_m;
+    }
+    if (f.centre_form()) {
+      b.x1 = v[1] - 0.5 * v[3];
+      b.y1 = v[2] - 0.5 * v[4];
+      b.x2 = v[1] + 0.5 * v[3];
+      b.y2 = v[2] + 0.5 * v[4];
+    } else {
+      b.x1 = v[1];
+      b.y1 = v[2];
+      b.x2 = v[3];
+      b.y2 = v[4];
+    }
+    // A non-finite or empty box counts as missing.
+    if (!std::isfinite(b.x1) || !std::isfinite(b.y1) || !std::isfinite(b.x2) ||
+        !std::isfinite(b.y2) || !(b.x2 > b.x1) || !(b.y2 > b.y1)) {
+      continue;
+    }
+    if (!f.score.empty()) {
+      if (!std::isfinite(v[5])) continue;
+      b.score = v[5];
+      if (b.score < role.min_score) continue;
+    }
+    scan.boxes.push_back(b);
+  }
+  last_box_t_ = t;
+  if (!scan.boxes.empty()) pending_boxes_.push_back(std::move(scan));
+  return ResolveBoxes(false);
+}
+
+Status Converter::CloudMessage(Source* s, const RawMessage& m) {
+  auto v = Decode(s->schema, m.data);
+  if (!v) return InvalidInput(fmt::format("{}: {}", WhereMessage(*s), v.status().message()));
+  const double t = MessageTime(s->schema, *v, m.log_time_ns);
+  HEED_RETURN_IF_ERROR(CheckTime(s, t, true));
+  auto points = PointCloudXyz(*v);
+  if (!points) {
+    return InvalidInput(fmt::format("{} (objects.cloud): {}", WhereMessage(*s),
+                                    points.status().message()));
+  }
+  Cloud c{t, "", std::move(*points)};
+  if (const Value* f = v->Find("header.frame_id"); f != nullptr && f->kind == Value::Kind::kString) {
+    c.frame = StripSlash(f->str);
+  }
+  clouds_.push_back(std::move(c));
+  return ResolveBoxes(false);
+}
+
+Status Converter::CameraInfoMessage(Source* s, const RawMessage& m) {
+  auto v = Decode(s->schema, m.data);
+  if (!v) return InvalidInput(fmt::format("{}: {}", WhereMessage(*s), v.status().message()));
+  auto c = ReadCameraInfo(*v);
+  if (!c) {
+    return InvalidInput(fmt::format("{} (objects.camera_info): {}", WhereMessage(*s),
+                                    c.status().message()));
+  }
+  c->frame_id = StripSlash(c->frame_id);
+  camera_ = std::move(*c);
+  return ResolveBoxes(false);
+}
+
+// Clouds older than this behind the newest are dropped (memory stays bounded when the boxes
+// lag or stop): a box message logged later than that after its cloud finds none.
+constexpr double kCloudKeepS = 2.0;
+
+Status Converter::ResolveBoxes(bool at_end) {
+  const BoxCloudRole& role = map_.objects.box_cloud;
+  while (!pending_boxes_.empty()) {
+    const BoxScan& b = pending_boxes_.front();
+    const std::string where = fmt::format("{}: topic {} message {} (t = {:.6f})", rec_.path(),
+                                          role.boxes, b.index, b.t);
+    // Wait for a cloud at or after the boxes (the nearest is then known) and the camera.
+    if (!at_end && (clouds_.empty() || clouds_.back().t < b.t || !camera_)) break;
+    if (!camera_) {
+      return InvalidInput(fmt::format("{}: no CameraInfo on {} (objects.camera_info) before the "
+                                      "end of the recording",
+                                      where, role.camera_info));
+    }
+    const Cloud* best = nullptr;
+    for (const Cloud& c : clouds_) {
+      if (best == nullptr || std::fabs(c.t - b.t) < std::fabs(best->t - b.t)) best = &c;
+    }
+    if (best == nullptr || std::fabs(best->t - b.t) > role.max_cloud_offset_s) {
+      return InvalidInput(fmt::format(
+          "{}: no cloud on {} (objects.cloud) within max_cloud_offset_s = {} s{}", where,
+          role.cloud, role.max_cloud_offset_s,
+          best == nullptr ? "" : fmt::format(" (the nearest is {:.6f} s away)", best->t - b.t)));
+    }
+    auto transform = [&](const LidarTransform& lt, const std::string& target_default,
+                         const char* key) -> Result<Eigen::Matrix4d> {
+      if (!lt.from_tf) return RowMajor(lt.matrix);
+      const std::string target = lt.parent.empty() ? target_default : StripSlash(lt.parent);
+      const std::string source = lt.child.empty() ? best->frame : StripSlash(lt.child);
+      if (const auto m = LookupTf(target, source)) return *m;
+      return InvalidInput(fmt::format("{}: no transform {} <- {} in /tf_static (objects.{}); give "
+                                      "the frames or a matrix in the topic map",
+                                      where, target.empty() ? "(no frame_id)" : target,
+                                      source.empty() ? "(no frame_id)" : source, key));
+    };
+    auto cam = transform(role.lidar_to_camera, camera_->frame_id, "lidar_to_camera");
+    if (!cam && !at_end) break;  // the static transforms may come later
+    if (!cam) return cam.status();
+    auto veh = transform(role.lidar_to_vehicle, StripSlash(role.vehicle_frame), "lidar_to_vehicle");
+    if (!veh && !at_end) break;
+    if (!veh) return veh.status();
+    const std::vector<perception::CameraModel> cameras = {camera_->Camera(*cam)};
+    auto res = perception::LocaliseBoxes(best->points, *veh, cameras, b.boxes, localiser_);
+    if (!res) return res.status().WithContext(where);
+    for (const perception::LocalisedObject& o : *res) {
+      if (!o.ok) continue;
+      Detection d;
+      d.t = b.t;
+      d.cls = o.cls;
+      d.x_m = o.centre_m.x();
+      d.y_m = o.centre_m.y();
+      objects_.push_back(d);
+    }
+    pending_boxes_.pop_front();
+  }
+  // Keep the last cloud at or before the oldest box still to come, and the newer ones.
+  const double ref = pending_boxes_.empty() ? last_box_t_ : pending_boxes_.front().t;
+  while (clouds_.size() >= 2 && clouds_[1].t <= ref) clouds_.pop_front();
+  while (clouds_.size() >= 2 && clouds_.front().t < clouds_.back().t - kCloudKeepS) {
+    clouds_.pop_front();
+  }
+  return Status::Ok();
+}
+
+Status Converter::OpenBoxCloud(
+    const std::function<void(std::unique_ptr<Source>,
+                             std::function<Status(Source*, const RawMessage&)>)>& add,
+    bool have_static_tf) {
+  const BoxCloudRole& role = map_.objects.box_cloud;
+  localiser_.ground_z_m = role.ground_z_m;
+  if (const std::string e = localiser_.Validate(); !e.empty()) {
+    return InvalidInput(fmt::format("{}: objects.ground_z_m: {}", map_.path, e));
+  }
+  auto b = Open("objects.boxes", role.boxes, {});
+  if (!b) return b.status();
+  const BoxFields& f = role.fields;
+  std::vector<std::string> el = {f.cls};
+  if (f.centre_form()) {
+    el.insert(el.end(), {f.x_center, f.y_center, f.width, f.height});
+  } else {
+    el.insert(el.end(), {f.x_min, f.y_min, f.x_max, f.y_max});
+  }
+  if (!f.score.empty()) el.push_back(f.score);
+  if (map_.objects.array.empty()) {
+    HEED_RETURN_IF_ERROR(Compile(b->get(), el, "", {}, "objects.fields"));
+  } else {
+    HEED_RETURN_IF_ERROR(Compile(b->get(), {}, map_.objects.array, el, "objects.array/fields"));
+  }
+  add(std::move(*b), [this](Source* x, const RawMessage& m) { return BoxesMessage(x, m); });
+  auto c = Open("objects.cloud", role.cloud, {"sensor_msgs/PointCloud2"});
+  if (!c) return c.status();
+  (*c)->whole = true;
+  add(std::move(*c), [this](Source* x, const RawMessage& m) { return CloudMessage(x, m); });
+  auto i = Open("objects.camera_info", role.camera_info, {"sensor_msgs/CameraInfo"});
+  if (!i) return i.status();
+  (*i)->whole = true;
+  add(std::move(*i), [this](Source* x, const RawMessage& m) { return CameraInfoMessage(x, m); });
+  if (have_static_tf || (!role.lidar_to_camera.from_tf && !role.lidar_to_vehicle.from_tf)) {
+    return Status::Ok();
+  }
+  auto t = Open(role.lidar_to_camera.from_tf ? "objects.lidar_to_camera" : "objects.lidar_to_vehicle",
+                "/tf_static", {"tf2_msgs/TFMessage"});
+  if (!t) return t.status();
+  (*t)->role = "objects static";
+  std::vector<std::string> tel = {"header.stamp.sec", (*t)->schema.format == WireFormat::kRos1
+                                                          ? "header.stamp.nsec"
+                                                          : "header.stamp.nanosec"};
+  for (const char* p : {"header.frame_id", "child_frame_id", "transform.translation.x",
+                        "transform.translation.y", "transform.translation.z",
+                        "transform.rotation.x", "transform.rotation.y", "transform.rotation.z",
+                        "transform.rotation.w"}) {
+    tel.push_back(p);
+  }
+  HEED_RETURN_IF_ERROR(Compile(t->get(), {}, "transforms", tel));
+  add(std::move(*t), [this](Source* x, const RawMessage& m) { return TfMessage(x, m, true); });
+  return Status::Ok();
+}
+
 Status Converter::FinishObjects() {
   const auto& ego = result_.drive.ego;
   if (map_.objects.frame == ObjectsRole::Frame::kMap) {
@@ -566,6 +841,7 @@ Result<RecordingDrive> Converter::Run() {
       auto est = factory(mp.head.headpose);
       if (!est) return est.status().WithContext(mp.path + ": head.headpose");
       images_ = std::move(*est);
+      (*s)->whole = true;
       add(std::move(*s), [this](Source* x, const RawMessage& m) { return Images(x, m); });
     }
   }
@@ -636,7 +912,13 @@ Result<RecordingDrive> Converter::Run() {
       add(std::move(*i), [this](Source* x, const RawMessage& m) { return ImuMessage(x, m); });
     }
   }
-  if (mp.objects.named()) {
+  if (mp.objects.box_cloud.named()) {
+    result_.has_objects = true;
+    const bool have_static_tf = std::any_of(sources.begin(), sources.end(), [](const auto& s) {
+      return s->role == "ego.pose static";
+    });
+    HEED_RETURN_IF_ERROR(OpenBoxCloud(add, have_static_tf));
+  } else if (mp.objects.named()) {
     result_.has_objects = true;
     auto s = Open("objects", mp.objects.topic, {});
     if (!s) return s.status();
@@ -674,7 +956,7 @@ Result<RecordingDrive> Converter::Run() {
     const int si = m.topic < by_topic.size() ? by_topic[m.topic] : -1;
     if (si < 0) return Status::Ok();
     Source* s = sources[static_cast<size_t>(si)].get();
-    if (s->role != "head.images") {
+    if (!s->whole) {
       const Status st = s->reader.Read(m.data, &s->out);
       if (!st.ok()) return InvalidInput(fmt::format("{}: {}", WhereMessage(*s), st.message()));
     }
@@ -694,7 +976,7 @@ Result<RecordingDrive> Converter::Run() {
     }
   }
   for (const auto& s : sources) {
-    if (s->index == 0 && s->role != "ego.pose static") {
+    if (s->index == 0 && s->role != "ego.pose static" && s->role != "objects static") {
       return InvalidInput(fmt::format("{}: topic {} ({}) has no messages", rec_.path(),
                                       s->topic_name, s->role));
     }
@@ -713,6 +995,7 @@ Result<RecordingDrive> Converter::Run() {
                                                       tf_parent_, tf_child_)
                                         : ""));
   }
+  if (mp.objects.box_cloud.named()) HEED_RETURN_IF_ERROR(ResolveBoxes(true));
   if (result_.has_objects) HEED_RETURN_IF_ERROR(FinishObjects());
   return std::move(result_);
 }

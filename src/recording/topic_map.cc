@@ -121,26 +121,108 @@ class MapParser {
     return Status::Ok();
   }
 
-  Status Objects(const YAML::Node& n, ObjectsRole* o) const {
-    HEED_RETURN_IF_ERROR(
-        CheckKeys(n, "objects", {"topic", "array", "fields", "class_map", "frame", "tracked"}));
-    HEED_RETURN_IF_ERROR(String(n, "objects", "topic", &o->topic));
-    if (o->topic.empty()) return Error(n, "objects.topic", "missing");
-    HEED_RETURN_IF_ERROR(String(n, "objects", "array", &o->array));
+  Status OptionalNumber(const YAML::Node& n, const char* key, double* out) const {
+    const YAML::Node v = n[key];
+    if (!v.IsDefined() || v.IsNull()) return Status::Ok();
+    auto d = Number(v, std::string("objects.") + key);
+    if (!d) return d.status();
+    *out = *d;
+    return Status::Ok();
+  }
+
+  // `tf`, {parent: P, child: C} (frames in /tf_static) or 16 numbers (row-major 4x4).
+  Status Transform(const YAML::Node& n, const char* key, LidarTransform* t) const {
+    const YAML::Node v = n[key];
+    const std::string k = std::string("objects.") + key;
+    if (!v.IsDefined() || v.IsNull()) return Status::Ok();
+    if (v.IsScalar()) {
+      if (v.Scalar() != "tf") return Error(v, k, "must be tf, {parent, child} or 16 numbers");
+      return Status::Ok();
+    }
+    if (v.IsMap()) {
+      HEED_RETURN_IF_ERROR(CheckKeys(v, k, {"parent", "child"}));
+      HEED_RETURN_IF_ERROR(String(v, k, "parent", &t->parent));
+      return String(v, k, "child", &t->child);
+    }
+    if (!v.IsSequence() || v.size() != 16) {
+      return Error(v, k, "a matrix must be 16 numbers (4x4, row major, target_from_lidar)");
+    }
+    for (size_t i = 0; i < 16; ++i) {
+      auto d = Number(v[i], fmt::format("{}[{}]", k, i));
+      if (!d) return d.status();
+      t->matrix[i] = *d;
+    }
+    const auto& m = t->matrix;
+    if (m[12] != 0 || m[13] != 0 || m[14] != 0 || m[15] != 1) {
+      return Error(v, k, "the last row of the matrix must be 0 0 0 1");
+    }
+    t->from_tf = false;
+    return Status::Ok();
+  }
+
+  Status BoxCloud(const YAML::Node& n, ObjectsRole* o) const {
+    BoxCloudRole& b = o->box_cloud;
+    HEED_RETURN_IF_ERROR(String(n, "objects", "boxes", &b.boxes));
+    HEED_RETURN_IF_ERROR(String(n, "objects", "cloud", &b.cloud));
+    HEED_RETURN_IF_ERROR(String(n, "objects", "camera_info", &b.camera_info));
+    HEED_RETURN_IF_ERROR(String(n, "objects", "vehicle_frame", &b.vehicle_frame));
+    if (!o->topic.empty()) return Error(n, "objects.topic", "give either 'topic' or 'boxes'");
+    if (b.cloud.empty()) return Error(n, "objects.cloud", "missing (the PointCloud2 topic)");
+    if (b.camera_info.empty()) {
+      return Error(n, "objects.camera_info", "missing (the CameraInfo topic)");
+    }
+    if (n["frame"].IsDefined()) return Error(n["frame"], "objects.frame", "not with 'boxes'");
+    HEED_RETURN_IF_ERROR(Transform(n, "lidar_to_camera", &b.lidar_to_camera));
+    HEED_RETURN_IF_ERROR(Transform(n, "lidar_to_vehicle", &b.lidar_to_vehicle));
+    HEED_RETURN_IF_ERROR(OptionalNumber(n, "max_cloud_offset_s", &b.max_cloud_offset_s));
+    if (!(b.max_cloud_offset_s >= 0)) {
+      return Error(n["max_cloud_offset_s"], "objects.max_cloud_offset_s", "must be >= 0");
+    }
+    HEED_RETURN_IF_ERROR(OptionalNumber(n, "ground_z_m", &b.ground_z_m));
+    HEED_RETURN_IF_ERROR(OptionalNumber(n, "min_score", &b.min_score));
     const YAML::Node f = n["fields"];
     if (!f.IsDefined() || f.IsNull()) return Error(n, "objects.fields", "missing");
-    HEED_RETURN_IF_ERROR(
-        CheckKeys(f, "objects.fields", {"id", "class", "x", "y", "width", "length"}));
-    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "id", &o->fields.id));
-    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "class", &o->fields.cls));
-    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "x", &o->fields.x));
-    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "y", &o->fields.y));
-    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "width", &o->fields.width));
-    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "length", &o->fields.length));
-    for (const auto& [k, v] : {std::pair{"class", &o->fields.cls}, std::pair{"x", &o->fields.x},
-                               std::pair{"y", &o->fields.y}}) {
+    const char* where = "objects.fields";
+    HEED_RETURN_IF_ERROR(CheckKeys(f, where, {"class", "score", "x_min", "y_min", "x_max", "y_max",
+                                              "x_center", "y_center", "width", "height"}));
+    BoxFields& bf = b.fields;
+    for (const auto& [k, v] :
+         {std::pair{"class", &bf.cls}, std::pair{"score", &bf.score}, std::pair{"x_min", &bf.x_min},
+          std::pair{"y_min", &bf.y_min}, std::pair{"x_max", &bf.x_max},
+          std::pair{"y_max", &bf.y_max}, std::pair{"x_center", &bf.x_center},
+          std::pair{"y_center", &bf.y_center}, std::pair{"width", &bf.width},
+          std::pair{"height", &bf.height}}) {
+      HEED_RETURN_IF_ERROR(String(f, where, k, v));
+    }
+    if (bf.cls.empty()) return Error(f, "objects.fields.class", "missing");
+    const bool corners = !bf.x_min.empty() || !bf.y_min.empty() || !bf.x_max.empty() ||
+                         !bf.y_max.empty();
+    const bool centre = !bf.x_center.empty() || !bf.y_center.empty() || !bf.width.empty() ||
+                        !bf.height.empty();
+    if (corners == centre) {
+      return Error(f, where, "give the box as x_min, y_min, x_max, y_max or as x_center, "
+                             "y_center, width, height");
+    }
+    const std::vector<std::pair<const char*, const std::string*>> need =
+        corners ? std::vector<std::pair<const char*, const std::string*>>{
+                      {"x_min", &bf.x_min}, {"y_min", &bf.y_min}, {"x_max", &bf.x_max},
+                      {"y_max", &bf.y_max}}
+                : std::vector<std::pair<const char*, const std::string*>>{
+                      {"x_center", &bf.x_center}, {"y_center", &bf.y_center},
+                      {"width", &bf.width}, {"height", &bf.height}};
+    for (const auto& [k, v] : need) {
       if (v->empty()) return Error(f, std::string("objects.fields.") + k, "missing");
     }
+    o->tracked = false;
+    if (const YAML::Node t = n["tracked"]; t.IsDefined() && !t.IsNull()) {
+      bool tracked = false;
+      HEED_RETURN_IF_ERROR(Bool(n, "objects", "tracked", &tracked));
+      if (tracked) return Error(t, "objects.tracked", "boxes are detections: must be false");
+    }
+    return Status::Ok();
+  }
+
+  Status ClassMap(const YAML::Node& n, ObjectsRole* o) const {
     if (const YAML::Node c = n["class_map"]; c.IsDefined() && !c.IsNull()) {
       if (!c.IsMap()) return Error(c, "objects.class_map", "must be a mapping");
       for (const auto& kv : c) {
@@ -155,6 +237,38 @@ class MapParser {
         }
         o->class_map[k] = name;
       }
+    }
+    return Status::Ok();
+  }
+
+  Status Objects(const YAML::Node& n, ObjectsRole* o) const {
+    HEED_RETURN_IF_ERROR(CheckKeys(
+        n, "objects",
+        {"topic", "array", "fields", "class_map", "frame", "tracked", "boxes", "cloud",
+         "camera_info", "lidar_to_camera", "lidar_to_vehicle", "vehicle_frame",
+         "max_cloud_offset_s", "ground_z_m", "min_score"}));
+    HEED_RETURN_IF_ERROR(String(n, "objects", "topic", &o->topic));
+    HEED_RETURN_IF_ERROR(String(n, "objects", "array", &o->array));
+    HEED_RETURN_IF_ERROR(ClassMap(n, o));
+    if (const YAML::Node b = n["boxes"]; b.IsDefined() && !b.IsNull()) return BoxCloud(n, o);
+    for (const char* k : {"cloud", "camera_info", "lidar_to_camera", "lidar_to_vehicle",
+                          "vehicle_frame", "max_cloud_offset_s", "ground_z_m", "min_score"}) {
+      if (n[k].IsDefined()) return Error(n[k], std::string("objects.") + k, "only with 'boxes'");
+    }
+    if (o->topic.empty()) return Error(n, "objects.topic", "missing");
+    const YAML::Node f = n["fields"];
+    if (!f.IsDefined() || f.IsNull()) return Error(n, "objects.fields", "missing");
+    HEED_RETURN_IF_ERROR(
+        CheckKeys(f, "objects.fields", {"id", "class", "x", "y", "width", "length"}));
+    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "id", &o->fields.id));
+    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "class", &o->fields.cls));
+    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "x", &o->fields.x));
+    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "y", &o->fields.y));
+    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "width", &o->fields.width));
+    HEED_RETURN_IF_ERROR(String(f, "objects.fields", "length", &o->fields.length));
+    for (const auto& [k, v] : {std::pair{"class", &o->fields.cls}, std::pair{"x", &o->fields.x},
+                               std::pair{"y", &o->fields.y}}) {
+      if (v->empty()) return Error(f, std::string("objects.fields.") + k, "missing");
     }
     std::string frame;
     HEED_RETURN_IF_ERROR(String(n, "objects", "frame", &frame));

@@ -2,6 +2,7 @@
 // (head, ego, objects), read from a YAML file given as `--topics FILE`.
 #pragma once
 
+#include <array>
 #include <map>
 #include <optional>
 #include <string>
@@ -36,6 +37,37 @@ struct ObjectFields {
   std::string id, cls, x, y, width, length;  // dot paths into each element ("" = not mapped)
 };
 
+// The fields of one 2D box (pixels): corners (x_min..y_max) or centre and size
+// (x_center, y_center, width, height); class and score optional paths too.
+struct BoxFields {
+  std::string cls, score;
+  std::string x_min, y_min, x_max, y_max;
+  std::string x_center, y_center, width, height;
+  bool centre_form() const { return !x_center.empty(); }
+};
+
+// How the cloud's points reach the camera or the vehicle frame: from /tf_static (the frames
+// named here, or "" = the messages' header.frame_id: the CameraInfo's for the camera, the
+// cloud's for the lidar, `vehicle_frame` for the vehicle), or a fixed 4x4 matrix (row major,
+// target_from_lidar) given in the topic map.
+struct LidarTransform {
+  bool from_tf = true;
+  std::string parent, child;
+  std::array<double, 16> matrix{};
+};
+
+// 2D boxes + sensor_msgs/PointCloud2 + sensor_msgs/CameraInfo -> `heed localise` -> the tracker.
+struct BoxCloudRole {
+  std::string boxes, cloud, camera_info;  // topics ("" = this source is not used)
+  BoxFields fields;
+  LidarTransform lidar_to_camera, lidar_to_vehicle;
+  std::string vehicle_frame = "base_link";
+  double max_cloud_offset_s = 0.05;  // a box message pairs with the nearest cloud within this
+  double ground_z_m = -1.65;         // as `heed localise --ground-z`
+  double min_score = 0.0;            // boxes scoring below are ignored (`--min-score`)
+  bool named() const { return !boxes.empty(); }
+};
+
 struct ObjectsRole {
   std::string topic;
   std::string array;  // field holding the list; "" = one object per message
@@ -43,7 +75,8 @@ struct ObjectsRole {
   std::map<std::string, std::string> class_map;  // label as text -> class name (M2)
   enum class Frame { kVehicle, kMap } frame = Frame::kVehicle;
   bool tracked = true;  // false: detections without ids, run through the GM-PHD tracker
-  bool named() const { return !topic.empty(); }
+  BoxCloudRole box_cloud;  // instead of `topic`: boxes localised in a point cloud (untracked)
+  bool named() const { return !topic.empty() || box_cloud.named(); }
 };
 
 // Defaults for the drive keys of drive.yaml (M2) that a recording's own STEM.yaml does not set.
