@@ -237,6 +237,7 @@ if(HEED_BUILD_TESTS)
     src/recording/topic_map_test.cc
     src/recording/to_drive_test.cc
     src/recording/mcap_test.cc
+    src/recording/box_cloud_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

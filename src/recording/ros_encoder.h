@@ -51,6 +51,11 @@ class Encoder {
   void Pose(double x, double y, double qx, double qy, double qz, double qw) {
     for (double v : {x, y, 0.0, qx, qy, qz, qw}) Put<double>(v);
   }
+  // Raw bytes (a uint8[] payload after its length).
+  void Bytes(const void* data, size_t n) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    b_.insert(b_.end(), p, p + n);
+  }
   std::span<const uint8_t> bytes() const { return b_; }
 
  private:

@@ -650,12 +650,15 @@ Status Converter::ResolveBoxes(bool at_end) {
     const BoxScan& b = pending_boxes_.front();
     const std::string where = fmt::format("{}: topic {} message {} (t = {:.6f})", rec_.path(),
                                           role.boxes, b.index, b.t);
-    // Wait for a cloud at or after the boxes (the nearest is then known) and the camera.
-    if (!at_end && (clouds_.empty() || clouds_.back().t < b.t || !camera_)) break;
+    // Wait for a cloud at or after the boxes (the nearest is then known), the camera and the
+    // transforms, at most kCloudKeepS of cloud time.
+    const bool last_chance = at_end || (!clouds_.empty() && clouds_.back().t - b.t > kCloudKeepS);
+    if (!last_chance && (clouds_.empty() || clouds_.back().t < b.t || !camera_)) break;
     if (!camera_) {
-      return InvalidInput(fmt::format("{}: no CameraInfo on {} (objects.camera_info) before the "
-                                      "end of the recording",
-                                      where, role.camera_info));
+      return InvalidInput(fmt::format("{}: no CameraInfo on {} (objects.camera_info) {}", where,
+                                      role.camera_info,
+                                      at_end ? "before the end of the recording"
+                                             : fmt::format("within {} s", kCloudKeepS)));
     }
     const Cloud* best = nullptr;
     for (const Cloud& c : clouds_) {
@@ -679,10 +682,10 @@ Status Converter::ResolveBoxes(bool at_end) {
                                       source.empty() ? "(no frame_id)" : source, key));
     };
     auto cam = transform(role.lidar_to_camera, camera_->frame_id, "lidar_to_camera");
-    if (!cam && !at_end) break;  // the static transforms may come later
+    if (!cam && !last_chance) break;  // the static transforms may come later
     if (!cam) return cam.status();
     auto veh = transform(role.lidar_to_vehicle, StripSlash(role.vehicle_frame), "lidar_to_vehicle");
-    if (!veh && !at_end) break;
+    if (!veh && !last_chance) break;
     if (!veh) return veh.status();
     const std::vector<perception::CameraModel> cameras = {camera_->Camera(*cam)};
     auto res = perception::LocaliseBoxes(best->points, *veh, cameras, b.boxes, localiser_);
