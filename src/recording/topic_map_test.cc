@@ -52,6 +52,37 @@ TEST(TopicMap, TfAndFixForms) {
   EXPECT_EQ(img->head.headpose.at("detector"), "blazeface");
 }
 
+TEST(TopicMap, BoxesCloudForm) {
+  auto m = ParseTopicMap(R"(
+objects:
+  boxes: /detections
+  array: detections
+  fields: {class: label, score: score, x_center: cx, y_center: cy, width: w, height: h}
+  cloud: /velodyne_points
+  camera_info: /cam/camera_info
+  lidar_to_camera: {parent: cam, child: velo}
+  lidar_to_vehicle: [1, 0, 0, 0.5, 0, 1, 0, 0, 0, 0, 1, 1.7, 0, 0, 0, 1]
+  max_cloud_offset_s: 0.03
+  ground_z_m: -1.7
+  min_score: 0.4
+)",
+                         "t.yaml");
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  const BoxCloudRole& b = m->objects.box_cloud;
+  EXPECT_TRUE(m->objects.named());
+  EXPECT_FALSE(m->objects.tracked);
+  EXPECT_EQ(b.cloud, "/velodyne_points");
+  EXPECT_TRUE(b.fields.centre_form());
+  EXPECT_EQ(b.fields.height, "h");
+  EXPECT_TRUE(b.lidar_to_camera.from_tf);
+  EXPECT_EQ(b.lidar_to_camera.parent, "cam");
+  EXPECT_FALSE(b.lidar_to_vehicle.from_tf);
+  EXPECT_EQ(b.lidar_to_vehicle.matrix[11], 1.7);
+  EXPECT_EQ(b.vehicle_frame, "base_link");
+  EXPECT_DOUBLE_EQ(b.max_cloud_offset_s, 0.03);
+  EXPECT_DOUBLE_EQ(b.min_score, 0.4);
+}
+
 void ExpectError(const std::string& yaml, const std::string& part) {
   auto m = ParseTopicMap(yaml, "map.yaml");
   ASSERT_FALSE(m.ok()) << yaml;
@@ -73,6 +104,21 @@ TEST(TopicMap, Badarg) {
               "key 'objects.tracked'");
   ExpectError("objects: {topic: /o, fields: {class: c, x: a, y: b}, class_map: {0: tree}}\n",
               "key 'objects.class_map.0'");
+  const std::string box = "objects: {boxes: /b, cloud: /c, camera_info: /i, ";
+  ExpectError(box + "fields: {class: l, x_min: a, y_min: b, x_max: c}}\n",
+              "key 'objects.fields.y_max': missing");
+  ExpectError(box + "fields: {class: l, x_min: a, y_min: b, x_max: c, y_max: d, width: w}}\n",
+              "x_min, y_min, x_max, y_max or as x_center");
+  ExpectError("objects: {boxes: /b, camera_info: /i, fields: {class: l}}\n",
+              "key 'objects.cloud': missing");
+  ExpectError("objects: {boxes: /b, cloud: /c, fields: {class: l}}\n",
+              "key 'objects.camera_info': missing");
+  ExpectError(box + "lidar_to_camera: [1, 2], fields: {class: l}}\n",
+              "key 'objects.lidar_to_camera': a matrix must be 16 numbers");
+  ExpectError(box + "tracked: true, fields: {class: l, x_min: a, y_min: b, x_max: c, y_max: d}}\n",
+              "key 'objects.tracked': boxes are detections");
+  ExpectError("objects: {topic: /o, cloud: /c, fields: {class: c, x: a, y: b}}\n",
+              "key 'objects.cloud': only with 'boxes'");
   ExpectError("defaults: {eye_point_m: [1]}\n", "key 'defaults.eye_point_m'");
   ExpectError("defaults: {laps: [{lap: 1, start: 5, end: 2}]}\n", "key 'defaults.laps[0]'");
   ExpectError("[1, 2]\n", "top level must be a mapping");
