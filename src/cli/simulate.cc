@@ -84,6 +84,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
     bool quiet = false;
     std::string world;
     std::string format = "folder";
+    double ego_hz = 10.0;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -109,11 +110,20 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
                   "recording (drive_X.bag + drive_X.yaml) with OUT/topics.yaml (METHOD.md M10)")
       ->check(CLI::IsMember({"folder", "bag", "mcap"}))
       ->capture_default_str();
+  CLI::Option* ego_hz = sub->add_option("--ego-hz", args->ego_hz,
+                  "Odometry rate (ego.csv rows, /odom messages), Hz: at most 100 (the simulation "
+                  "step); not with --world")
+      ->check(CLI::Range(0.01, 100.0))
+      ->capture_default_str();
   sub->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
-  ctx.runs.emplace_back(sub, [args]() {
+  ctx.runs.emplace_back(sub, [args, ego_hz]() {
     sim::StudyOptions o;
     o.seed = args->seed;
     o.hard = args->hard;
+    o.ego_rate_hz = args->ego_hz;
+    if (!args->world.empty() && ego_hz->count() > 0) {
+      return ReportError(InvalidInput("--ego-hz applies to the study and --hours, not --world"));
+    }
     if (args->hours > 0) {
       o.drivers = sim::LongDrivePlan(args->hours, args->seed);
       o.max_drive_s = args->hours * 3600.0;
