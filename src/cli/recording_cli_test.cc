@@ -174,6 +174,74 @@ std::vector<Pose> ReadEgo(const std::string& path) {
   return out;
 }
 
+// --ego-hz: odometry at the 50 Hz in the folder and in the bag (same messages).
+TEST(RecordingSimulate, EgoRateOption) {
+  ScratchDir dir;
+  RunResult r = RunHeed("simulate -q --hours 0.01 --ego-hz 50 --out " + dir.Sub("f"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  auto ego = io::ReadEgoCsv(dir.Sub("f/drive_L/ego.csv"));
+  ASSERT_TRUE(ego.ok()) << ego.status().message();
+  ASSERT_GT(ego->size(), 100u);
+  const double rate = static_cast<double>(ego->size() - 1) / (ego->back().t - ego->front().t);
+  EXPECT_NEAR(rate, 50.0, 0.5);
+  r = RunHeed("simulate -q --hours 0.01 --ego-hz 50 --format bag --out " + dir.Sub("b"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunHeed("inspect " + dir.Sub("b/drive_L.bag"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find(std::to_string(ego->size())), std::string::npos) << r.output;
+  r = RunHeed("simulate -q --ego-hz 500 --out " + dir.Sub("x"));
+  EXPECT_NE(r.exit_code, 0);
+  r = RunHeed("simulate -q --world junction --ego-hz 50 --out " + dir.Sub("x"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--ego-hz"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("x")));
+}
+
+// Circular mean of (fix heading - odometry heading at the fix time) and the RMS about it, degrees.
+std::pair<double, double> HeadingOffsetDeg(const std::vector<Pose>& odom,
+                                           const std::vector<Pose>& fix) {
+  std::vector<double> dh;
+  size_t j = 0;
+  for (const Pose& f : fix) {
+    while (j + 1 < odom.size() && odom[j + 1].t < f.t) ++j;
+    if (f.t < odom.front().t || j + 1 >= odom.size()) continue;
+    dh.push_back(std::remainder(f.h - odom[j].h, 2 * M_PI));
+  }
+  double cs = 0, sn = 0;
+  for (double d : dh) cs += std::cos(d), sn += std::sin(d);
+  const double mean = std::atan2(sn, cs);
+  double sq = 0;
+  for (double d : dh) sq += std::pow(std::remainder(d - mean, 2 * M_PI), 2);
+  return {mean * 180 / M_PI, std::sqrt(sq / static_cast<double>(dh.size())) * 180 / M_PI};
+}
+
+// The real IMU is mounted on its side (roll ~90 deg) and yawed: with its mounting in the map the
+// fix + IMU heading follows the odometry's (mean offset ~0, spread as without the mounting).
+TEST(RecordingRealBags, ImuMountingAlignsTheHeading) {
+  const std::string bag = kBags + "/robot_localization_test1.bag";
+  ASSERT_TRUE(fs::exists(bag)) << bag << " is missing";
+  ScratchDir dir;
+  std::vector<Pose> ego[3];
+  const char* maps[3] = {"ego: {pose: /husky_velocity_controller/odom}\n",
+                         "ego: {fix: /fix, imu: /imu/data}\n",
+                         "ego: {fix: /fix, imu: /imu/data, imu_mount_rpy_deg: [90, 0, -72.6]}\n"};
+  for (int i = 0; i < 3; ++i) {
+    const std::string out = dir.Sub(fmt::format("e{}", i));
+    RunResult r = RunHeed("ingest -q " + bag + " --topics " +
+                          dir.Write(fmt::format("m{}.yaml", i), maps[i]) + " --out " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    ego[i] = ReadEgo(out + "/ego.csv");
+  }
+  const auto [mean0, rms0] = HeadingOffsetDeg(ego[0], ego[1]);
+  const auto [mean1, rms1] = HeadingOffsetDeg(ego[0], ego[2]);
+  std::printf("IMU heading - odometry: as mounted %.1f deg (RMS %.1f), with the mounting %.1f deg "
+              "(RMS %.1f)\n",
+              mean0, rms0, mean1, rms1);
+  EXPECT_NEAR(mean0, -72.6, 1.0);
+  EXPECT_NEAR(mean1, 0.0, 1.0);
+  EXPECT_NEAR(rms1, rms0, 1.0);
+}
+
 TEST(RecordingRealBags, OdometryAndFixTracksHaveTheSameShape) {
   const std::string bag = kBags + "/robot_localization_test1.bag";
   ASSERT_TRUE(fs::exists(bag)) << bag << " is missing";
@@ -193,13 +261,11 @@ TEST(RecordingRealBags, OdometryAndFixTracksHaveTheSameShape) {
   // The odometry at each fix time (linear), then the best rigid 2D fit (rotation + shift) of the
   // fix track onto it: the residual says whether the shapes agree.
   std::vector<std::array<double, 4>> pairs;  // odom x, y, fix x, y
-  std::vector<double> dh;                    // fix (IMU) heading minus odometry heading
   size_t j = 0;
   for (const Pose& f : fix) {
     while (j + 1 < odom.size() && odom[j + 1].t < f.t) ++j;
     if (f.t < odom.front().t || j + 1 >= odom.size()) continue;
     const double u = (f.t - odom[j].t) / (odom[j + 1].t - odom[j].t);
-    dh.push_back(std::remainder(f.h - odom[j].h, 2 * M_PI));
     pairs.push_back({odom[j].x + u * (odom[j + 1].x - odom[j].x),
                      odom[j].y + u * (odom[j + 1].y - odom[j].y), f.x, f.y});
   }
@@ -227,13 +293,9 @@ TEST(RecordingRealBags, OdometryAndFixTracksHaveTheSameShape) {
   // offset is the mounting of the IMU and the frames). Printed, not asserted: this bag's IMU is
   // mounted rotated (its quaternion has large roll and pitch), so its yaw is not the heading
   // without the base_link -> imu transform (see the report).
-  double cs = 0, sn = 0;
-  for (double d : dh) cs += std::cos(d), sn += std::sin(d);
-  const double mean = std::atan2(sn, cs);
-  double hsq = 0;
-  for (double d : dh) hsq += std::pow(std::remainder(d - mean, 2 * M_PI), 2);
-  std::printf("heading: IMU yaw - odometry heading: mean %.1f deg, RMS about it %.1f deg\n",
-              mean * 180 / M_PI, std::sqrt(hsq / dh.size()) * 180 / M_PI);
+  const auto [mean, rms_h] = HeadingOffsetDeg(odom, fix);
+  std::printf("heading: IMU yaw - odometry heading: mean %.1f deg, RMS about it %.1f deg\n", mean,
+              rms_h);
   std::printf("odometry vs fix track: %zu pairs, extent %.1f m, rotation %.1f deg, RMS %.2f m\n",
               pairs.size(), extent, th * 180 / M_PI, rms);
   EXPECT_GT(extent, 20.0);  // the drive covers ground

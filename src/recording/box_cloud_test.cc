@@ -26,6 +26,7 @@ using heed::testing::RunResult;
 using heed::testing::ScratchDir;
 using internal::Encoder;
 using internal::kSep;
+using internal::TfMessageDef;
 
 std::string HeaderDef(bool ros2) { return internal::HeaderDef(ros2); }
 
@@ -48,15 +49,6 @@ std::string CameraInfoDef(bool ros2) {
          HeaderDef(ros2) + kSep +
          "MSG: sensor_msgs/RegionOfInterest\nuint32 x_offset\nuint32 y_offset\nuint32 height\n"
          "uint32 width\nbool do_rectify\n";
-}
-std::string TfMessageDef(bool ros2) {
-  return "geometry_msgs/TransformStamped[] transforms\n" + std::string(kSep) +
-         "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\n"
-         "geometry_msgs/Transform transform\n" +
-         HeaderDef(ros2) + kSep +
-         "MSG: geometry_msgs/Transform\nVector3 translation\nQuaternion rotation\n" + kSep +
-         "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n" + kSep +
-         "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n";
 }
 // A detector's output as a user would publish it: a custom array type.
 std::string BoxArrayDef(bool ros2) {

@@ -91,6 +91,15 @@ inline std::string OdometryDef(bool ros2) {
          kSep + "MSG: geometry_msgs/Twist\nVector3 linear\nVector3 angular\n" + kSep +
          "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
 }
+inline std::string TfMessageDef(bool ros2) {
+  return "geometry_msgs/TransformStamped[] transforms\n" + std::string(kSep) +
+         "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\n"
+         "geometry_msgs/Transform transform\n" +
+         HeaderDef(ros2) + kSep +
+         "MSG: geometry_msgs/Transform\nVector3 translation\nQuaternion rotation\n" + kSep +
+         "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n" + kSep +
+         "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n";
+}
 inline std::string TrackedObjectArrayDef(bool ros2) {
   return "# Objects of one perception time step, vehicle frame (heed simulate)\n"
          "std_msgs/Header header\nheed_msgs/TrackedObject[] objects\n" +

@@ -150,6 +150,9 @@ class Converter {
   Status Compile(Source* s, std::vector<std::string> paths, const std::string& array = "",
                  const std::vector<std::string>& element_paths = {},
                  const std::string& map_key = "");
+  // A tf2_msgs/TFMessage reader. Element layout: time (sec, nsec), frame_id, child_frame_id,
+  // translation, rotation.
+  Status CompileTf(Source* s);
   // Time order per topic: strictly increasing (head, ego) or non-decreasing (objects).
   Status CheckTime(Source* s, double t, bool strictly) const;
 
@@ -194,7 +197,9 @@ class Converter {
     double t, lat, lon, alt;
   };
   std::vector<Fix> fixes_;
-  std::vector<std::pair<double, double>> imu_yaw_;  // t, yaw rad
+  std::vector<std::pair<double, double>> imu_yaw_;  // t, yaw rad (of world <- imu <- base)
+  std::vector<std::pair<double, Quat>> imu_q_;      // imu_mount tf: t, world <- imu (raw)
+  std::string imu_frame_;                           // the first Imu's header.frame_id
   // Objects before the frame conversion / tracker.
   std::vector<Detection> objects_;
   std::unique_ptr<ImageHeadEstimator> images_;
@@ -271,6 +276,19 @@ Status Converter::Compile(Source* s, std::vector<std::string> paths, const std::
   }
   s->reader = std::move(*r);
   return Status::Ok();
+}
+
+Status Converter::CompileTf(Source* s) {
+  std::vector<std::string> el = {"header.stamp.sec", s->schema.format == WireFormat::kRos1
+                                                         ? "header.stamp.nsec"
+                                                         : "header.stamp.nanosec"};
+  for (const char* p : {"header.frame_id", "child_frame_id", "transform.translation.x",
+                        "transform.translation.y", "transform.translation.z",
+                        "transform.rotation.x", "transform.rotation.y", "transform.rotation.z",
+                        "transform.rotation.w"}) {
+    el.push_back(p);
+  }
+  return Compile(s, {}, "transforms", el);
 }
 
 Status Converter::CheckTime(Source* s, double t, bool strictly) const {
@@ -438,16 +456,54 @@ Status Converter::FixMessage(Source* s, const RawMessage& m) {
   return Status::Ok();
 }
 
+Quat Conjugate(const Quat& q) { return {-q.x, -q.y, -q.z, q.w}; }
+
+Quat FromRpyDeg(const double rpy_deg[3]) {
+  const double r = rpy_deg[0] / kRadToDeg / 2, p = rpy_deg[1] / kRadToDeg / 2,
+               y = rpy_deg[2] / kRadToDeg / 2;
+  const double cr = std::cos(r), sr = std::sin(r), cp = std::cos(p), sp = std::sin(p),
+               cy = std::cos(y), sy = std::sin(y);
+  return {sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+          cr * cp * cy + sr * sp * sy};
+}
+
 Status Converter::ImuMessage(Source* s, const RawMessage& m) {
   const double t = s->Time(m);
   HEED_RETURN_IF_ERROR(CheckTime(s, t, true));
-  if (const auto e = ToEuler({s->Value(0), s->Value(1), s->Value(2), s->Value(3)})) {
-    imu_yaw_.emplace_back(t, e->yaw);
+  const Quat q{s->Value(0), s->Value(1), s->Value(2), s->Value(3)};
+  const EgoRole& ego = map_.ego;
+  if (ego.imu_mount == EgoRole::ImuMount::kTf) {
+    // base_link <- imu comes from /tf_static, possibly later: kept raw until the end.
+    if (imu_frame_.empty()) imu_frame_ = StripSlash(s->out.strings[s->time_slots + 4]);
+    imu_q_.emplace_back(t, q);
+    return Status::Ok();
   }
+  // world <- base = (world <- imu) * (base <- imu)^-1.
+  const Quat base = ego.imu_mount == EgoRole::ImuMount::kAngles
+                        ? Mul(q, Conjugate(FromRpyDeg(ego.imu_mount_rpy_deg)))
+                        : q;
+  if (const auto e = ToEuler(base)) imu_yaw_.emplace_back(t, e->yaw);
   return Status::Ok();
 }
 
 Status Converter::FinishEgoFromFix() {
+  if (!imu_q_.empty()) {
+    const std::string parent = StripSlash(map_.ego.imu_parent);
+    const std::string child = map_.ego.imu_child.empty() ? imu_frame_ : StripSlash(map_.ego.imu_child);
+    const auto m = LookupTf(parent, child);
+    if (!m) {
+      return InvalidInput(fmt::format("{}: topic {} (ego.imu_mount): no transform {} <- {} in "
+                                      "/tf_static",
+                                      rec_.path(), map_.ego.imu, parent,
+                                      child.empty() ? "(no frame_id)" : child));
+    }
+    const Eigen::Quaterniond r(Eigen::Matrix3d(m->topLeftCorner<3, 3>()));
+    const Quat mount{r.x(), r.y(), r.z(), r.w()};
+    for (const auto& [t, q] : imu_q_) {
+      if (const auto e = ToEuler(Mul(q, Conjugate(mount)))) imu_yaw_.emplace_back(t, e->yaw);
+    }
+    imu_q_.clear();
+  }
   if (fixes_.empty()) {
     return InvalidInput(fmt::format("{}: topic {} (ego.fix): no message with a valid fix",
                                     rec_.path(), map_.ego.fix));
@@ -750,16 +806,7 @@ Status Converter::OpenBoxCloud(
                 "/tf_static", {"tf2_msgs/TFMessage"});
   if (!t) return t.status();
   (*t)->role = "objects static";
-  std::vector<std::string> tel = {"header.stamp.sec", (*t)->schema.format == WireFormat::kRos1
-                                                          ? "header.stamp.nsec"
-                                                          : "header.stamp.nanosec"};
-  for (const char* p : {"header.frame_id", "child_frame_id", "transform.translation.x",
-                        "transform.translation.y", "transform.translation.z",
-                        "transform.rotation.x", "transform.rotation.y", "transform.rotation.z",
-                        "transform.rotation.w"}) {
-    tel.push_back(p);
-  }
-  HEED_RETURN_IF_ERROR(Compile(t->get(), {}, "transforms", tel));
+  HEED_RETURN_IF_ERROR(CompileTf(t->get()));
   add(std::move(*t), [this](Source* x, const RawMessage& m) { return TfMessage(x, m, true); });
   return Status::Ok();
 }
@@ -861,18 +908,7 @@ Result<RecordingDrive> Converter::Run() {
                       is_static);
         if (!s) return s.status();
         if (!*s) continue;
-        // Element layout: time (1 or 2), frame_id, child_frame_id, translation, rotation.
-        std::vector<std::string> el = {"header.stamp.sec",
-                                       (*s)->schema.format == WireFormat::kRos1
-                                           ? "header.stamp.nsec"
-                                           : "header.stamp.nanosec"};
-        for (const char* p : {"header.frame_id", "child_frame_id", "transform.translation.x",
-                              "transform.translation.y", "transform.translation.z",
-                              "transform.rotation.x", "transform.rotation.y",
-                              "transform.rotation.z", "transform.rotation.w"}) {
-          el.push_back(p);
-        }
-        HEED_RETURN_IF_ERROR(Compile(s->get(), {}, "transforms", el));
+        HEED_RETURN_IF_ERROR(CompileTf(s->get()));
         add(std::move(*s), [this, is_static](Source* x, const RawMessage& m) {
           return TfMessage(x, m, is_static);
         });
@@ -910,9 +946,19 @@ Result<RecordingDrive> Converter::Run() {
       add(std::move(*f), [this](Source* x, const RawMessage& m) { return FixMessage(x, m); });
       auto i = Open("ego.imu", mp.ego.imu, {"sensor_msgs/Imu"});
       if (!i) return i.status();
-      HEED_RETURN_IF_ERROR(Compile(i->get(), {"orientation.x", "orientation.y", "orientation.z",
-                                              "orientation.w"}));
+      std::vector<std::string> paths = {"orientation.x", "orientation.y", "orientation.z",
+                                        "orientation.w"};
+      const bool mount_tf = mp.ego.imu_mount == EgoRole::ImuMount::kTf;
+      if (mount_tf) paths.push_back("header.frame_id");
+      HEED_RETURN_IF_ERROR(Compile(i->get(), paths));
       add(std::move(*i), [this](Source* x, const RawMessage& m) { return ImuMessage(x, m); });
+      if (mount_tf) {
+        auto t = Open("ego.imu_mount", "/tf_static", {"tf2_msgs/TFMessage"});
+        if (!t) return t.status();
+        HEED_RETURN_IF_ERROR(CompileTf(t->get()));
+        (*t)->role = "ego.pose static";  // /tf_static, shared with objects.boxes
+        add(std::move(*t), [this](Source* x, const RawMessage& m) { return TfMessage(x, m, true); });
+      }
     }
   }
   if (mp.objects.box_cloud.named()) {
@@ -989,7 +1035,9 @@ Result<RecordingDrive> Converter::Run() {
     if (!h) return h.status().WithContext(rec_.path() + ": topic " + mp.head.images);
     result_.drive.head = std::move(*h);
   }
-  if (!fixes_.empty() || !imu_yaw_.empty()) HEED_RETURN_IF_ERROR(FinishEgoFromFix());
+  if (!fixes_.empty() || !imu_yaw_.empty() || !imu_q_.empty()) {
+    HEED_RETURN_IF_ERROR(FinishEgoFromFix());
+  }
   if (result_.has_ego && result_.drive.ego.empty()) {
     return InvalidInput(fmt::format("{}: topic {} (ego): no pose could be read{}", rec_.path(),
                                     mp.ego.pose.empty() ? mp.ego.fix : mp.ego.pose,

@@ -212,15 +212,7 @@ TEST(ToDrive, UntrackedObjectsRunThroughTheTracker) {
 TEST(ToDrive, TfChainComposesParentToChild) {
   for (const bool ros2 : {false, true}) {
     MemoryRecording rec(ros2);
-    const std::string def =
-        std::string("geometry_msgs/TransformStamped[] transforms\n") + internal::kSep +
-        "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\n"
-        "Transform transform\n" +
-        internal::HeaderDef(ros2) + internal::kSep +
-        "MSG: geometry_msgs/Transform\nVector3 translation\nQuaternion rotation\n" +
-        internal::kSep + "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n" +
-        internal::kSep + "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\n"
-        "float64 w\n";
+    const std::string def = internal::TfMessageDef(ros2);
     const int tf = rec.AddTopic("/tf", "tf2_msgs/TFMessage", def);
     const int st = rec.AddTopic("/tf_static", "tf2_msgs/TFMessage", def);
     Encoder e(ros2);
@@ -254,25 +246,29 @@ TEST(ToDrive, TfChainComposesParentToChild) {
   }
 }
 
-TEST(ToDrive, FixAndImuProjectIntoTheTangentPlane) {
-  MemoryRecording rec(false);
-  const std::string hdr = internal::HeaderDef(false);
-  const int fix = rec.AddTopic(
-      "/fix", "sensor_msgs/NavSatFix",
-      "std_msgs/Header header\nNavSatStatus status\nfloat64 latitude\nfloat64 longitude\n"
-      "float64 altitude\nfloat64[9] position_covariance\nuint8 position_covariance_type\n" +
-          hdr + internal::kSep + "MSG: sensor_msgs/NavSatStatus\nint8 status\nuint16 service\n");
-  const int imu = rec.AddTopic(
-      "/imu", "sensor_msgs/Imu",
-      "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\nfloat64[9] "
-      "orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\nfloat64[9] "
-      "angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\nfloat64[9] "
-      "linear_acceleration_covariance\n" +
-          hdr + internal::kSep + "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 "
-          "z\nfloat64 w\n" + internal::kSep + "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 "
-          "y\nfloat64 z\n");
-  Encoder e(false);
-  auto put_fix = [&](double t, int8_t status, double lat, double lon) {
+// A recording with /fix (NavSatFix) and /imu (Imu) topics.
+struct FixImuRecording {
+  MemoryRecording rec{false};
+  int fix = -1, imu = -1, tf_static = -1;
+  Encoder e{false};
+  FixImuRecording() {
+    const std::string hdr = internal::HeaderDef(false);
+    fix = rec.AddTopic(
+        "/fix", "sensor_msgs/NavSatFix",
+        "std_msgs/Header header\nNavSatStatus status\nfloat64 latitude\nfloat64 longitude\n"
+        "float64 altitude\nfloat64[9] position_covariance\nuint8 position_covariance_type\n" +
+            hdr + internal::kSep + "MSG: sensor_msgs/NavSatStatus\nint8 status\nuint16 service\n");
+    imu = rec.AddTopic(
+        "/imu", "sensor_msgs/Imu",
+        "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\nfloat64[9] "
+        "orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\nfloat64[9] "
+        "angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\nfloat64[9] "
+        "linear_acceleration_covariance\n" +
+            hdr + internal::kSep + "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 "
+            "z\nfloat64 w\n" + internal::kSep + "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 "
+            "y\nfloat64 z\n");
+  }
+  void Fix(double t, int8_t status, double lat, double lon) {
     e.Reset();
     e.Header(t, 0, "gps");
     e.Put<int8_t>(status);
@@ -281,31 +277,103 @@ TEST(ToDrive, FixAndImuProjectIntoTheTangentPlane) {
     for (int i = 0; i < 9; ++i) e.Put<double>(0);
     e.Put<uint8_t>(0);
     rec.Add(fix, t, e);
-  };
-  auto put_imu = [&](double t, double yaw) {
+  }
+  void Imu(double t, Q q) {
     e.Reset();
-    e.Header(t, 0, "imu");
-    const Q q = FromEuler(yaw, 0, 0);
+    e.Header(t, 0, "imu_link");
     for (double v : {q.x, q.y, q.z, q.w}) e.Put<double>(v);
     for (int k = 0; k < 3; ++k) {
       for (int i = 0; i < (k == 0 ? 9 : 12); ++i) e.Put<double>(0);
     }
     rec.Add(imu, t, e);
-  };
-  put_imu(9.5, 0.0);
-  put_imu(10.5, 1.0);
-  put_fix(10.0, 0, 45.0, 7.0);
-  put_fix(11.0, -1, 46.0, 7.0);  // no fix: skipped
-  put_fix(12.0, 0, 45.001, 7.0);
+  }
+};
+
+TEST(ToDrive, FixAndImuProjectIntoTheTangentPlane) {
+  FixImuRecording r;
+  r.Imu(9.5, FromEuler(0.0, 0, 0));
+  r.Imu(10.5, FromEuler(1.0, 0, 0));
+  r.Fix(10.0, 0, 45.0, 7.0);
+  r.Fix(11.0, -1, 46.0, 7.0);  // no fix: skipped
+  r.Fix(12.0, 0, 45.001, 7.0);
   auto map = ParseTopicMap("ego: {fix: /fix, imu: /imu}\n", "t.yaml");
   ASSERT_TRUE(map.ok());
-  auto d = ToDrive(rec, *map);
+  auto d = ToDrive(r.rec, *map);
   ASSERT_TRUE(d.ok()) << d.status().message();
   ASSERT_EQ(d->drive.ego.size(), 2u);
   EXPECT_NEAR(d->drive.ego[0].x_m, 0.0, 1e-9);
   EXPECT_NEAR(d->drive.ego[0].heading_rad, 0.5, 1e-9);  // halfway between the IMU samples
   EXPECT_NEAR(d->drive.ego[1].y_m, 111.13295, 0.005);
   EXPECT_NEAR(d->drive.ego[1].heading_rad, 1.0, 1e-9);  // after the last IMU sample
+}
+
+// An IMU mounted rolled 90 degrees and yawed -72.6 degrees (base_link <- imu): its own yaw is
+// not the heading; the mounting from the map (angles) or from /tf_static (imu_mount: tf) gives
+// the vehicle's heading back.
+TEST(ToDrive, ImuMountingGivesTheVehicleHeading) {
+  const double roll = 90.0, yaw = -72.6;
+  const double headings[2] = {0.3, 0.6};
+  // world <- imu = (world <- base) * (base <- imu).
+  auto world_from_imu = [&](double heading) {
+    const Q w = FromEuler(heading, 0, 0), m = FromEuler(yaw * kPi / 180, 0, roll * kPi / 180);
+    return Q{w.w * m.x + w.x * m.w + w.y * m.z - w.z * m.y,
+             w.w * m.y - w.x * m.z + w.y * m.w + w.z * m.x,
+             w.w * m.z + w.x * m.y - w.y * m.x + w.z * m.w,
+             w.w * m.w - w.x * m.x - w.y * m.y - w.z * m.z};
+  };
+  auto make = [&](bool tf) {
+    auto r = std::make_unique<FixImuRecording>();
+    if (tf) {
+      r->tf_static =
+          r->rec.AddTopic("/tf_static", "tf2_msgs/TFMessage", internal::TfMessageDef(false));
+      r->e.Reset();
+      r->e.Put<uint32_t>(1);
+      r->e.Header(1.0, 0, "base_link");
+      r->e.Str("imu_link");
+      const Q m = FromEuler(yaw * kPi / 180, 0, roll * kPi / 180);
+      for (double v : {0.1, 0.0, 0.3, m.x, m.y, m.z, m.w}) r->e.Put<double>(v);
+      r->rec.Add(r->tf_static, 1.0, r->e);
+    }
+    r->Imu(10.0, world_from_imu(headings[0]));
+    r->Fix(10.0, 0, 45.0, 7.0);
+    r->Imu(11.0, world_from_imu(headings[1]));
+    r->Fix(11.0, 0, 45.0001, 7.0);
+    return r;
+  };
+  for (const char* extra : {"", ", imu_mount_rpy_deg: [90, 0, -72.6]", ", imu_mount: tf",
+                            ", imu_mount: {parent: base_link, child: imu_link}"}) {
+    const bool tf = std::string(extra).find("imu_mount:") != std::string::npos;
+    auto r = make(tf);
+    auto map = ParseTopicMap(std::string("ego: {fix: /fix, imu: /imu") + extra + "}\n", "t.yaml");
+    ASSERT_TRUE(map.ok()) << map.status().message();
+    auto d = ToDrive(r->rec, *map);
+    ASSERT_TRUE(d.ok()) << d.status().message();
+    ASSERT_EQ(d->drive.ego.size(), 2u);
+    for (int i = 0; i < 2; ++i) {
+      if (*extra == '\0') {  // as mounted: off
+        EXPECT_GT(std::fabs(std::remainder(d->drive.ego[i].heading_rad - headings[i], 2 * kPi)),
+                  0.5);
+      } else {
+        EXPECT_NEAR(d->drive.ego[i].heading_rad, headings[i], 1e-9) << extra;
+      }
+    }
+  }
+  // /tf_static without the IMU's frame, or none at all: one line naming the frames.
+  auto r = make(true);
+  auto map = ParseTopicMap("ego: {fix: /fix, imu: /imu, imu_mount: {child: imu}}\n", "t.yaml");
+  ASSERT_TRUE(map.ok());
+  auto d = ToDrive(r->rec, *map);
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.status().message().find("no transform base_link <- imu in /tf_static"),
+            std::string::npos)
+      << d.status().message();
+  r = make(false);
+  map = ParseTopicMap("ego: {fix: /fix, imu: /imu, imu_mount: tf}\n", "t.yaml");
+  d = ToDrive(r->rec, *map);
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.status().message().find("/tf_static (ego.imu_mount) is not in the recording"),
+            std::string::npos)
+      << d.status().message();
 }
 
 void ExpectOneLineError(const Result<RecordingDrive>& d, std::initializer_list<const char*> parts) {

@@ -94,7 +94,32 @@ class MapParser {
   }
 
   Status Ego(const YAML::Node& n, EgoRole* e) const {
-    HEED_RETURN_IF_ERROR(CheckKeys(n, "ego", {"pose", "parent", "child", "fix", "imu"}));
+    HEED_RETURN_IF_ERROR(CheckKeys(
+        n, "ego", {"pose", "parent", "child", "fix", "imu", "imu_mount", "imu_mount_rpy_deg"}));
+    if (const YAML::Node r = n["imu_mount_rpy_deg"]; r.IsDefined() && !r.IsNull()) {
+      if (!r.IsSequence() || r.size() != 3) {
+        return Error(r, "ego.imu_mount_rpy_deg", "must be [roll, pitch, yaw] in degrees");
+      }
+      for (size_t i = 0; i < 3; ++i) {
+        auto d = Number(r[i], "ego.imu_mount_rpy_deg");
+        if (!d) return d.status();
+        e->imu_mount_rpy_deg[i] = *d;
+      }
+      e->imu_mount = EgoRole::ImuMount::kAngles;
+    }
+    if (const YAML::Node m = n["imu_mount"]; m.IsDefined() && !m.IsNull()) {
+      if (e->imu_mount != EgoRole::ImuMount::kNone) {
+        return Error(m, "ego.imu_mount", "give either 'imu_mount' or 'imu_mount_rpy_deg'");
+      }
+      if (m.IsMap()) {
+        HEED_RETURN_IF_ERROR(CheckKeys(m, "ego.imu_mount", {"parent", "child"}));
+        HEED_RETURN_IF_ERROR(String(m, "ego.imu_mount", "parent", &e->imu_parent));
+        HEED_RETURN_IF_ERROR(String(m, "ego.imu_mount", "child", &e->imu_child));
+      } else if (!m.IsScalar() || m.Scalar() != "tf") {
+        return Error(m, "ego.imu_mount", "must be tf or {parent, child} (frames in /tf_static)");
+      }
+      e->imu_mount = EgoRole::ImuMount::kTf;
+    }
     HEED_RETURN_IF_ERROR(String(n, "ego", "pose", &e->pose));
     HEED_RETURN_IF_ERROR(String(n, "ego", "parent", &e->parent));
     HEED_RETURN_IF_ERROR(String(n, "ego", "child", &e->child));
@@ -108,6 +133,9 @@ class MapParser {
       return Error(n, "ego.imu", "'fix' needs 'imu' (the heading)");
     }
     if (e->fix.empty() && !e->imu.empty()) return Error(n, "ego.imu", "only applies with 'fix'");
+    if (e->fix.empty() && e->imu_mount != EgoRole::ImuMount::kNone) {
+      return Error(n, "ego.imu_mount", "only applies with 'fix' + 'imu'");
+    }
     if (e->parent.empty() != e->child.empty()) {
       return Error(n, e->parent.empty() ? "ego.parent" : "ego.child",
                    "a /tf pose needs both 'parent' and 'child' frames");

@@ -30,6 +30,13 @@ struct EgoRole {
   // Or: sensor_msgs/NavSatFix projected into the local east-north plane about the first fix
   // (geo.h) with the heading from a sensor_msgs/Imu's orientation (yaw).
   std::string fix, imu;
+  // The IMU's mounting, base_link <- imu (its orientation is world <- imu; the heading is the
+  // yaw of world <- imu <- base_link): Z-Y-X angles given in the map (`imu_mount_rpy_deg:
+  // [roll, pitch, yaw]`), or from /tf_static (`imu_mount: tf`: base_link <- the Imu's
+  // header.frame_id, or `{parent, child}`). Default: mounted as the vehicle (identity).
+  enum class ImuMount { kNone, kAngles, kTf } imu_mount = ImuMount::kNone;
+  double imu_mount_rpy_deg[3] = {0, 0, 0};
+  std::string imu_parent = "base_link", imu_child;  // kTf; child "" = the Imu's frame_id
   bool named() const { return !pose.empty() || !fix.empty(); }
 };
 
