@@ -4,7 +4,9 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <sstream>
 
@@ -51,7 +53,13 @@ std::string CameraInfoDef(bool ros2) {
          "uint32 width\nbool do_rectify\n";
 }
 // A detector's output as a user would publish it: a custom array type.
-std::string BoxArrayDef(bool ros2) {
+// `centre`: the box as centre and size (as vision_msgs' BoundingBox2D), in a nested message.
+std::string BoxArrayDef(bool ros2, bool centre) {
+  if (centre) {
+    return "std_msgs/Header header\ndet_msgs/Detection[] detections\n" + HeaderDef(ros2) + kSep +
+           "MSG: det_msgs/Detection\nstring label\nfloat32 score\ndet_msgs/Bbox bbox\n" + kSep +
+           "MSG: det_msgs/Bbox\nfloat64 cx\nfloat64 cy\nfloat64 size_x\nfloat64 size_y\n";
+  }
   return "std_msgs/Header header\ndet_msgs/Box2D[] boxes\n" + HeaderDef(ros2) + kSep +
          "MSG: det_msgs/Box2D\nstring label\nfloat32 score\nfloat64 x1\nfloat64 y1\n"
          "float64 x2\nfloat64 y2\n";
@@ -181,6 +189,7 @@ struct Options {
   bool with_camera_info = true;
   bool with_x_field = true;
   double cloud_delay_s = 0.01;  // cloud stamp after the boxes' stamp
+  bool centre_boxes = false;    // boxes as centre + size
 };
 
 // The messages of one recording, handed to `put(topic, type, definition, t, bytes)`.
@@ -242,9 +251,15 @@ class KittiRecording {
       for (const io::KittiObject& b : f.objects) {
         e.Str(b.type);
         e.Put<float>(0.9f);
-        for (double v : {b.x1, b.y1, b.x2, b.y2}) e.Put<double>(v);
+        if (o.centre_boxes) {
+          for (double v : {0.5 * (b.x1 + b.x2), 0.5 * (b.y1 + b.y2), b.x2 - b.x1, b.y2 - b.y1}) {
+            e.Put<double>(v);
+          }
+        } else {
+          for (double v : {b.x1, b.y1, b.x2, b.y2}) e.Put<double>(v);
+        }
       }
-      put("/detections", bx, BoxArrayDef(o.ros2), f.t + 0.02, e);
+      put("/detections", bx, BoxArrayDef(o.ros2, o.centre_boxes), f.t + 0.02, e);
     }
   }
 
@@ -389,17 +404,21 @@ class BoxCloudKitti : public ::testing::Test {
     const auto got = ReadObjects(out + "/objects.csv");
     ASSERT_GT(want.size(), 30u);
     size_t unmatched = 0;
+    double worst = 0.0;
     for (const ObjectRow& w : want) {
       bool found = false;
       for (const ObjectRow& g : got) {
         if (std::fabs(g.t - w.t) < 1e-6 && g.id == w.id && g.cls == w.cls &&
             std::fabs(g.x - w.x) <= tol_m && std::fabs(g.y - w.y) <= tol_m) {
           found = true;
+          worst = std::max({worst, std::fabs(g.x - w.x), std::fabs(g.y - w.y)});
           break;
         }
       }
       unmatched += found ? 0 : 1;
     }
+    std::printf("%s: %zu tracked states, %zu not matched, largest difference %.4f m\n",
+                fs::path(rec).filename().c_str(), want.size(), unmatched, worst);
     EXPECT_LE(unmatched, max_unmatched) << "of " << want.size();
     EXPECT_NEAR(static_cast<double>(got.size()), static_cast<double>(want.size()),
                 static_cast<double>(max_unmatched));
@@ -430,6 +449,22 @@ TEST_F(BoxCloudKitti, McapWithTfStaticEqualsLocaliseAndTrack) {
   const std::string mcap = dir_->Sub("kitti.mcap");
   WriteMcap(mcap, rec, {});
   ExpectSameObjects(mcap, Map(false), 0.002);
+}
+
+// Boxes as centre + size in a nested message (the shape of vision_msgs' bbox).
+TEST_F(BoxCloudKitti, CentreSizeBoxes) {
+  const KittiRecording rec(calib_, frames_);
+  const std::string bag = dir_->Sub("centre.bag");
+  Options o;
+  o.centre_boxes = true;
+  WriteBag(bag, rec, o);
+  std::string map = Map(true);
+  map.replace(map.find("array: boxes"), 12, "array: detections");
+  const size_t f = map.find("  fields:");
+  map.replace(f, map.find('\n', f) - f,
+              "  fields: {class: label, score: score, x_center: bbox.cx, y_center: bbox.cy, "
+              "width: bbox.size_x, height: bbox.size_y}");
+  ExpectSameObjects(bag, map, 0.002);
 }
 
 TEST_F(BoxCloudKitti, Badarg) {
