@@ -51,6 +51,11 @@ class Encoder {
   void Pose(double x, double y, double qx, double qy, double qz, double qw) {
     for (double v : {x, y, 0.0, qx, qy, qz, qw}) Put<double>(v);
   }
+  // Raw bytes (a uint8[] payload after its length).
+  void Bytes(const void* data, size_t n) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    b_.insert(b_.end(), p, p + n);
+  }
   std::span<const uint8_t> bytes() const { return b_; }
 
  private:
@@ -85,6 +90,15 @@ inline std::string OdometryDef(bool ros2) {
          kSep + "MSG: geometry_msgs/TwistWithCovariance\nTwist twist\nfloat64[36] covariance\n" +
          kSep + "MSG: geometry_msgs/Twist\nVector3 linear\nVector3 angular\n" + kSep +
          "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
+}
+inline std::string TfMessageDef(bool ros2) {
+  return "geometry_msgs/TransformStamped[] transforms\n" + std::string(kSep) +
+         "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\n"
+         "geometry_msgs/Transform transform\n" +
+         HeaderDef(ros2) + kSep +
+         "MSG: geometry_msgs/Transform\nVector3 translation\nQuaternion rotation\n" + kSep +
+         "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n" + kSep +
+         "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n";
 }
 inline std::string TrackedObjectArrayDef(bool ros2) {
   return "# Objects of one perception time step, vehicle frame (heed simulate)\n"
