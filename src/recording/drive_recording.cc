@@ -114,8 +114,9 @@ Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std:
                            "cd5e73d190d741a2f92e81eda573aca7", internal::OdometryDef(ros2));
   if (!ego_id) return ego_id.status();
   auto obj_id =
-      out->Topic(options.topics.objects, "heed_msgs/TrackedObjectArray", "*",
-                 internal::TrackedObjectArrayDef(ros2));
+      // The real ROS MD5 (genpy's, of the definition below): `rosbag play` refuses "*".
+      out->Topic(options.topics.objects, "heed_msgs/TrackedObjectArray",
+                 "accbc47e2fca595a476b38e83ff57b22", internal::TrackedObjectArrayDef(ros2));
   if (!obj_id) return obj_id.status();
   DriveRecordingSummary sum;
   internal::Encoder enc(ros2);

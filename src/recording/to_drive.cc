@@ -17,48 +17,20 @@
 #include "heed/recording/image_head.h"
 #include "heed/recording/message.h"
 #include "heed/tracking/track_detections.h"
+#include "src/recording/roles_internal.h"
 
 namespace heed::recording {
 namespace fs = std::filesystem;
 
 namespace {
 
+using internal::BaseType;
+using internal::LogTime;
+using internal::Quat;
+using internal::SecNsec;
+using internal::ToEuler;
+
 ImageHeadFactory g_image_head_factory = nullptr;
-
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
-
-// "nav_msgs/msg/Odometry" (ROS 2) and "nav_msgs/Odometry" (ROS 1) are the same type.
-std::string BaseType(const std::string& t) {
-  const size_t p = t.find("/msg/");
-  if (p == std::string::npos) return t;
-  return t.substr(0, p) + "/" + t.substr(p + 5);
-}
-
-double SecNsec(double sec, double nsec) { return sec + nsec * 1e-9; }
-
-double LogTime(int64_t ns) {
-  return SecNsec(static_cast<double>(ns / 1000000000), static_cast<double>(ns % 1000000000));
-}
-
-struct Quat {
-  double x = 0, y = 0, z = 0, w = 1;
-};
-
-// Z-Y-X (yaw, pitch, roll) of a rotation, radians; nullopt when the quaternion is not finite or
-// (near) zero.
-struct Euler {
-  double yaw, pitch, roll;
-};
-std::optional<Euler> ToEuler(Quat q) {
-  const double n = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
-  if (!std::isfinite(n) || n < 1e-9) return std::nullopt;
-  q = {q.x / n, q.y / n, q.z / n, q.w / n};
-  Euler e;
-  e.yaw = std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-  e.pitch = std::asin(std::clamp(2.0 * (q.w * q.y - q.z * q.x), -1.0, 1.0));
-  e.roll = std::atan2(2.0 * (q.w * q.x + q.y * q.z), 1.0 - 2.0 * (q.x * q.x + q.y * q.y));
-  return e;
-}
 
 // A rigid transform (rotation as a unit quaternion, translation).
 struct Transform {
@@ -91,13 +63,6 @@ Transform Compose(const Transform& a, const Transform& b) {
 std::string StripSlash(std::string_view f) {
   while (!f.empty() && f.front() == '/') f.remove_prefix(1);
   return std::string(f);
-}
-
-std::string FormatLabel(double v) {
-  if (std::nearbyint(v) == v && std::fabs(v) < 9e15) {
-    return fmt::format("{}", static_cast<int64_t>(v));
-  }
-  return fmt::format("{}", v);
 }
 
 // One topic read for one role.
@@ -261,13 +226,8 @@ Status Converter::CheckTime(Source* s, double t, bool strictly) const {
 Status Converter::Head(Source* s, const RawMessage& m) {
   const double t = s->Time(m);
   HEED_RETURN_IF_ERROR(CheckTime(s, t, true));
-  HeadSample h;
-  h.t = t;
-  if (const auto e = ToEuler({s->Value(0), s->Value(1), s->Value(2), s->Value(3)})) {
-    h.yaw_deg = e->yaw * kRadToDeg;
-    h.pitch_deg = -e->pitch * kRadToDeg;  // REP 103 pitch is nose down; head.csv: up positive
-    h.roll_deg = e->roll * kRadToDeg;
-  }
+  const HeadSample h =
+      internal::HeadFromQuat(t, {s->Value(0), s->Value(1), s->Value(2), s->Value(3)});
   result_.drive.head.push_back(h);
   return Status::Ok();
 }
@@ -451,8 +411,7 @@ Status Converter::FinishEgoFromFix() {
 Status Converter::ObjectsMessage(Source* s, const RawMessage& m) {
   const double t = s->Time(m);
   HEED_RETURN_IF_ERROR(CheckTime(s, t, false));
-  const ObjectFields& f = map_.objects.fields;
-  // Element layout: class, x, y, [id], [width], [length] (see Run()).
+  // Element layout: class, x, y, [id], [width], [length] (internal::ObjectPaths).
   const bool array = !map_.objects.array.empty();
   const size_t w = array ? s->reader.spec().element_paths.size() : 0;
   const size_t n = array ? s->out.elements : 1;
@@ -460,27 +419,9 @@ Status Converter::ObjectsMessage(Source* s, const RawMessage& m) {
   for (size_t i = 0; i < n; ++i) {
     const double* v = array ? &s->out.element_values[i * w] : &s->out.values[base];
     const std::string_view* str = array ? &s->out.element_strings[i * w] : &s->out.strings[base];
-    size_t k = 3;
     Detection d;
-    d.t = t;
-    const std::string label = !str[0].empty() ? std::string(str[0])
-                              : std::isfinite(v[0]) ? FormatLabel(v[0])
-                                                    : std::string();
-    const auto it = map_.objects.class_map.find(label);
-    d.cls = ParseObjectClass(it != map_.objects.class_map.end() ? it->second : label);
-    d.x_m = v[1];
-    d.y_m = v[2];
-    if (!f.id.empty()) {
-      const double id = v[k++];
-      if (std::isfinite(id)) d.id = static_cast<int64_t>(id);
-    }
-    if (!f.width.empty()) {
-      d.width_m = std::isfinite(v[k]) ? v[k] : kNaN;
-      ++k;
-    }
-    if (!f.length.empty() && std::isfinite(v[k])) d.length_m = v[k];
     // A non-finite position counts as missing: no detection.
-    if (!std::isfinite(d.x_m) || !std::isfinite(d.y_m)) continue;
+    if (!internal::ObjectFromFields(map_.objects, t, v, str, &d)) continue;
     objects_.push_back(d);
   }
   return Status::Ok();
@@ -640,11 +581,7 @@ Result<RecordingDrive> Converter::Run() {
     result_.has_objects = true;
     auto s = Open("objects", mp.objects.topic, {});
     if (!s) return s.status();
-    const ObjectFields& f = mp.objects.fields;
-    std::vector<std::string> el = {f.cls, f.x, f.y};
-    for (const std::string* p : {&f.id, &f.width, &f.length}) {
-      if (!p->empty()) el.push_back(*p);
-    }
+    const std::vector<std::string> el = internal::ObjectPaths(mp.objects);
     if (mp.objects.array.empty()) {
       HEED_RETURN_IF_ERROR(Compile(s->get(), el, "", {}, "objects.fields"));
     } else {
