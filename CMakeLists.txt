@@ -163,6 +163,18 @@ add_library(heed_cli
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
 target_link_libraries(heed_cli PUBLIC heed_recording)
+# The live monitor as a ROS 1 node (METHOD.md M11, `heed monitor --ros`): the one library that
+# links roscpp (Debian libroscpp-dev, libstd-msgs-dev, libdiagnostic-msgs-dev); the core
+# libraries stay ROS-free. The per-message role decoding it uses is ROS-free (heed_recording).
+target_sources(heed_recording PRIVATE src/recording/live_roles.cc)
+# roscpp is reached through src/ros/ros_io.cc only, compiled as C++17: Debian's generated
+# message headers use std::allocator<void>::rebind, which C++20 removed.
+add_library(heed_ros src/ros/monitor_node.cc src/ros/ros_io.cc)
+set_source_files_properties(src/ros/ros_io.cc PROPERTIES COMPILE_OPTIONS "-std=c++17")
+target_include_directories(heed_ros PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(heed_ros PUBLIC heed_monitor heed_recording PRIVATE roscpp
+  roscpp_serialization rostime cpp_common xmlrpcpp rosconsole boost_system)
+target_link_libraries(heed_cli PUBLIC heed_ros)
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 # The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).

@@ -22,6 +22,7 @@
 #include "heed/monitor/dashboard.h"
 #include "heed/monitor/replay.h"
 #include "heed/recording/recording.h"
+#include "heed/ros/monitor_node.h"
 
 namespace heed::cli {
 namespace {
@@ -82,10 +83,54 @@ struct MonitorArgs {
   bool quiet = false;
   std::string serve;         // [HOST:]PORT of the dashboard
   double serve_wait_s = 0.0;  // wait this long for a page before the replay starts
+  bool ros = false;           // a live ROS 1 node instead of a replay
+  std::string master;         // --master URI (default $ROS_MASTER_URI)
 };
 
 std::atomic<bool> g_interrupted{false};
 void OnSignal(int) { g_interrupted = true; }
+
+// `--ros`: the live node until SIGINT/SIGTERM, then the events and stats are written.
+int RunLive(const MonitorArgs& a, const recording::TopicMap& map,
+            const monitor::MonitorOptions& options, const std::vector<Site>& sites,
+            const monitor::EventSink& sink, const monitor::StateHook& hook, StreamedFile& events) {
+  ros_node::MonitorNodeOptions node;
+  node.master_uri = a.master;
+  g_interrupted = false;
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const Vec2 eye = map.defaults.eye_point_m.value_or(DriveMeta{}.eye_point_m);
+  auto summary =
+      ros_node::RunMonitorNode(node, map, options, sites, eye, sink, hook, g_interrupted, a.quiet);
+  if (!summary) return ReportError(summary.status());
+  if (const Status st = events.Commit(); !st.ok()) return ReportError(st);
+  const double data_s = summary->messages > 0 ? summary->last_t - summary->first_t : 0.0;
+  if (!a.stats.empty()) {
+    nlohmann::ordered_json j;
+    j["messages"] = summary->messages;
+    j["events"] = summary->events;
+    j["late"] = summary->late;
+    j["undecodable"] = summary->undecodable;
+    j["reconnects"] = summary->reconnects;
+    j["data_s"] = data_s;
+    j["wall_s"] = summary->wall_s;
+    j["latency_ms"] = {{"p50", summary->latency.Quantile(0.5) * 1e3},
+                       {"p99", summary->latency.Quantile(0.99) * 1e3}};
+    j["transport_latency_ms"] = {{"p50", summary->latency_transport.Quantile(0.5) * 1e3},
+                                 {"p99", summary->latency_transport.Quantile(0.99) * 1e3}};
+    if (const Status st = io::WriteFileAtomically(a.stats, j.dump(2) + "\n"); !st.ok()) {
+      return ReportError(st);
+    }
+  }
+  if (!a.quiet) {
+    fmt::print(stderr,
+               "heed monitor: {} messages ({} late, {} undecodable), {:.1f} s of data, {} "
+               "events -> {}\n",
+               summary->messages, summary->late, summary->undecodable, data_s, summary->events,
+               a.events);
+  }
+  return 0;
+}
 
 int RunMonitor(const MonitorArgs& a) {
   monitor::MonitorOptions options;
@@ -97,8 +142,22 @@ int RunMonitor(const MonitorArgs& a) {
   // A recording (M10: .bag, .mcap, rosbag2 folder) is read into memory with the topic map and
   // replayed in time order like a drive folder.
   std::optional<recording::RecordingDrive> rec;
+  std::optional<recording::TopicMap> live_map;
   std::error_code ec;
-  if (recording::IsRecordingPath(a.source)) {
+  if (a.ros) {
+    if (!a.source.empty()) {
+      return ReportError(InvalidInput(fmt::format(
+          "--ros follows a live ROS master: no SOURCE ('{}') with it", a.source)));
+    }
+    if (a.topics.empty()) {
+      return ReportError(InvalidInput("--ros needs --topics FILE (the topic map, METHOD.md M10)"));
+    }
+    auto map = recording::ReadTopicMap(a.topics);
+    if (!map) return ReportError(map.status());
+    live_map = std::move(*map);
+  } else if (a.source.empty()) {
+    return ReportError(InvalidInput("monitor: SOURCE is required (or --ros for a live node)"));
+  } else if (recording::IsRecordingPath(a.source)) {
     if (a.topics.empty()) {
       return ReportError(InvalidInput(fmt::format(
           "{}: a recording needs --topics FILE (the topic map, METHOD.md M10)", a.source)));
@@ -130,7 +189,9 @@ int RunMonitor(const MonitorArgs& a) {
     auto dopt = monitor::ParseServeAddress(a.serve);
     if (!dopt) return ReportError(dopt.status());
     Vec2 eye = rec ? rec->drive.meta.eye_point_m : Vec2{};
-    if (!rec) {
+    if (live_map) {
+      eye = live_map->defaults.eye_point_m.value_or(DriveMeta{}.eye_point_m);
+    } else if (!rec) {
       auto meta = io::ReadDriveMeta(a.source);
       if (!meta) return ReportError(meta.status());
       eye = meta->eye_point_m;
@@ -144,7 +205,7 @@ int RunMonitor(const MonitorArgs& a) {
     std::fflush(stderr);
     if (a.serve_wait_s > 0) dashboard->WaitForClient(a.serve_wait_s);
   }
-  const bool echo = !a.quiet && a.realtime;
+  const bool echo = !a.quiet && (a.realtime || a.ros);
   std::vector<monitor::MonitorEvent> for_dashboard;  // events of the current message
   auto sink = [&](const std::vector<monitor::MonitorEvent>& batch) -> Status {
     std::string text;
@@ -163,6 +224,7 @@ int RunMonitor(const MonitorArgs& a) {
       for_dashboard.clear();
     };
   }
+  if (live_map) return RunLive(a, *live_map, options, sites, sink, hook, events);
   auto summary = [&]() -> Result<monitor::ReplaySummary> {
     if (!rec) return monitor::ReplayDrive(a.source, options, sites, replay, sink, hook);
     monitor::DriveItems items(rec->drive);
@@ -211,11 +273,11 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
   CLI::App* sub = app.add_subcommand(
       "monitor",
       "Live monitor (METHOD.md M11): replays a drive folder or a recording in time order and writes the\n"
-      "warnings (distraction, vats, unattended, unavailable; low/high escalation) to events.csv.");
+      "warnings (distraction, vats, unattended, unavailable; low/high escalation) to events.csv;\n"
+      "with --ros, follows a live ROS 1 master instead (until SIGINT).");
   sub->add_option("SOURCE", args->source,
                   "Drive folder (head.csv, objects.csv, ego.csv), or a recording (.bag, .mcap,\n"
-                  "rosbag2 folder) with --topics")
-      ->required();
+                  "rosbag2 folder) with --topics; none with --ros");
   sub->add_option("--topics", args->topics, "Topic map YAML of a recording (METHOD.md M10)");
   sub->add_option("--events", args->events, "Output events.csv (t,level,kind,detail)")
       ->required();
@@ -237,6 +299,11 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--serve-wait-s", args->serve_wait_s,
                   "With --serve: wait up to this long for a page to connect before replaying")
       ->check(CLI::NonNegativeNumber);
+  sub->add_flag("--ros", args->ros,
+                "Live: a ROS 1 node subscribing to the --topics map's topics (any message type,\n"
+                "decoded from the publisher's definition); events also on /heed/events\n"
+                "(std_msgs/String, JSON), state at 1 Hz on /diagnostics; SIGINT writes and exits");
+  sub->add_option("--master", args->master, "With --ros: the master URI (default $ROS_MASTER_URI)");
   sub->add_flag("-q,--quiet", args->quiet, "No summary on stderr");
   ctx.runs.emplace_back(sub, [args]() { return RunMonitor(*args); });
 }
