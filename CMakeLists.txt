@@ -291,6 +291,16 @@ if(HEED_BUILD_TESTS)
     COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/tools/browser/check_dashboard.mjs
             --heed $<TARGET_FILE:heed> --screenshot ${CMAKE_CURRENT_BINARY_DIR}/dashboard.png)
   set_tests_properties(monitor_dashboard_in_browser PROPERTIES TIMEOUT 120)
+  # `heed monitor --ros` against a real rosmaster on a free loopback port (~20 s each; fails,
+  # never skips, without rosmaster/rosbag/rospy): the live events equal the replay's, and the
+  # node survives a master restart (tools/check_ros_monitor.py).
+  foreach(ros_case replay restart)
+    add_test(NAME monitor_ros_live_${ros_case}
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_ros_monitor.py
+              --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/ros_live_${ros_case}
+              --case ${ros_case})
+    set_tests_properties(monitor_ros_live_${ros_case} PROPERTIES TIMEOUT 90)
+  endforeach()
   add_test(NAME analyze_matches_numpy_reference
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_reference.py
             --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/reference_check

@@ -17,6 +17,8 @@ PKGS=(
   python3-rosbag python3-genpy python3-rosmaster python3-roslib python3-std-msgs
   python3-geometry-msgs python3-nav-msgs python3-sensor-msgs python3-tf2-msgs
   python3-diagnostic-msgs
+  # the live node's test (tools/check_ros_monitor.py) listens with rospy, which needs netifaces
+  python3-rospy python3-netifaces
   # MCAP (src/recording/mcap*.cc): zlib's CRC-32; the lz4 CLI compresses the test reference's
   # lz4 chunks (tools/mcap/mcap_ref.mjs)
   zlib1g-dev lz4

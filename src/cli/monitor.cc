@@ -85,6 +85,7 @@ struct MonitorArgs {
   double serve_wait_s = 0.0;  // wait this long for a page before the replay starts
   bool ros = false;           // a live ROS 1 node instead of a replay
   std::string master;         // --master URI (default $ROS_MASTER_URI)
+  double reorder_s = ros_node::MonitorNodeOptions{}.reorder_window_s;
 };
 
 std::atomic<bool> g_interrupted{false};
@@ -96,6 +97,7 @@ int RunLive(const MonitorArgs& a, const recording::TopicMap& map,
             const monitor::EventSink& sink, const monitor::StateHook& hook, StreamedFile& events) {
   ros_node::MonitorNodeOptions node;
   node.master_uri = a.master;
+  node.reorder_window_s = a.reorder_s;
   g_interrupted = false;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -304,6 +306,11 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
                 "decoded from the publisher's definition); events also on /heed/events\n"
                 "(std_msgs/String, JSON), state at 1 Hz on /diagnostics; SIGINT writes and exits");
   sub->add_option("--master", args->master, "With --ros: the master URI (default $ROS_MASTER_URI)");
+  sub->add_option("--reorder-s", args->reorder_s,
+                  "With --ros: each message waits this long so that messages of different topics\n"
+                  "enter in time order (0: at once)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub->add_flag("-q,--quiet", args->quiet, "No summary on stderr");
   ctx.runs.emplace_back(sub, [args]() { return RunMonitor(*args); });
 }

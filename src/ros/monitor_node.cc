@@ -35,7 +35,23 @@ class Node {
  private:
   void Register();
   void OnMessage(const rosio::RawIn& in);
-  Status Deliver(Clock::time_point entry, double receipt_s);
+  // A decoded message waiting in the reorder window.
+  struct Pending {
+    recording::LiveInput in;
+    int order = 0;  // at equal times: ego pose, perception step, head sample (as a replay)
+    uint64_t seq = 0;
+    Clock::time_point entry;
+    double receipt_s = 0.0;
+    bool Before(const Pending& o) const {
+      if (in.t != o.in.t) return in.t < o.in.t;
+      if (order != o.order) return order < o.order;
+      return seq < o.seq;
+    }
+  };
+  // Delivers the pending messages whose window has passed (all of them when `all`), earliest
+  // time first; returns the wall time of the next release (or max()).
+  Clock::time_point Release(Clock::time_point now, bool all);
+  Status Deliver(const Pending& p);
   void Publish(const std::vector<monitor::MonitorEvent>& events);
   void IdleAdvance();
   void PublishDiagnostics();
@@ -58,6 +74,8 @@ class Node {
   bool master_up_ = false;
 
   recording::LiveInput input_;
+  std::vector<Pending> pending_;
+  uint64_t seq_ = 0;
   bool have_input_ = false;
   double last_input_t_ = kNaN;
   Clock::time_point last_input_wall_;
@@ -85,8 +103,20 @@ void Node::OnMessage(const rosio::RawIn& in) {
     }
     return;
   }
-  if (input_.type == recording::LiveInput::Type::kNone) return;
-  if (const Status d = Deliver(entry, in.receipt_s); !d.ok()) fatal_ = d;
+  using Type = recording::LiveInput::Type;
+  if (input_.type == Type::kNone) return;
+  Pending p;
+  p.order = input_.type == Type::kEgo ? 0 : input_.type == Type::kStep ? 1 : 2;
+  p.seq = seq_++;
+  p.entry = entry;
+  p.receipt_s = in.receipt_s;
+  p.in = std::move(input_);
+  if (o_.reorder_window_s <= 0) {
+    if (const Status d = Deliver(p); !d.ok()) fatal_ = d;
+    input_ = std::move(p.in);  // keeps its buffers for the next message
+    return;
+  }
+  pending_.push_back(std::move(p));
 }
 
 void Node::Publish(const std::vector<monitor::MonitorEvent>& events) {
@@ -98,24 +128,44 @@ void Node::Publish(const std::vector<monitor::MonitorEvent>& events) {
   summary_.events += events.size();
 }
 
-Status Node::Deliver(Clock::time_point entry, double receipt_s) {
+Clock::time_point Node::Release(Clock::time_point now, bool all) {
+  const auto window = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(o_.reorder_window_s));
+  while (!pending_.empty() && fatal_.ok()) {
+    // The oldest arrival sets the pace: once it is due, everything earlier in time goes first.
+    Clock::time_point oldest = pending_[0].entry;
+    size_t first = 0;
+    for (size_t i = 1; i < pending_.size(); ++i) {
+      oldest = std::min(oldest, pending_[i].entry);
+      if (pending_[i].Before(pending_[first])) first = i;
+    }
+    if (!all && now - oldest < window) return oldest + window;
+    const Pending p = std::move(pending_[first]);
+    pending_.erase(pending_.begin() + static_cast<std::ptrdiff_t>(first));
+    if (const Status d = Deliver(p); !d.ok()) fatal_ = d;
+  }
+  return Clock::time_point::max();
+}
+
+Status Node::Deliver(const Pending& p) {
+  const recording::LiveInput& in = p.in;
   using Type = recording::LiveInput::Type;
   // Topics arrive on separate connections: a message older than the stream time (one that lost
   // a race with another topic's newer message) cannot enter a causal engine.
-  if (input_.t < engine_.state().stream_t) {
+  if (in.t < engine_.state().stream_t) {
     ++summary_.late;
     return Status::Ok();
   }
   Status st;
-  switch (input_.type) {
+  switch (in.type) {
     case Type::kHead:
-      st = engine_.OnHead(input_.head);
+      st = engine_.OnHead(in.head);
       break;
     case Type::kEgo:
-      st = engine_.OnEgo(input_.ego);
+      st = engine_.OnEgo(in.ego);
       break;
     case Type::kStep:
-      st = engine_.OnPerception(input_.t, input_.step);
+      st = engine_.OnPerception(in.t, in.step);
       break;
     case Type::kNone:
       return Status::Ok();
@@ -127,13 +177,13 @@ Status Node::Deliver(Clock::time_point entry, double receipt_s) {
   }
   std::vector<monitor::MonitorEvent> events = engine_.TakeEvents();
   const Clock::time_point decided = Clock::now();
-  summary_.latency.Add(Seconds(decided - entry));
-  summary_.latency_transport.Add(std::max(0.0, rosio::Now() - receipt_s));
+  summary_.latency.Add(Seconds(decided - p.entry));
+  summary_.latency_transport.Add(std::max(0.0, rosio::Now() - p.receipt_s));
   ++summary_.messages;
-  if (std::isnan(summary_.first_t)) summary_.first_t = input_.t;
-  summary_.last_t = input_.t;
+  if (std::isnan(summary_.first_t)) summary_.first_t = in.t;
+  summary_.last_t = in.t;
   have_input_ = true;
-  last_input_t_ = input_.t;
+  last_input_t_ = in.t;
   last_input_wall_ = decided;
   Publish(events);
   if (!events.empty() && sink_) HEED_RETURN_IF_ERROR(sink_(events));
@@ -147,7 +197,7 @@ Status Node::Deliver(Clock::time_point entry, double receipt_s) {
 // resume later with their own stamps are not made late.
 void Node::IdleAdvance() {
   const monitor::MonitorState& s = engine_.state();
-  if (!have_input_ || !s.available || !std::isfinite(s.head_t)) return;
+  if (!have_input_ || !pending_.empty() || !s.available || !std::isfinite(s.head_t)) return;
   const double due = s.head_t + engine_.options().unavailable_after_s;
   const double estimate = last_input_t_ + Seconds(Clock::now() - last_input_wall_);
   if (!(estimate > due)) return;
@@ -219,8 +269,11 @@ Result<MonitorNodeSummary> Node::Run(const std::atomic<bool>& stop) {
   Clock::time_point next_check = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                     std::chrono::duration<double>(
                                                         o_.master_check_period_s));
+  Clock::time_point next_release = Clock::time_point::max();
   while (!stop && fatal_.ok()) {
-    ros_->Spin(o_.spin_period_s);
+    const double wait_s = std::clamp(Seconds(next_release - Clock::now()), 0.0, o_.spin_period_s);
+    ros_->Spin(wait_s);
+    next_release = Release(Clock::now(), false);
     IdleAdvance();
     const Clock::time_point now = Clock::now();
     if (now >= next_check) {
@@ -246,6 +299,7 @@ Result<MonitorNodeSummary> Node::Run(const std::atomic<bool>& stop) {
   }
   // Messages already queued are decided before leaving (SIGINT flushes).
   if (fatal_.ok()) ros_->Spin(0.0);
+  Release(Clock::now(), true);
   ros_.reset();
   summary_.wall_s = Seconds(Clock::now() - wall0);
   if (!fatal_.ok()) return fatal_;
@@ -257,6 +311,9 @@ Result<MonitorNodeSummary> Node::Run(const std::atomic<bool>& stop) {
 std::string MonitorNodeOptions::Validate() const {
   if (node_name.empty()) return "node_name must not be empty";
   if (events_topic.empty() || diagnostics_topic.empty()) return "topics must not be empty";
+  if (!(reorder_window_s >= 0) || !std::isfinite(reorder_window_s)) {
+    return "reorder_window_s must be >= 0";
+  }
   if (!(diagnostics_period_s > 0) || !(master_check_period_s > 0) || !(spin_period_s > 0)) {
     return "periods must be > 0";
   }

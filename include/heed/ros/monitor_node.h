@@ -31,6 +31,11 @@ struct MonitorNodeOptions {
   // The `unavailable` timer runs on the wall clock when no message arrives: the stream time is
   // estimated as the latest input's time plus the wall time since it was received.
   double spin_period_s = 0.01;            // the loop's wait for callbacks (timer resolution)
+  // Topics arrive on separate connections, so a message can overtake an older one of another
+  // topic. Each message waits this long (wall time) and the waiting ones enter the engine in
+  // time order (ties: ego pose, perception step, head sample, as in a replay); one still older
+  // than the stream time after that is `late` and dropped. 0: each message enters at once.
+  double reorder_window_s = 0.02;
   std::string Validate() const;
 };
 
