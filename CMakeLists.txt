@@ -256,6 +256,7 @@ if(HEED_BUILD_TESTS)
     HEED_BINARY="$<TARGET_FILE:heed>")
   add_dependencies(heed_recording_tests heed)
   gtest_discover_tests(heed_recording_tests DISCOVERY_TIMEOUT 60)
+  target_sources(heed_recording_tests PRIVATE src/recording/live_roles_test.cc)
 
   # The parallel paths under ThreadSanitizer (preset `tsan`): the CSV reader, the drive-folder
   # readers that parse in parts on several threads, and `heed analyze`/`track` end to end (the
