@@ -213,6 +213,10 @@ def run_replay(a, procs, env, node, bag, sites, live_csv, stats):
             if r["kind"] == "distraction" and float(r["t"]) < first + duration - 1.0]
     got = [float(r["t"]) for r in live if r["kind"] == "distraction"]
     print(f"replay distraction times: {want}\nlive distraction times:   {got}")
+    # Reported, not asserted: whether every row of the played part is equal.
+    played = [r for r in replay if float(r["t"]) < first + duration - 1.0]
+    print(f"all {len(played)} replay rows of the played part equal to the live rows: "
+          f"{[tuple(r.values()) for r in played] == [tuple(r.values()) for r in live]}")
     if len(want) < 2:
         fail(f"the replay has {len(want)} distraction events in the played part; expected >= 2")
     if len(got) != len(want) or any(abs(x - y) > TOLERANCE_S for x, y in zip(got, want)):
