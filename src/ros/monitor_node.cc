@@ -80,7 +80,7 @@ class Node {
   double last_input_t_ = kNaN;
   Clock::time_point last_input_wall_;
   std::string warning_;  // the current warning's text ("" = none)
-  std::set<std::string> reported_;  // decoding errors already reported (one line each)
+  std::set<std::string> reported_;  // problems already reported (one line each, 100 at most)
   Status fatal_;
   MonitorNodeSummary summary_;
 };
@@ -98,7 +98,7 @@ void Node::OnMessage(const rosio::RawIn& in) {
   if (!st.ok()) {
     ++summary_.undecodable;
     // One line per distinct problem (a publisher of a wrong type would repeat it every message).
-    if (reported_.insert(st.message().substr(0, 200)).second) {
+    if (reported_.size() < 100 && reported_.insert(st.message().substr(0, 200)).second) {
       Note(fmt::format("{} (from {}); such messages are skipped", st.message(), *in.publisher));
     }
     return;
@@ -172,7 +172,9 @@ Status Node::Deliver(const Pending& p) {
   }
   if (!st.ok()) {  // e.g. a non-finite time: skipped like an undecodable message
     ++summary_.undecodable;
-    if (reported_.insert(st.message()).second) Note(st.message() + "; skipped");
+    if (reported_.size() < 100 && reported_.insert(st.message()).second) {
+      Note(st.message() + "; skipped");
+    }
     return Status::Ok();
   }
   std::vector<monitor::MonitorEvent> events = engine_.TakeEvents();
