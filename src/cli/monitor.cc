@@ -215,7 +215,10 @@ int RunMonitor(const MonitorArgs& a) {
       text += monitor::FormatEvent(e);
       text += '\n';
     }
-    if (echo) fmt::print("{}", text);
+    if (echo) {
+      fmt::print("{}", text);
+      std::fflush(stdout);  // a live operator (or a pipe) sees each event at once
+    }
     if (dashboard) for_dashboard = batch;
     return events.Write(text);
   };

@@ -645,5 +645,36 @@ TEST(MonitorCli, BadInputIsOneLineExitTwoAndNothingWritten) {
   EXPECT_FALSE(fs::exists(events));
 }
 
+// `--ros` (the live node) checks its arguments and the topic map before it contacts a master:
+// one line, a non-zero exit, nothing written.
+TEST(MonitorCli, RosBadArguments_badarg) {
+  ScratchDir dir;
+  const std::string events = dir.Sub("events.csv");
+  dir.Write("images.yaml", "head: {images: /driver_cam/image}\n");
+  dir.Write("ok.yaml", "head: {pose: /head}\n");
+  // Bad arguments exit 2; a topic map that does not exist is an I/O error, 4.
+  const std::vector<std::pair<std::string, int>> cases = {
+      {"monitor --ros --events " + events, 2},
+      {"monitor --ros " + dir.Sub("ok.yaml") + " --topics " + dir.Sub("ok.yaml") + " --events " +
+           events,
+       2},
+      {"monitor --ros --topics " + dir.Sub("images.yaml") + " --events " + events, 2},
+      {"monitor --ros --topics " + dir.Sub("nope.yaml") + " --events " + events, 4},
+      {"monitor --events " + events, 2},
+  };
+  for (const auto& [args, code] : cases) {
+    CliRun r = Heed(dir, args);
+    EXPECT_EQ(r.exit_code, code) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_FALSE(fs::exists(events)) << args;
+  }
+  CliRun images = Heed(dir, "monitor --ros --topics " + dir.Sub("images.yaml") + " --events " +
+                                events);
+  EXPECT_NE(images.output.find("key 'head.images'"), std::string::npos) << images.output;
+  for (const auto& e : fs::directory_iterator(dir.path())) {
+    EXPECT_EQ(e.path().filename().string().find(".events"), std::string::npos) << e.path();
+  }
+}
+
 }  // namespace
 }  // namespace heed::monitor
