@@ -115,24 +115,25 @@ def start_master(procs, port, env):
     return m
 
 
+def wait_exit(p, timeout, what):
+    try:
+        return p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        fail(f"{what}: no exit within {timeout} s")
+
+
 def play(procs, env, bag, extra, timeout=40):
     p = procs.start(f"play_{len(procs.procs)}", ["/usr/bin/rosbag", "play", "-q",
                                                  "--wait-for-subscribers", "-r", str(RATE)]
                     + extra + [bag], env)
-    try:
-        rc = p.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        fail(f"rosbag play did not finish within {timeout} s")
+    rc = wait_exit(p, timeout, "rosbag play")
     if rc != 0:
         fail(f"rosbag play exited {rc}: {open(p.log_path).read()[-2000:]}")
 
 
 def stop_node(procs, node, timeout=15):
     os.killpg(node.pid, signal.SIGINT)
-    try:
-        rc = node.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        fail(f"the node did not exit within {timeout} s of SIGINT")
+    rc = wait_exit(node, timeout, "the node after SIGINT")
     if rc != 0:
         fail(f"the node exited {rc} on SIGINT: {open(node.log_path).read()[-3000:]}")
 
