@@ -164,6 +164,18 @@ add_library(heed_cli
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
 target_link_libraries(heed_cli PUBLIC heed_recording)
+# The live monitor as a ROS 1 node (METHOD.md M11, `heed monitor --ros`): the one library that
+# links roscpp (Debian libroscpp-dev, libstd-msgs-dev, libdiagnostic-msgs-dev); the core
+# libraries stay ROS-free. The per-message role decoding it uses is ROS-free (heed_recording).
+target_sources(heed_recording PRIVATE src/recording/live_roles.cc)
+# roscpp is reached through src/ros/ros_io.cc only, compiled as C++17: Debian's generated
+# message headers use std::allocator<void>::rebind, which C++20 removed.
+add_library(heed_ros src/ros/monitor_node.cc src/ros/ros_io.cc)
+set_source_files_properties(src/ros/ros_io.cc PROPERTIES COMPILE_OPTIONS "-std=c++17")
+target_include_directories(heed_ros PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(heed_ros PUBLIC heed_monitor heed_recording PRIVATE roscpp
+  roscpp_serialization rostime cpp_common xmlrpcpp rosconsole boost_system)
+target_link_libraries(heed_cli PUBLIC heed_ros)
 add_executable(heed apps/heed_main.cc)
 target_link_libraries(heed PRIVATE heed_cli)
 # The OpenCV/dlib commands as a plugin that `heed headpose` loads (beside the executable).
@@ -246,6 +258,7 @@ if(HEED_BUILD_TESTS)
     HEED_BINARY="$<TARGET_FILE:heed>")
   add_dependencies(heed_recording_tests heed)
   gtest_discover_tests(heed_recording_tests DISCOVERY_TIMEOUT 60)
+  target_sources(heed_recording_tests PRIVATE src/recording/live_roles_test.cc)
 
   # The parallel paths under ThreadSanitizer (preset `tsan`): the CSV reader, the drive-folder
   # readers that parse in parts on several threads, and `heed analyze`/`track` end to end (the
@@ -281,6 +294,16 @@ if(HEED_BUILD_TESTS)
     COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/tools/browser/check_dashboard.mjs
             --heed $<TARGET_FILE:heed> --screenshot ${CMAKE_CURRENT_BINARY_DIR}/dashboard.png)
   set_tests_properties(monitor_dashboard_in_browser PROPERTIES TIMEOUT 120)
+  # `heed monitor --ros` against a real rosmaster on a free loopback port (~20 s each; fails,
+  # never skips, without rosmaster/rosbag/rospy): the live events equal the replay's, and the
+  # node survives a master restart (tools/check_ros_monitor.py).
+  foreach(ros_case replay restart)
+    add_test(NAME monitor_ros_live_${ros_case}
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_ros_monitor.py
+              --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/ros_live_${ros_case}
+              --case ${ros_case})
+    set_tests_properties(monitor_ros_live_${ros_case} PROPERTIES TIMEOUT 90)
+  endforeach()
   add_test(NAME analyze_matches_numpy_reference
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_reference.py
             --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/reference_check
