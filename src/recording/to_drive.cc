@@ -27,10 +27,13 @@ namespace fs = std::filesystem;
 namespace {
 
 using internal::BaseType;
+using internal::FormatLabel;
 using internal::LogTime;
 using internal::Quat;
 using internal::SecNsec;
 using internal::ToEuler;
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 ImageHeadFactory g_image_head_factory = nullptr;
 
