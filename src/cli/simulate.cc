@@ -103,7 +103,8 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--world", args->world,
                   "Instead of the paper's study: a study drawn from a world family (site, traffic,\n"
                   "perception, head-pose noise, driver behaviours): junction, crossroads,\n"
-                  "roundabout, crossing, harsh, sparse. Writes world.txt with what was drawn");
+                  "roundabout, crossing, harsh, sparse, arterial. Writes world.txt with what was\n"
+                  "drawn");
   sub->add_option("--format", args->format,
                   "folder: drive folders; bag / mcap: each drive as a ROS 1 bag / ROS 2 MCAP "
                   "recording (drive_X.bag + drive_X.yaml) with OUT/topics.yaml (METHOD.md M10)")

@@ -483,8 +483,13 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
   Fixation fix;
   double check_side = 1.0;  // side of the last junction check
   double yaw = 0.0, yaw_from = 0.0, saccade_t0 = -1.0;
-  bool in_gap = false;
-  double gap_until = 0.0;
+  HeadMeterOptions mo;
+  mo.gap_rate_per_s = o.head_gap_rate_per_s;
+  mo.dropout_beyond_deg = o.head_dropout_beyond_deg;
+  mo.noise_deg = o.head_noise_deg;
+  mo.outlier_rate = o.head_outlier_rate;
+  mo.low_confidence_rate = o.head_low_confidence_rate;
+  HeadMeter meter(mo);
   const double hdt = 1.0 / o.head_rate_hz;
   auto target_yaw = [&](const Fixation& f, const EgoState& e, double t) {
     switch (f.kind) {
@@ -584,36 +589,58 @@ LapOutput SimulateLap(const StudyOptions& o, const LapPlan& plan, double t0, int
     if (fix.kind == Fixation::kObject && std::abs(goal) > DegToRad(55)) fix.until = t;
     const double u = std::clamp((t - saccade_t0) / 0.12, 0.0, 1.0);
     yaw = WrapRad(yaw_from + u * AngleDiffRad(goal, yaw_from));
-    // Measurement of the head pose.
-    if (in_gap && t >= gap_until) in_gap = false;
-    if (!in_gap && Bern(rng, o.head_gap_rate_per_s * hdt)) {
-      in_gap = true;
-      gap_until = t + U(rng, 0.4, 2.0);
-    }
-    if (in_gap) continue;  // camera frames lost: no rows
-    HeadSample h;
-    h.t = t;
-    const double true_deg = RadToDeg(yaw);
-    if (std::abs(true_deg) > o.head_dropout_beyond_deg) {
-      h.confidence = 0.0;  // no face found: empty yaw
-    } else {
-      h.yaw_deg = true_deg + N(rng, o.head_noise_deg);
-      h.pitch_deg = (fix.kind == Fixation::kPhone ? -38.0 : -5.0) + N(rng, 2.0);
-      h.roll_deg = N(rng, 2.0);
-      h.confidence = U(rng, 0.7, 1.0);
-      if (Bern(rng, o.head_outlier_rate)) {
-        h.yaw_deg += U(rng, 15, 45) * (Bern(rng, 0.5) ? 1 : -1);
-      } else if (Bern(rng, o.head_low_confidence_rate)) {
-        h.yaw_deg += N(rng, 10.0);
-        h.confidence = U(rng, 0.1, 0.45);
-      }
-    }
-    out.head.push_back(h);
+    // Measurement of the head pose (camera gaps: no rows).
+    const auto h = meter.Measure(t, RadToDeg(yaw), fix.kind == Fixation::kPhone ? -38.0 : -5.0,
+                                 hdt, rng);
+    if (h) out.head.push_back(*h);
   }
   return out;
 }
 
 }  // namespace
+
+std::string HeadMeterOptions::Validate() const {
+  if (!(gap_rate_per_s >= 0 && gap_min_s >= 0 && gap_max_s > gap_min_s)) {
+    return "head gaps: rate >= 0 and 0 <= gap_min_s < gap_max_s";
+  }
+  if (!(noise_deg > 0 && pitch_sd_deg > 0 && outlier_max_deg > outlier_min_deg)) {
+    return "head noise: noise_deg, pitch_sd_deg > 0 and outlier_min_deg < outlier_max_deg";
+  }
+  if (!(outlier_rate >= 0 && outlier_rate <= 1 && low_confidence_rate >= 0 &&
+        low_confidence_rate <= 1)) {
+    return "head outlier and low-confidence rates must be in [0, 1]";
+  }
+  return {};
+}
+
+std::optional<HeadSample> HeadMeter::Measure(double t, double true_yaw_deg, double pitch_deg,
+                                             double dt, std::mt19937_64& rng) {
+  if (in_gap_ && t >= gap_until_) in_gap_ = false;
+  if (!in_gap_ && Bern(rng, o_.gap_rate_per_s * dt)) {
+    in_gap_ = true;
+    gap_until_ = t + U(rng, o_.gap_min_s, o_.gap_max_s);
+  }
+  if (in_gap_) return std::nullopt;  // camera frames lost: no rows
+  HeadSample h;
+  h.t = t;
+  if (std::abs(true_yaw_deg) > o_.dropout_beyond_deg) {
+    h.confidence = 0.0;  // no face found: empty yaw
+    return h;
+  }
+  h.yaw_deg = true_yaw_deg + N(rng, o_.noise_deg);
+  if (o_.has_pitch) {
+    h.pitch_deg = pitch_deg + N(rng, o_.pitch_sd_deg);
+    h.roll_deg = N(rng, 2.0);
+  }
+  h.confidence = U(rng, 0.7, 1.0);
+  if (Bern(rng, o_.outlier_rate)) {
+    h.yaw_deg += U(rng, o_.outlier_min_deg, o_.outlier_max_deg) * (Bern(rng, 0.5) ? 1 : -1);
+  } else if (Bern(rng, o_.low_confidence_rate)) {
+    h.yaw_deg += N(rng, 10.0);
+    h.confidence = U(rng, 0.1, 0.45);
+  }
+  return h;
+}
 
 Result<StudySummary> WriteStudy(const std::string& out_dir, const StudyOptions& options,
                                 const Progress& progress) {

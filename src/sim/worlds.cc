@@ -89,17 +89,20 @@ struct Layout {
   std::vector<double> arms;  // arm angles (rad)
   double far_m;
   double stop_r;  // distance of the give-way line from the centre
+  double kerb = kKerb;          // parked cars this far from the road's centre line
+  double sidewalk = kSidewalk;  // pedestrians this far
 };
 
-// Lane point at distance r along arm `phi`, travelling in (toward the centre) or out.
-Vec2 LanePoint(const Layout& L, double phi, double r, bool inbound) {
+// Lane point at distance r along arm `phi`, travelling in (toward the centre) or out; lane 0 is
+// the near-side lane, lane 1 the one beside it (multi-lane roads).
+Vec2 LanePoint(const Layout& L, double phi, double r, bool inbound, int lane = 0) {
   const Vec2 u = Dir(phi);
   const Vec2 d = inbound ? Scale(u, -1) : u;
-  return Add(Scale(u, r), Scale(Left(d), L.keep * kLaneOff));
+  return Add(Scale(u, r), Scale(Left(d), L.keep * kLaneOff * (1 + 2 * lane)));
 }
 
 // Route from arm a (inbound) to arm b (outbound), `far_a` / `far_b` metres out.
-Path Route(const Layout& L, double a, double b, double far_a, double far_b) {
+Path Route(const Layout& L, double a, double b, double far_a, double far_b, int lane = 0) {
   Path p;
   if (L.site == SiteKind::kRoundabout) {
     const double dir = L.keep > 0 ? -1.0 : 1.0;  // LHT clockwise, RHT counter-clockwise
@@ -119,8 +122,8 @@ Path Route(const Layout& L, double a, double b, double far_a, double far_b) {
     return p;
   }
   const double r0 = L.stop_r;
-  const Vec2 in0 = LanePoint(L, a, far_a, true), in1 = LanePoint(L, a, r0, true);
-  const Vec2 out1 = LanePoint(L, b, r0, false), out0 = LanePoint(L, b, far_b, false);
+  const Vec2 in0 = LanePoint(L, a, far_a, true, lane), in1 = LanePoint(L, a, r0, true, lane);
+  const Vec2 out1 = LanePoint(L, b, r0, false, lane), out0 = LanePoint(L, b, far_b, false, lane);
   p.Line(in0, in1);
   // Control point: where the inbound and outbound lane lines meet (midpoint when parallel).
   const Vec2 da = Dir(a + kPi), db = Dir(b);
@@ -256,6 +259,14 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
     case SiteKind::kCrossroads: L.arms = {W, E, Nn, S}; break;
     case SiteKind::kRoundabout: L.arms = {W, E, Nn, S}; break;
     case SiteKind::kCrossing: L.arms = {W, E}; L.stop_r = 6.0; break;
+    case SiteKind::kArterial:
+      // Two lanes each way; a slip road joins from the near side at the centre, where a
+      // signalised pedestrian crossing also is.
+      L.arms = {W, E, kPi - L.keep * 0.3};
+      L.stop_r = 6.0;
+      L.kerb = kKerb + 2 * kLaneOff;
+      L.sidewalk = kSidewalk + 2 * kLaneOff;
+      break;
   }
   // The ego's manoeuvre this lap.
   double exit_arm = E;
@@ -278,7 +289,9 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
   }();
   const int crossers = UI(rng, 0, w.crossers_max);
   bool stops = true;
-  if (w.site == SiteKind::kCrossing) stops = crossers > 0 || Bern(rng, 0.3);
+  if (w.site == SiteKind::kCrossing || w.site == SiteKind::kArterial) {
+    stops = crossers > 0 || Bern(rng, 0.3);  // the crossing's signal is red
+  }
   if (w.site == SiteKind::kRoundabout) stops = Bern(rng, 0.6);
   const double stop_s = stops ? std::max(5.0, w.approach_m - (w.site == SiteKind::kRoundabout
                                                                   ? kRing + 7
@@ -322,7 +335,7 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
     for (double side : {-1.0, 1.0}) {
       for (double r = r_min + U(rng, 0, 4); r < arm_len; r += U(rng, 5.8, 7.5)) {
         if (!Bern(rng, w.parked_density)) continue;
-        const Vec2 p = Add(Scale(Dir(phi), r), Scale(Left(Dir(phi)), side * kKerb));
+        const Vec2 p = Add(Scale(Dir(phi), r), Scale(Left(Dir(phi)), side * L.kerb));
         const char* n = VehicleName(rng);
         const bool big = std::string_view(n) == "truck" || std::string_view(n) == "bus";
         add_static(ObjectClass::kVehicle, n, big ? 2.5 : 1.8, big ? 8.5 : U(rng, 4.2, 5.0), p);
@@ -330,7 +343,28 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
     }
   }
   // Moving traffic between arms (not in the ego's own lane: that is the lead vehicle).
+  if (w.site == SiteKind::kArterial) {
+    // Oncoming traffic in both lanes, vehicles merging from the slip road into the ego's
+    // direction, and vehicles overtaking the ego in the lane beside it.
+    struct Stream {
+      double a, b;
+      int lane;
+      double headway_k, v0, v1;
+    };
+    const Stream streams[] = {{E, W, 0, 1.0, 11, 16}, {E, W, 1, 1.5, 12, 17},
+                              {L.arms[2], E, 0, 1.2, 9, 14}, {W, E, 1, 1.5, 13, 18}};
+    for (const Stream& st : streams) {
+      const double hw = w.traffic_headway_s * st.headway_k;
+      for (double ts = t0 - 15.0 + U(rng, 0, hw); ts < t1; ts += hw * U(rng, 0.5, 1.5)) {
+        const char* n = VehicleName(rng);
+        const bool big = std::string_view(n) == "truck" || std::string_view(n) == "bus";
+        add_mover(ObjectClass::kVehicle, n, big ? 2.5 : 1.8, big ? 8.5 : 4.6,
+                  Route(L, st.a, st.b, arm_len, arm_len, st.lane), ts, U(rng, st.v0, st.v1));
+      }
+    }
+  }
   for (double a : L.arms) {
+    if (w.site == SiteKind::kArterial) break;
     for (double b : L.arms) {
       if (a == b) continue;
       if (a == W) continue;  // traffic from behind the ego
@@ -367,7 +401,7 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
     const double phi = L.arms[static_cast<size_t>(UI(rng, 0, static_cast<int>(L.arms.size()) - 1))];
     const double side = Bern(rng, 0.5) ? 1.0 : -1.0;
     const double r = U(rng, r_min - 4, 70);
-    const Vec2 p = Add(Scale(Dir(phi), r), Scale(Left(Dir(phi)), side * kSidewalk));
+    const Vec2 p = Add(Scale(Dir(phi), r), Scale(Left(Dir(phi)), side * L.sidewalk));
     if (Bern(rng, 0.5)) {
       add_static(ObjectClass::kPedestrian, Bern(rng, 0.8) ? "pedestrian" : "person", 0.5, 0.5, p);
     } else {
@@ -384,14 +418,14 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
   for (int i = 0; i < crossers; ++i) {
     double phi = L.arms[static_cast<size_t>(UI(rng, 0, static_cast<int>(L.arms.size()) - 1))];
     double r = U(rng, L.stop_r - 2, L.stop_r + 6);
-    if (w.site == SiteKind::kCrossing) {
+    if (w.site == SiteKind::kCrossing || w.site == SiteKind::kArterial) {
       phi = E;
       r = U(rng, 0.0, 2.0);
     }
     const double side = Bern(rng, 0.5) ? 1.0 : -1.0;
     Path pp;
-    pp.Line(Add(Scale(Dir(phi), r), Scale(Left(Dir(phi)), side * kSidewalk)),
-            Add(Scale(Dir(phi), r), Scale(Left(Dir(phi)), -side * kSidewalk)));
+    pp.Line(Add(Scale(Dir(phi), r), Scale(Left(Dir(phi)), side * L.sidewalk)),
+            Add(Scale(Dir(phi), r), Scale(Left(Dir(phi)), -side * L.sidewalk)));
     const double v = U(rng, 1.0, 1.6);
     add_mover(ObjectClass::kPedestrian, "pedestrian", 0.5, 0.5, std::move(pp),
               t_site - U(rng, -2, 10), v);
@@ -467,8 +501,18 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
   std::vector<double> first_seen(agents.size(), -1.0);
   double head = 0.0, head_from = 0.0, sacc_t0 = t0, drift = 0.0;
   double check_side = 1.0;
-  bool in_gap = false;
-  double gap_until = 0.0;
+  HeadMeterOptions mo;
+  mo.gap_rate_per_s = w.gap_rate_per_s;
+  mo.gap_min_s = 0.3;
+  mo.dropout_beyond_deg = w.dropout_beyond_deg;
+  mo.noise_deg = w.head_noise_deg;
+  mo.has_pitch = w.has_pitch;
+  mo.pitch_sd_deg = 2.5;
+  mo.outlier_rate = w.outlier_rate;
+  mo.outlier_min_deg = 10.0;
+  mo.outlier_max_deg = 40.0;
+  mo.low_confidence_rate = w.low_confidence_rate;
+  HeadMeter meter(mo);
   const double hdt = 1.0 / w.head_hz;
   const double stop_region0 = (stop_s > 0 ? stop_s : crossing_s - 10) - 30.0;
   const double stop_region1 = stop_region0 + 33.0;
@@ -612,32 +656,9 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
       head = WrapRad(head_from + u * AngleDiffRad(goal, head_from));
     }
     // Measurement.
-    if (in_gap && t >= gap_until) in_gap = false;
-    if (!in_gap && Bern(rng, w.gap_rate_per_s * hdt)) {
-      in_gap = true;
-      gap_until = t + U(rng, 0.3, 2.0);
-    }
-    if (in_gap) continue;
-    HeadSample h;
-    h.t = t;
-    const double deg = RadToDeg(head);
-    if (std::abs(deg) > w.dropout_beyond_deg) {
-      h.confidence = 0.0;
-    } else {
-      h.yaw_deg = deg + N(rng, w.head_noise_deg);
-      if (w.has_pitch) {
-        h.pitch_deg = (fix.kind == kPhone ? phone_pitch : -4.0) + N(rng, 2.5);
-        h.roll_deg = N(rng, 2.0);
-      }
-      h.confidence = U(rng, 0.7, 1.0);
-      if (Bern(rng, w.outlier_rate)) {
-        h.yaw_deg += U(rng, 10, 40) * (Bern(rng, 0.5) ? 1 : -1);
-      } else if (Bern(rng, w.low_confidence_rate)) {
-        h.yaw_deg += N(rng, 10.0);
-        h.confidence = U(rng, 0.1, 0.45);
-      }
-    }
-    out.head.push_back(h);
+    const auto h =
+        meter.Measure(t, RadToDeg(head), fix.kind == kPhone ? phone_pitch : -4.0, hdt, rng);
+    if (h) out.head.push_back(*h);
   }
   return out;
 }
@@ -672,6 +693,7 @@ const char* SiteKindName(SiteKind k) {
     case SiteKind::kCrossroads: return "crossroads";
     case SiteKind::kRoundabout: return "roundabout";
     case SiteKind::kCrossing: return "crossing";
+    case SiteKind::kArterial: return "arterial";
   }
   return "t_junction";
 }
@@ -690,7 +712,7 @@ const char* LowModeName(LowMode m) {
 }
 
 std::vector<std::string> WorldFamilies() {
-  return {"junction", "crossroads", "roundabout", "crossing", "harsh", "sparse"};
+  return {"junction", "crossroads", "roundabout", "crossing", "harsh", "sparse", "arterial"};
 }
 
 Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
@@ -784,6 +806,24 @@ Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
     w.perception_hz = Bern(r, 0.5) ? 5 : 10;
     w.p_sizes = 0.0;
     w.low_modes = all;
+  } else if (family == "arterial") {
+    // Written after the engagement decision was tuned, and kept unseen until its changes for
+    // issue #12's second pass were final: a two-lane-each-way arterial road, faster traffic,
+    // a slip road merging from the near side, vehicles overtaking beside the ego, few parked
+    // cars, a signalised crossing, often a lead car.
+    w.site = SiteKind::kArterial;
+    w.approach_m = U(r, 120, 170);
+    w.exit_m = U(r, 80, 120);
+    w.v_max_mps = U(r, 12, 16);
+    w.parked_density = U(r, 0.0, 0.25);
+    w.traffic_headway_s = U(r, 3, 7);
+    w.p_lead = U(r, 0.5, 0.9);
+    w.pedestrians = UI(r, 2, 8);
+    w.crossers_max = UI(r, 0, 3);
+    w.head_gain = U(r, 0.85, 1.0);
+    w.eye_offset_m = U(r, 0.05, 0.25);
+    w.low_modes = {{M::kDaydream, 2}, {M::kPhone, 1}, {M::kStare, 1}, {M::kOneSide, 1},
+                   {M::kLate, 1}, {M::kSlowPursuit, 1}};
   } else if (family == "sparse") {
     w.parked_density = U(r, 0.0, 0.2);
     w.traffic_headway_s = U(r, 12, 25);

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "heed/attention/analysis.h"
@@ -69,6 +70,32 @@ TEST(WorldsTest, StudyIsDeterministicAndHasTheDrawnTruth) {
     EXPECT_EQ(drive->meta.laps.size(), 3u);
     EXPECT_GT(drive->objects.size(), 100u);
   }
+}
+
+// The arterial family: two lanes each way, so vehicles overtake the ego in the lane beside it
+// (a track pulling ahead about one lane to the side), which no single-lane site has.
+TEST(WorldsTest, ArterialHasVehiclesOvertakingInTheLaneBeside) {
+  ScratchDir dir;
+  WorldParams w = Small("arterial", 1);
+  EXPECT_EQ(w.site, SiteKind::kArterial);
+  w.traffic_headway_s = 3.0;
+  auto s = WriteWorldStudy(dir.Sub("w"), w, 1);
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  EXPECT_NE(ReadFile(dir.Sub("w/world.txt")).find("site: arterial"), std::string::npos);
+  auto drive = io::ReadDriveFolder(s->drive_dirs[0]);
+  ASSERT_TRUE(drive.ok()) << drive.status().message();
+  std::map<int64_t, std::vector<const Detection*>> tracks;
+  for (const Detection& d : drive->objects) {
+    if (d.cls == ObjectClass::kVehicle) tracks[d.id].push_back(&d);
+  }
+  int overtakers = 0;
+  for (const auto& [id, dets] : tracks) {
+    if (dets.size() < 10) continue;
+    double mean_y = 0;
+    for (const Detection* d : dets) mean_y += std::abs(d->y_m) / static_cast<double>(dets.size());
+    if (dets.back()->x_m - dets.front()->x_m > 10 && mean_y > 2.5 && mean_y < 4.8) ++overtakers;
+  }
+  EXPECT_GE(overtakers, 1);
 }
 
 // The decision never reads the truth: the same labels with truth.csv scrambled or removed.

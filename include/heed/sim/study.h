@@ -4,6 +4,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -85,6 +87,39 @@ struct StudySummary {
 
 // Writes OUT/drive_<driver>/ (head.csv, objects.csv, ego.csv, drive.yaml), OUT/sites.geojson
 // and OUT/truth.csv (driver,lap,attention,scenario). `progress` is called after each lap.
+// How a simulated driver camera measures the head pose: camera gaps, no face beyond a yaw,
+// noise, outliers and low-confidence rows. Shared by the default study and the worlds.
+struct HeadMeterOptions {
+  double gap_rate_per_s = 0.05;  // a camera gap starts at this rate ...
+  double gap_min_s = 0.4;        // ... and lasts U(gap_min_s, gap_max_s)
+  double gap_max_s = 2.0;
+  double dropout_beyond_deg = 60.0;  // no face found beyond this yaw (empty yaw, confidence 0)
+  double noise_deg = 1.5;
+  bool has_pitch = true;             // rows carry pitch and roll
+  double pitch_sd_deg = 2.0;
+  double outlier_rate = 0.01;        // yaw off by U(outlier_min_deg, outlier_max_deg) either way
+  double outlier_min_deg = 15.0;
+  double outlier_max_deg = 45.0;
+  double low_confidence_rate = 0.02;  // yaw off by N(10 deg), confidence U(0.1, 0.45)
+  std::string Validate() const;
+};
+
+// The measurement of one simulated head, sample by sample (keeps the camera-gap state).
+class HeadMeter {
+ public:
+  explicit HeadMeter(const HeadMeterOptions& options) : o_(options) {}
+  // The row measured at `t` for the true yaw and the pitch the head has (degrees), `dt` after
+  // the previous sample; nullopt while the camera is in a gap (no row). Draws from `rng` in a
+  // fixed order, so a simulation stays deterministic per seed.
+  std::optional<HeadSample> Measure(double t, double true_yaw_deg, double pitch_deg, double dt,
+                                    std::mt19937_64& rng);
+
+ private:
+  HeadMeterOptions o_;
+  bool in_gap_ = false;
+  double gap_until_ = 0.0;
+};
+
 using Progress = std::function<void(size_t laps_done, size_t laps_total)>;
 Result<StudySummary> WriteStudy(const std::string& out_dir, const StudyOptions& options,
                                 const Progress& progress = nullptr);

@@ -14,7 +14,7 @@
 
 namespace heed::sim {
 
-enum class SiteKind { kTJunction, kCrossroads, kRoundabout, kCrossing };
+enum class SiteKind { kTJunction, kCrossroads, kRoundabout, kCrossing, kArterial };
 const char* SiteKindName(SiteKind k);
 
 // How a low-attention lap fails. Regular laps are kEngaged.
@@ -72,7 +72,8 @@ struct WorldParams {
   std::vector<std::pair<LowMode, double>> low_modes;  // weights of the failure modes
 };
 
-// The named families: `junction`, `crossroads`, `roundabout`, `crossing`, `harsh`, `sparse`.
+// The named families: `junction`, `crossroads`, `roundabout`, `crossing`, `harsh`, `sparse`,
+// `arterial`.
 std::vector<std::string> WorldFamilies();
 // One study's world, drawn from `family` with `seed`; an unknown family is an error.
 Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed);
