@@ -27,10 +27,10 @@ from eval_study import seeds_of  # noqa: E402  (the same seed ranges as the stud
 
 # EvidenceOptions' defaults (include/heed/attention/evidence.h) and the grid searched per fold.
 SHIPPED = dict(shift_rate_scale=60.0, still_off_scale=0.4, engaged_hold_scale=1.0,
-               head_down_scale=0.2, both_sides_engaged_scale=0.04)
+               head_down_scale=0.2, both_sides_engaged_scale=0.04, saccade_scale=0.8)
 GRID = dict(shift_rate_scale=[40, 50, 60, 70, 80, 90], still_off_scale=[0.2, 0.3, 0.4, 0.6],
             engaged_hold_scale=[0.4, 0.6, 0.8, 1.0], head_down_scale=[0.2],
-            both_sides_engaged_scale=[0.02, 0.04, 0.08])
+            both_sides_engaged_scale=[0.02, 0.04, 0.08], saccade_scale=[0.8])
 
 
 def labels_of(out):
@@ -47,7 +47,8 @@ def score(ev, c):
     parts = [float(ev["shift_rate_per_min"]) / c["shift_rate_scale"],
              1 - float(ev["still_off_share"]) / c["still_off_scale"],
              1 - float(ev["forward_hold_share"]) / c["engaged_hold_scale"],
-             1 - float(ev["head_down_share"]) / c["head_down_scale"]]
+             1 - float(ev["head_down_share"]) / c["head_down_scale"],
+             float(ev["saccade_share"]) / c["saccade_scale"]]
     if ev["both_sides_demanded"] == "1":
         parts.append(min(float(ev["engaged_left_share"]), float(ev["engaged_right_share"]))
                      / c["both_sides_engaged_scale"])

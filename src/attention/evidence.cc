@@ -332,6 +332,24 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
   ev->rest_share = rest / total;
   ev->available_share = avail / total;
   ev->glance_rate_per_min = static_cast<double>(glances) / (total / 60.0);
+  // Saccades: how much of the head's yaw travel is fast. The yaw velocity over
+  // +-saccade_window_s/2 (on the smoothed yaw); travel at >= travel_min_deg_s (above the noise)
+  // not following a road user counts, and the part of it at >= saccade_deg_s is saccadic. An
+  // engaged head jumps from one thing to the next; a drowsy head drifts slowly after them.
+  {
+    const double hw = o.saccade_window_s / 2;
+    double travel = 0, fast = 0;
+    for (size_t i = 0, lo = 0, hi = 0; i < n; ++i) {
+      while (t[b + lo] < t[b + i] - hw) ++lo;
+      while (hi + 1 < n && t[b + hi + 1] <= t[b + i] + hw) ++hi;
+      if (pursuit[i] || cat[i] == kDown || hi <= lo || t[b + hi] - t[b + lo] <= hw) continue;
+      const double v = std::abs(RadToDeg(ys[hi] - ys[lo])) / (t[b + hi] - t[b + lo]);
+      if (v < o.travel_min_deg_s) continue;
+      travel += v * dt[i];
+      if (v >= o.saccade_deg_s) fast += v * dt[i];
+    }
+    ev->saccade_share = travel > 0 ? fast / travel : 1.0;
+  }
   ev->engaged_left_share = side_t[0] / total;
   ev->engaged_right_share = side_t[1] / total;
   ev->both_sides_demanded =
@@ -361,7 +379,9 @@ std::string EvidenceOptions::Validate() const {
     return "the engagement scales must be > 0";
   }
   if (!(on_user_deg > 0 && gain_slack >= 0 && ahead_deg > 0 && rest_s > 0 &&
-        frame_max_age_s > 0 && static_glance_max_s > 0 && follow_ratio >= 0)) {
+        frame_max_age_s > 0 && static_glance_max_s > 0 && follow_ratio >= 0 &&
+        saccade_window_s > 0 && travel_min_deg_s > 0 && saccade_deg_s > travel_min_deg_s &&
+        saccade_scale > 0)) {
     return "the engagement angles and times must be > 0";
   }
   return {};
@@ -601,7 +621,8 @@ CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
     parts = {{ev.shift_rate_per_min / o.shift_rate_scale, "scanning"},
              {1.0 - ev.still_off_share / o.still_off_scale, "stares"},
              {1.0 - ev.forward_hold_share / o.engaged_hold_scale, "forward"},
-             {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"}};
+             {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"},
+             {ev.saccade_share / o.saccade_scale, "saccades"}};
     if (ev.both_sides_demanded) {
       parts.emplace_back(std::min(ev.engaged_left_share, ev.engaged_right_share) /
                              o.both_sides_engaged_scale,

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <cmath>
 #include <functional>
 
@@ -187,6 +189,49 @@ TEST(EngagementTest, GlancesSpreadOverRoadUsersAreEngagement) {
   EXPECT_GT(ev.shift_rate_per_min, 50.0);  // two shifts every 1.8 s
   EXPECT_FALSE(ev.both_sides_demanded);  // nobody moves: no crossing traffic to check
   EXPECT_GE(ev.attention_score, 0.5) << ev.limiting;
+}
+
+// The same sequence of targets (pedestrians left and right, the road ahead between), reached
+// once by saccades and once by a head that drifts after them with a 1.5 s lag (drowsy).
+TEST(EngagementTest, SaccadesBetweenTargetsPassASlowDriftDoesNot) {
+  const Vec2 p[3] = {{10.0, 6.0}, {9.0, -5.0}, {12.0, 8.0}};
+  auto target = [p](double t) {
+    const int slot = static_cast<int>(t / 1.2);
+    if (slot % 2 == 0) return 0.0;
+    return BearingDeg(p[(slot / 2) % 3]);
+  };
+  auto scene = [&](bool drowsy) {
+    Scene s;
+    s.duration = 14.0;
+    for (int k = 0; k < 3; ++k) {
+      s.objects.push_back({30 + k, ObjectClass::kPedestrian, [q = p[k]](double) { return q; }});
+    }
+    if (drowsy) {  // first-order lag, integrated at 300 Hz
+      auto lagged = std::make_shared<std::vector<double>>();
+      double h = 0;
+      for (double t = 0; t <= s.duration + 0.1; t += 1.0 / 300) {
+        h += (target(t) - h) * (1.0 / 300) / 1.5;
+        lagged->push_back(h);
+      }
+      s.yaw_deg = [lagged](double t) { return (*lagged)[static_cast<size_t>(t * 300)]; };
+    } else {  // 0.1 s saccades
+      s.yaw_deg = [&target](double t) {
+        const double from = target(std::max(0.0, std::floor(t / 1.2) * 1.2 - 0.01));
+        const double u = std::clamp((t - std::floor(t / 1.2) * 1.2) / 0.1, 0.0, 1.0);
+        return from + u * (target(t) - from);
+      };
+    }
+    return s.Evidence();
+  };
+  const CaseEvidence quick = scene(false), slow = scene(true);
+  EXPECT_GT(quick.saccade_share, 0.7);
+  EXPECT_LT(slow.saccade_share, 0.3);
+  EXPECT_GE(quick.attention_score, 0.5) << quick.limiting;
+  EXPECT_LT(slow.attention_score, 0.5);
+  // A still head makes no travel at all: nothing to judge, the component passes.
+  Scene still;
+  still.yaw_deg = [](double) { return 0.0; };
+  EXPECT_EQ(still.Evidence().saccade_share, 1.0);
 }
 
 TEST(EngagementTest, StareIntoAnEmptyDirectionIsARest) {

@@ -72,7 +72,7 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
       "look_left_share,look_right_share,side_balance,attention_score,limiting,"
       "engaged_share,incidental_share,ahead_share,nothing_share,rest_share,available_share,"
       "glance_rate_per_min,users_glanced,users_present,both_sides_demanded,engaged_left_share,"
-      "engaged_right_share,roi_engaged_share,shift_rate_per_min,still_off_share\n";
+      "engaged_right_share,roi_engaged_share,shift_rate_per_min,still_off_share,saccade_share\n";
   for (const auto& c : cases) {
     if (!c.evidence) continue;
     const auto& e = *c.evidence;
@@ -91,6 +91,8 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
                        Num(e.engaged_left_share), Num(e.engaged_right_share),
                        Num(e.roi_engaged_share), Num(e.shift_rate_per_min),
                        Num(e.still_off_share));
+    out.pop_back();
+    out += fmt::format(",{}\n", Num(e.saccade_share));
   }
   return out;
 }

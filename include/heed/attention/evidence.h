@@ -68,6 +68,9 @@ struct EvidenceOptions {
   double shift_window_s = 0.25;      // ... within this time
   double shift_smooth_s = 0.15;      // smoothing of the yaw for shifts and still holds
   double still_off_s = 2.0;          // off the road ahead, yaw within hold_range_deg this long
+  double saccade_window_s = 0.3;     // yaw velocity over this window (smoothed yaw) ...
+  double travel_min_deg_s = 8.0;     // ... at least this is head travel ...
+  double saccade_deg_s = 35.0;       // ... and at least this is a saccade
   // The decision (each component scaled so that 0.5 is its pass mark):
   //   scanning  = shift_rate_per_min / shift_rate_scale   (>= 30 gaze shifts a minute)
   //   stares    = 1 - still_off_share / still_off_scale   (<= 20 % of the time in still holds
@@ -76,11 +79,14 @@ struct EvidenceOptions {
   //   eyes_up   = 1 - head_down_share / head_down_scale   (<= 10 % head down)
   //   both_ways = min(engaged left, engaged right) / both_sides_engaged_scale (>= 2 % of the
   //               time each side), only when moving road users were on both sides
+  //   saccades  = saccade_share / saccade_scale  (>= 40 % of the head's travel saccadic;
+  //               chosen on the tuning worlds in issue #12's third pass, docs/method.md)
   // Chosen on the junction, crossroads and crossing worlds only (docs/method.md).
   double shift_rate_scale = 60.0;
   double still_off_scale = 0.4;
   double engaged_hold_scale = 1.0;
   double both_sides_engaged_scale = 0.04;
+  double saccade_scale = 0.8;
   bool legacy_decision = false;      // the previous decision (looked/forward/eyes_up/both_ways)
   std::string Validate() const;
 };
@@ -134,6 +140,7 @@ struct CaseEvidence {
   size_t users_glanced = 0, users_present = 0;
   bool both_sides_demanded = false;
   double engaged_left_share = 0.0, engaged_right_share = 0.0;  // incl. side looks
+  double saccade_share = 1.0;        // share of the head's yaw travel made fast (saccades)
   std::vector<ObjectEvidence> objects;
 };
 
