@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <random>
 
 #include "heed/io/drive_folder.h"
 #include "src/testing/test_util.h"
@@ -139,6 +140,60 @@ TEST(StudyTest, MaxDriveDurationEndsTheDrive) {
   EXPECT_GE(s->driven_s, 720.0);
   EXPECT_LT(s->driven_s, 720.0 + 200.0);  // ends with the lap that reaches 12 minutes
   EXPECT_LT(s->laps, o.drivers[0].laps.size());
+}
+
+// The head-pose measurement shared by the default study and the worlds.
+TEST(HeadMeterTest, NoiseDropoutsPitchAndGaps) {
+  HeadMeterOptions o;
+  EXPECT_EQ(o.Validate(), "");
+  o.gap_rate_per_s = 0.0;
+  o.outlier_rate = 0.0;
+  o.low_confidence_rate = 0.0;
+  o.noise_deg = 1.0;
+  HeadMeter meter(o);
+  std::mt19937_64 rng(7);
+  double sum = 0, sq = 0;
+  const int n = 3000;
+  for (int i = 0; i < n; ++i) {
+    const auto h = meter.Measure(i / 30.0, 10.0, -5.0, 1.0 / 30, rng);
+    ASSERT_TRUE(h.has_value());
+    sum += h->yaw_deg;
+    sq += (h->yaw_deg - 10.0) * (h->yaw_deg - 10.0);
+    EXPECT_GE(h->confidence, 0.7);
+    EXPECT_FALSE(std::isnan(h->pitch_deg));
+  }
+  EXPECT_NEAR(sum / n, 10.0, 0.1);
+  EXPECT_NEAR(std::sqrt(sq / n), 1.0, 0.1);
+  // Beyond the dropout yaw no face is found: an empty yaw with confidence 0.
+  const auto away = meter.Measure(200.0, 75.0, -5.0, 1.0 / 30, rng);
+  ASSERT_TRUE(away.has_value());
+  EXPECT_TRUE(std::isnan(away->yaw_deg));
+  EXPECT_EQ(away->confidence, 0.0);
+  // Without pitch the rows carry none; with gaps some samples give no row at all.
+  o.has_pitch = false;
+  o.gap_rate_per_s = 2.0;
+  HeadMeter gappy(o);
+  int rows = 0;
+  for (int i = 0; i < n; ++i) {
+    const auto h = gappy.Measure(i / 30.0, 0.0, -5.0, 1.0 / 30, rng);
+    if (!h) continue;
+    ++rows;
+    EXPECT_TRUE(std::isnan(h->pitch_deg));
+  }
+  EXPECT_GT(rows, n / 10);
+  EXPECT_LT(rows, n * 9 / 10);
+}
+
+TEST(HeadMeterTest, Validate_badarg) {
+  HeadMeterOptions o;
+  o.gap_max_s = o.gap_min_s;
+  EXPECT_NE(o.Validate(), "");
+  o = {};
+  o.noise_deg = 0.0;
+  EXPECT_NE(o.Validate(), "");
+  o = {};
+  o.outlier_rate = 1.5;
+  EXPECT_NE(o.Validate(), "");
 }
 
 }  // namespace
