@@ -854,9 +854,80 @@ TEST_F(CliHostileTest, SitePolygonWithAMillionVertices) {
   RunResult r = RunHeedLimited(kHostileVmKb, args + " --sites " + Sites() + " --out " +
                                                  dir.Sub("small"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = RunHeedLimited(kHostileVmKb, args + " --sites " + big + " --out " + dir.Sub("big"));
+  // The bound (docs/evaluation.md): the file (40 MB) + ~36 B per vertex, parsed into compact
+  // tokens, not nlohmann's tree: 200 MiB of address space suffice (peak RSS measured 122 MB).
+  r = RunHeedLimited(200L << 10, args + " --sites " + big + " --out " + dir.Sub("big"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(ReadFile(dir.Sub("big/cases.csv")), ReadFile(dir.Sub("small/cases.csv")));
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+  // Below what the file needs: one line naming it (std::bad_alloc caught at the parser), exit 2,
+  // nothing written; not an abort.
+  r = RunHeedLimited(80L << 10, args + " --sites " + big + " --out " + dir.Sub("tight"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  const std::string prefix = "heed: error: " + big + ": too large to ";  // read or parse
+  EXPECT_EQ(r.output.substr(0, prefix.size()), prefix) << r.output;
+  EXPECT_NE(r.output.find(" in the memory available (" + std::to_string(fs::file_size(big)) +
+                          " bytes)\n"),
+            std::string::npos)
+      << r.output;
+  EXPECT_EQ(Lines(r.output), 1u) << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("tight")));
+#endif
+}
+
+// A folder staged whole (io::StagedDir, `heed ingest`): it appears in one step, replaces a
+// previous one of the same names in one step (exchange), keeps files it does not write, and
+// the next commit removes a staging folder a killed run left (its PID no longer runs).
+TEST(OutputDirTest, StagedDirAppearsAndReplacesInOneStep) {
+  ScratchDir dir;
+  const std::string out = dir.Sub("drive");
+  dir.Write(".drive.tmp-999999999/head.csv", "half");  // a killed run's staging folder
+  {
+    io::StagedDir s(out);
+    ASSERT_TRUE(s.Add("head.csv", "h1\n").ok());
+    ASSERT_TRUE(s.Add("sub/objects.csv", "o1\n").ok());
+    EXPECT_FALSE(fs::exists(out));
+    ASSERT_TRUE(s.Commit().ok());
+  }
+  EXPECT_EQ(ReadFile(out + "/head.csv"), "h1\n");
+  EXPECT_EQ(ReadFile(out + "/sub/objects.csv"), "o1\n");
+  EXPECT_FALSE(fs::exists(dir.Sub(".drive.tmp-999999999")));
+  dir.Write("drive/.head.csv.tmp-999999999", "half");  // a temporary: not a foreign file
+  {
+    io::StagedDir s(out + "/");  // a trailing slash names the same folder
+    ASSERT_TRUE(s.Add("head.csv", "h2\n").ok());
+    ASSERT_TRUE(s.Add("sub/objects.csv", "o2\n").ok());
+    ASSERT_TRUE(s.Commit().ok());
+  }
+  EXPECT_EQ(ReadFile(out + "/head.csv"), "h2\n");
+  EXPECT_EQ(ReadFile(out + "/sub/objects.csv"), "o2\n");
+  // The whole previous folder was swapped out (its temporary went with it).
+  EXPECT_FALSE(fs::exists(out + "/.head.csv.tmp-999999999"));
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir.path())) names.push_back(e.path().filename());
+  EXPECT_EQ(names, std::vector<std::string>{"drive"});  // no staging folder left
+  // A foreign file in the folder: kept, ours renamed in beside it.
+  dir.Write("drive/run.bag", "recording");
+  {
+    io::StagedDir s(out);
+    ASSERT_TRUE(s.Add("head.csv", "h3\n").ok());
+    ASSERT_TRUE(s.Commit().ok());
+  }
+  EXPECT_EQ(ReadFile(out + "/head.csv"), "h3\n");
+  EXPECT_EQ(ReadFile(out + "/run.bag"), "recording");
+  // Not committed: nothing of it stays.
+  {
+    io::StagedDir s(dir.Sub("never"));
+    ASSERT_TRUE(s.Add("head.csv", "x").ok());
+  }
+  EXPECT_FALSE(fs::exists(dir.Sub("never")));
+  EXPECT_FALSE(fs::exists(dir.Sub(".never.tmp-" + std::to_string(::getpid()))));
+  // A file where the folder should be: an error, the file untouched.
+  dir.Write("file", "keep");
+  io::StagedDir s(dir.Sub("file"));
+  ASSERT_TRUE(s.Add("head.csv", "x").ok());
+  EXPECT_FALSE(s.Commit().ok());
+  EXPECT_EQ(ReadFile(dir.Sub("file")), "keep");
 }
 
 // A run killed before its rename leaves `.NAME.tmp-PID`; the next complete write of NAME removes

@@ -271,15 +271,22 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
       }
       drives.push_back(std::move(*d));
     }
-    // Every folder staged first, then committed: nothing half-written on failure.
-    std::vector<std::unique_ptr<io::OutputDir>> outs;
+    // Every folder staged first, then moved into place (io::StagedDir): nothing half-written
+    // on failure or kill. Several recordings into a new OUT: OUT staged as a whole, so they
+    // appear all together; into an existing OUT: each drive folder swapped in one step.
+    std::error_code ec;
+    const bool whole = drives.size() == 1 || !fs::exists(args->out, ec);
+    std::vector<std::unique_ptr<io::StagedDir>> outs;
+    if (whole) outs.push_back(std::make_unique<io::StagedDir>(args->out));
     for (const auto& d : drives) {
-      const std::string dir = drives.size() == 1
-                                  ? args->out
-                                  : (fs::path(args->out) / d.drive.meta.drive).string();
-      outs.push_back(std::make_unique<io::OutputDir>(dir));
+      const std::string sub = drives.size() == 1 ? "" : d.drive.meta.drive + "/";
+      if (!whole) {
+        outs.push_back(
+            std::make_unique<io::StagedDir>((fs::path(args->out) / d.drive.meta.drive).string()));
+      }
       for (const auto& [name, content] : recording::DriveFolderFiles(d)) {
-        if (const Status st = outs.back()->Add(name, content); !st.ok()) return ReportError(st);
+        const Status st = outs.back()->Add(whole ? sub + name : name, content);
+        if (!st.ok()) return ReportError(st);
       }
     }
     for (auto& o : outs) {
