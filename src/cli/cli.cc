@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <new>
 #include <string>
+#include <system_error>
 
 #include "heed/cli/commands.h"
 #include "heed/cli/recording.h"
@@ -131,6 +132,11 @@ int RunCli(int argc, char** argv) {
       // temporaries that unwinding removes, so nothing half-written stays).
       fmt::print(stderr, "heed: error: out of memory (the input needs more memory than this "
                          "process may use)\n");
+      return 1;
+    } catch (const std::system_error& e) {
+      // No thread could be started (the same limits): one line, not an abort.
+      fmt::print(stderr, "heed: error: cannot start a thread ({}): the process may use too little "
+                         "memory\n", e.what());
       return 1;
     }
   }

@@ -15,6 +15,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <system_error>
 #include <thread>
 
 #include "heed/core/csv.h"
@@ -190,8 +191,16 @@ Status RunParts(const CsvReader& header_reader, const std::vector<Part>& parts,
     return (*r)->status();
   };
   std::vector<std::thread> threads;
-  for (size_t k = 1; k < n; ++k) threads.emplace_back([&, k] { status[k] = run(k, 0); });
+  std::vector<size_t> here;  // parts read on this thread: no thread could be started for them
+  for (size_t k = 1; k < n; ++k) {
+    try {
+      threads.emplace_back([&, k] { status[k] = run(k, 0); });
+    } catch (const std::system_error&) {  // e.g. under `ulimit -v`: not an abort
+      here.push_back(k);
+    }
+  }
   status[0] = run(0, header_reader.line() + 1);
+  for (size_t k : here) status[k] = run(k, 0);
   for (auto& t : threads) t.join();
   for (size_t k = 0; k < n; ++k) {
     if (status[k].ok()) continue;
@@ -690,20 +699,192 @@ size_t LineOf(const std::string& text, size_t pos) {
          static_cast<size_t>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n'));
 }
 
-Result<Polygon> ParseRing(const nlohmann::json& ring, const std::string& where) {
-  if (!ring.is_array()) return InvalidInput(where + ": a ring must be an array of [x, y]");
+// The values under every "coordinates" key of a GeoJSON file, kept compactly while parsing (a
+// byte per token, 8 per number: ~20 B per [x, y] vertex instead of nlohmann's ~100 B tree).
+struct CoordTokens {
+  enum Kind : uint8_t { kBegin, kEnd, kNumber, kOther };
+  std::vector<uint8_t> kinds;
+  std::vector<double> numbers;  // one per kNumber, in order
+};
+
+// Reads one CoordTokens value with a cursor.
+class CoordCursor {
+ public:
+  explicit CoordCursor(const CoordTokens& t) : t_(t) {}
+  bool done() const { return k_ >= t_.kinds.size(); }
+  CoordTokens::Kind peek() const {
+    return done() ? CoordTokens::kEnd : static_cast<CoordTokens::Kind>(t_.kinds[k_]);
+  }
+  void Next() {
+    if (peek() == CoordTokens::kNumber) ++n_;
+    ++k_;
+  }
+  double Number() {
+    const double v = t_.numbers[n_];
+    Next();
+    return v;
+  }
+  // Skips one value (an array with what it holds).
+  void Skip() {
+    size_t depth = 0;
+    do {
+      const auto kind = peek();
+      if (kind == CoordTokens::kBegin) ++depth;
+      if (kind == CoordTokens::kEnd && depth > 0) --depth;
+      Next();
+    } while (depth > 0 && !done());
+  }
+
+ private:
+  const CoordTokens& t_;
+  size_t k_ = 0, n_ = 0;
+};
+
+// nlohmann's DOM builder for everything but "coordinates": those go into CoordTokens (the
+// DOM holds the index of their CoordTokens instead), so a 10^6-vertex polygon stays small.
+class SitesSax {
+ public:
+  using json = nlohmann::json;
+  SitesSax(json* root, uint64_t max_numbers) : dom_(*root, false), max_numbers_(max_numbers) {}
+
+  bool null() {
+    return Value(CoordTokens::kOther, [&] { return dom_.null(); });
+  }
+  bool boolean(bool v) {
+    return Value(CoordTokens::kOther, [&] { return dom_.boolean(v); });
+  }
+  bool number_integer(json::number_integer_t v) {
+    return Number(static_cast<double>(v), [&] { return dom_.number_integer(v); });
+  }
+  bool number_unsigned(json::number_unsigned_t v) {
+    return Number(static_cast<double>(v), [&] { return dom_.number_unsigned(v); });
+  }
+  bool number_float(json::number_float_t v, const json::string_t& s) {
+    return Number(v, [&] { return dom_.number_float(v, s); });
+  }
+  bool string(json::string_t& v) {
+    return Value(CoordTokens::kOther, [&] { return dom_.string(v); });
+  }
+  bool binary(json::binary_t& v) {
+    return Value(CoordTokens::kOther, [&] { return dom_.binary(v); });
+  }
+  bool start_object(size_t n) {
+    if (in_coords_ || next_is_coords_) {
+      Begin();
+      ++skip_objects_;
+      if (skip_objects_ == 1) Token(CoordTokens::kOther);
+      return true;
+    }
+    return dom_.start_object(n);
+  }
+  bool key(json::string_t& k) {
+    if (in_coords_) return true;
+    next_is_coords_ = k == "coordinates";
+    return dom_.key(k);
+  }
+  bool end_object() {
+    if (!in_coords_) return dom_.end_object();
+    --skip_objects_;
+    return MaybeEnd();
+  }
+  bool start_array(size_t n) {
+    if (!in_coords_ && !next_is_coords_) return dom_.start_array(n);
+    Begin();
+    if (skip_objects_ == 0) {
+      Token(CoordTokens::kBegin);
+      ++depth_;
+    }
+    return true;
+  }
+  bool end_array() {
+    if (!in_coords_) return dom_.end_array();
+    if (skip_objects_ == 0) {
+      Token(CoordTokens::kEnd);
+      --depth_;
+    }
+    return MaybeEnd();
+  }
+  template <class Exception>
+  bool parse_error(size_t byte, const std::string&, const Exception& e) {
+    error_byte = byte;
+    error = e.what();
+    return false;
+  }
+
+  std::vector<CoordTokens> coords;
+  std::string error;  // a parse error of nlohmann, or too many coordinates
+  size_t error_byte = 0;
+  bool too_many = false;
+
+ private:
+  void Begin() {
+    if (in_coords_) return;
+    in_coords_ = true;
+    next_is_coords_ = false;
+    coords.emplace_back();
+  }
+  void Token(CoordTokens::Kind k) { coords.back().kinds.push_back(k); }
+  // The end of the "coordinates" value: its index into `coords` goes into the DOM.
+  bool MaybeEnd() {
+    if (depth_ > 0 || skip_objects_ > 0) return true;
+    in_coords_ = false;
+    return dom_.number_unsigned(coords.size() - 1);
+  }
+  template <class F>
+  bool Value(CoordTokens::Kind k, F&& dom_value) {
+    if (!in_coords_ && !next_is_coords_) return dom_value();
+    Begin();
+    if (skip_objects_ == 0) Token(k);
+    return MaybeEnd();
+  }
+  template <class F>
+  bool Number(double v, F&& dom_value) {
+    if (!in_coords_ && !next_is_coords_) return dom_value();
+    Begin();
+    if (skip_objects_ == 0) {
+      if (++numbers_ > max_numbers_) {
+        too_many = true;
+        return false;
+      }
+      Token(CoordTokens::kNumber);
+      coords.back().numbers.push_back(v);
+    }
+    return MaybeEnd();
+  }
+
+  nlohmann::detail::json_sax_dom_parser<json> dom_;
+  uint64_t max_numbers_;
+  uint64_t numbers_ = 0;
+  bool next_is_coords_ = false, in_coords_ = false;
+  size_t depth_ = 0, skip_objects_ = 0;
+};
+
+Result<Polygon> ParseRing(CoordCursor& c, const std::string& where) {
+  if (c.peek() != CoordTokens::kBegin) {
+    return InvalidInput(where + ": a ring must be an array of [x, y]");
+  }
+  c.Next();
   Polygon p;
-  for (size_t i = 0; i < ring.size(); ++i) {
-    const auto& pt = ring[i];
-    if (!pt.is_array() || pt.size() < 2 || !pt[0].is_number() || !pt[1].is_number()) {
+  for (size_t i = 0; c.peek() != CoordTokens::kEnd; ++i) {
+    if (c.peek() != CoordTokens::kBegin) {
       return InvalidInput(fmt::format("{}: point {} is not [x, y]", where, i));
     }
-    const Vec2 v{pt[0].get<double>(), pt[1].get<double>()};
+    c.Next();
+    Vec2 v;
+    for (double* xy : {&v.x, &v.y}) {
+      if (c.peek() != CoordTokens::kNumber) {
+        return InvalidInput(fmt::format("{}: point {} is not [x, y]", where, i));
+      }
+      *xy = c.Number();
+    }
+    while (c.peek() != CoordTokens::kEnd) c.Skip();  // a third coordinate, ...
+    c.Next();
     if (!std::isfinite(v.x) || !std::isfinite(v.y)) {
       return InvalidInput(fmt::format("{}: point {} is not finite", where, i));
     }
     p.vertices.push_back(v);
   }
+  c.Next();
   // GeoJSON closes rings by repeating the first point; drop it.
   if (p.vertices.size() >= 2 && p.vertices.front().x == p.vertices.back().x &&
       p.vertices.front().y == p.vertices.back().y) {
@@ -713,23 +894,61 @@ Result<Polygon> ParseRing(const nlohmann::json& ring, const std::string& where) 
     return InvalidInput(fmt::format("{}: polygon has {} distinct points, needs at least 3", where,
                                     p.vertices.size()));
   }
+  p.vertices.shrink_to_fit();
   return p;
+}
+
+// The rings of a Polygon's or MultiPolygon's coordinates.
+Status ParseRings(const CoordTokens& t, bool multi, const std::string& where,
+                  std::vector<Polygon>* rings) {
+  CoordCursor c(t);
+  c.Next();  // the coordinates' '['
+  size_t k = 0;
+  auto ring_list = [&]() -> Status {
+    while (c.peek() != CoordTokens::kEnd) {
+      auto ring = ParseRing(c, fmt::format("{} ring {}", where, k++));
+      if (!ring) return ring.status();
+      rings->push_back(std::move(*ring));
+    }
+    c.Next();
+    return Status::Ok();
+  };
+  if (!multi) return ring_list();
+  while (c.peek() != CoordTokens::kEnd) {
+    if (c.peek() != CoordTokens::kBegin) {
+      return InvalidInput(where + ": MultiPolygon member is not an array");
+    }
+    c.Next();
+    HEED_RETURN_IF_ERROR(ring_list());
+  }
+  return Status::Ok();
 }
 
 }  // namespace
 
+std::string SitesOptions::Validate() const {
+  if (max_vertices == 0) return "max_vertices must be > 0";
+  return {};
+}
+
 namespace {
 Result<std::vector<Site>> ParseSitesGeoJsonUnguarded(const std::string& text,
-                                                     const std::string& path) {
+                                                     const std::string& path,
+                                                     const SitesOptions& options) {
   nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    std::string what = e.what();
+  SitesSax sax(&j, 2 * options.max_vertices);
+  if (!nlohmann::json::sax_parse(text, &sax)) {
+    if (sax.too_many) {
+      return InvalidInput(fmt::format(
+          "{}: more than {} vertices ({} coordinate numbers) in the site polygons: too large "
+          "(SitesOptions::max_vertices)",
+          path, options.max_vertices, 2 * options.max_vertices));
+    }
+    std::string what = sax.error;
     const auto p = what.find("syntax error");
     if (p != std::string::npos) what = what.substr(p);
     return InvalidInput(
-        fmt::format("{}:{}: malformed GeoJSON: {}", path, LineOf(text, e.byte), what));
+        fmt::format("{}:{}: malformed GeoJSON: {}", path, LineOf(text, sax.error_byte), what));
   }
   if (!j.is_object() || j.value("type", "") != "FeatureCollection" || !j.contains("features") ||
       !j["features"].is_array()) {
@@ -760,26 +979,19 @@ Result<std::vector<Site>> ParseSitesGeoJsonUnguarded(const std::string& text,
     }
     const auto& g = f["geometry"];
     const std::string type = g.value("type", "");
-    if (!g.contains("coordinates") || !g["coordinates"].is_array()) {
+    // "coordinates" holds the index of its tokens (SitesSax).
+    const CoordTokens* coords = nullptr;
+    if (g.contains("coordinates") && g["coordinates"].is_number_unsigned()) {
+      coords = &sax.coords[g["coordinates"].get<size_t>()];
+    }
+    if (coords == nullptr || coords->kinds.empty() || coords->kinds[0] != CoordTokens::kBegin) {
       return InvalidInput(where + ": geometry has no coordinates");
     }
-    std::vector<const nlohmann::json*> rings;
-    if (type == "Polygon") {
-      for (const auto& r : g["coordinates"]) rings.push_back(&r);
-    } else if (type == "MultiPolygon") {
-      for (const auto& poly : g["coordinates"]) {
-        if (!poly.is_array()) return InvalidInput(where + ": MultiPolygon member is not an array");
-        for (const auto& r : poly) rings.push_back(&r);
-      }
-    } else {
+    if (type != "Polygon" && type != "MultiPolygon") {
       return InvalidInput(fmt::format("{}: geometry type '{}' is not Polygon", where, type));
     }
-    if (rings.empty()) return InvalidInput(where + ": polygon has no rings");
-    for (size_t k = 0; k < rings.size(); ++k) {
-      auto ring = ParseRing(*rings[k], fmt::format("{} ring {}", where, k));
-      if (!ring) return ring.status();
-      s.rings.push_back(std::move(*ring));
-    }
+    HEED_RETURN_IF_ERROR(ParseRings(*coords, type == "MultiPolygon", where, &s.rings));
+    if (s.rings.empty()) return InvalidInput(where + ": polygon has no rings");
     s.bounds = BoundingBox(s.rings[0]);
     for (const auto& r : s.rings) {
       const Box2 b = BoundingBox(r);
@@ -797,22 +1009,47 @@ Result<std::vector<Site>> ParseSitesGeoJsonUnguarded(const std::string& text,
 
 }  // namespace
 
-Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path) {
+Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path,
+                                            const SitesOptions& options) {
+  if (const std::string e = options.Validate(); !e.empty()) {
+    return InvalidInput(fmt::format("{}: sites options: {}", path, e));
+  }
   // A value of the wrong type where a key is read (`"version": "x"`, `"type": 3`) throws
-  // nlohmann::json::type_error: bad input, not a crash.
+  // nlohmann::json::type_error: bad input, not a crash. Out of memory (a limit below what
+  // the file needs) is an error too, not an abort.
   try {
-    return ParseSitesGeoJsonUnguarded(text, path);
+    return ParseSitesGeoJsonUnguarded(text, path, options);
   } catch (const nlohmann::json::exception& e) {
     return InvalidInput(fmt::format("{}: malformed GeoJSON: {}", path, e.what()));
+  } catch (const std::bad_alloc&) {
+    return InvalidInput(fmt::format("{}: too large to parse in the memory available ({} bytes)",
+                                    path, text.size()));
   }
 }
 
-Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path) {
+Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path, const SitesOptions& options) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) {  // a pipe, say: read as a stream
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return IoError(fmt::format("{}: cannot open", path));
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ParseSitesGeoJson(ss.str(), path, options);
+  }
+  const uintmax_t size = fs::file_size(path, ec);
   std::ifstream in(path, std::ios::binary);
-  if (!in) return IoError(fmt::format("{}: cannot open", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ParseSitesGeoJson(ss.str(), path);
+  if (!in || ec) return IoError(fmt::format("{}: cannot open", path));
+  std::string text;
+  try {
+    text.resize(static_cast<size_t>(size));  // read in place: no second copy of the file
+  } catch (const std::exception&) {
+    return InvalidInput(
+        fmt::format("{}: too large to read in the memory available ({} bytes)", path, size));
+  }
+  if (!in.read(text.data(), static_cast<std::streamsize>(size))) {
+    return IoError(fmt::format("{}: cannot read", path));
+  }
+  return ParseSitesGeoJson(text, path, options);
 }
 
 Result<DriveFolderWriter> DriveFolderWriter::Create(const std::string& folder) {

@@ -186,6 +186,64 @@ TEST(SitesTest, Badarg) {
             "s.geojson: the FeatureCollection has no features");
 }
 
+// The coordinates are parsed into compact tokens (SitesSax), not nlohmann's tree: every shape
+// of bad coordinates still gets its own message, odd values beside them are skipped, and the
+// vertex cap is an error naming the option.
+TEST(SitesTest, CoordinatesOfEveryShape_badarg) {
+  auto parse = [](const std::string& geometry, const SitesOptions& o = {}) {
+    return ParseSitesGeoJson(R"({"type": "FeatureCollection", "features": [{"type": "Feature",
+      "properties": {"name": "a", "coordinates": [1, {"x": [2]}]}, "geometry": )" +
+                                 geometry + "}]}",
+                             "s.geojson", o);
+  };
+  auto err = [&](const std::string& geometry) {
+    auto s = parse(geometry);
+    return s ? std::string() : s.status().message();
+  };
+  const std::string where = "s.geojson: features[0] ('a')";
+  EXPECT_EQ(err(R"({"type": "Polygon", "coordinates": 5})"), where + ": geometry has no coordinates");
+  EXPECT_EQ(err(R"({"type": "Polygon", "coordinates": {"a": [1, 2]}})"),
+            where + ": geometry has no coordinates");
+  EXPECT_EQ(err(R"({"type": "Polygon"})"), where + ": geometry has no coordinates");
+  EXPECT_EQ(err(R"({"type": "Polygon", "coordinates": []})"), where + ": polygon has no rings");
+  EXPECT_EQ(err(R"({"type": "Polygon", "coordinates": [7]})"),
+            where + " ring 0: a ring must be an array of [x, y]");
+  EXPECT_EQ(err(R"({"type": "Polygon", "coordinates": [[[0,0],[1,0],"x"]]})"),
+            where + " ring 0: point 2 is not [x, y]");
+  EXPECT_EQ(err(R"({"type": "Polygon", "coordinates": [[[0,0],[1,0],[1]]]})"),
+            where + " ring 0: point 2 is not [x, y]");
+  EXPECT_EQ(err(R"({"type": "Polygon", "coordinates": [[[0,0],[1,true],[1,1]]]})"),
+            where + " ring 0: point 1 is not [x, y]");
+  EXPECT_EQ(err(R"({"type": "MultiPolygon", "coordinates": [[[[0,0],[1,0],[1,1]]], 3]})"),
+            where + ": MultiPolygon member is not an array");
+  // A third coordinate (any value, even an object) is skipped; the coordinates may come first.
+  auto ok = parse(R"({"coordinates": [[[0,0,{"z":[1]}],[4,0,9],[4,4,[]],[0,0]]],
+                      "type": "Polygon"})");
+  ASSERT_TRUE(ok) << ok.status().message();
+  ASSERT_EQ((*ok)[0].rings.size(), 1u);
+  EXPECT_EQ((*ok)[0].rings[0].vertices.size(), 3u);
+  EXPECT_EQ((*ok)[0].rings[0].vertices[1].x, 4.0);
+  EXPECT_TRUE(PointInSite((*ok)[0], {3, 1}));
+  auto multi = parse(R"({"type": "MultiPolygon", "coordinates":
+                        [[[[0,0],[1,0],[1,1]]], [[[5,5],[6,5],[6,6]], [[5,5],[6,5],[6,6]]]]})");
+  ASSERT_TRUE(multi) << multi.status().message();
+  EXPECT_EQ((*multi)[0].rings.size(), 3u);
+  EXPECT_EQ((*multi)[0].bounds.max_x, 6.0);
+  // The cap counts the numbers under every "coordinates" key (here 3 vertices and the 1 under
+  // properties): a cap of 4 vertices passes, one of 2 is an error naming it.
+  SitesOptions cap;
+  cap.max_vertices = 4;
+  EXPECT_TRUE(parse(R"({"type": "Polygon", "coordinates": [[[0,0],[1,0],[1,1]]]})", cap));
+  cap.max_vertices = 2;
+  auto over = parse(R"({"type": "Polygon", "coordinates": [[[0,0],[1,0],[1,1]]]})", cap);
+  ASSERT_FALSE(over);
+  EXPECT_EQ(over.status().message(),
+            "s.geojson: more than 2 vertices (4 coordinate numbers) in the site polygons: too "
+            "large (SitesOptions::max_vertices)");
+  cap.max_vertices = 0;
+  EXPECT_FALSE(parse(R"({"type": "Polygon", "coordinates": [[[0,0],[1,0],[1,1]]]})", cap));
+}
+
 }  // namespace
 }  // namespace heed::io
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <atomic>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <string>
@@ -46,9 +47,18 @@ using HeadHook = std::function<void(const std::vector<HeadSample>&)>;
 Result<Drive> ReadDriveFolder(const std::string& folder, const HeadHook& while_objects_parse = {});
 
 // Sites: a GeoJSON FeatureCollection of Polygon (or MultiPolygon) features with
-// properties.name, in the map frame.
-Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path);
-Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path);
+// properties.name, in the map frame. Parsed in bounded memory: the coordinates go straight into
+// compact tokens (~20 B per vertex; the rest of the file into nlohmann's tree), so the peak is
+// about the file's size + 36 B per vertex; beyond `max_vertices` (counted as coordinate
+// numbers / 2) it is an error, and running out of memory is an error too, not an abort.
+struct SitesOptions {
+  uint64_t max_vertices = 4'000'000;  // all polygons together
+  std::string Validate() const;
+};
+Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path,
+                                           const SitesOptions& options = {});
+Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path,
+                                            const SitesOptions& options = {});
 
 // Streams a drive folder to disk: rows are appended as they are produced.
 class DriveFolderWriter {
