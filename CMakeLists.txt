@@ -215,6 +215,7 @@ if(HEED_BUILD_TESTS)
     src/monitor/monitor_test.cc
     fuzz/regressions_test.cc
     src/cli/recording_cli_test.cc
+    src/cli/monitor_serve_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -254,6 +255,7 @@ if(HEED_BUILD_TESTS)
       src/core/memory_test.cc
       src/io/drive_folder_test.cc
       src/cli/cli_test.cc
+      src/cli/monitor_serve_test.cc
     )
     target_link_libraries(heed_tsan_tests PRIVATE heed_cli GTest::gtest GTest::gtest_main)
     target_include_directories(heed_tsan_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
