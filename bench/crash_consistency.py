@@ -1,18 +1,23 @@
 #!/usr/bin/python3
-"""Crash consistency of heed's outputs: kills `heed analyze`, `heed report`, `heed headpose`
-and `heed track` with SIGKILL at random moments and checks that every output is then either the
+"""Crash consistency of heed's outputs: kills `heed analyze`, `heed report`, `heed headpose`,
+`heed track` and `heed ingest` with SIGKILL at random moments and checks that every output is then either the
 previous complete result (byte-equal to a reference run) or absent, never partial; then fills
 a small tmpfs (a full disk) and checks for one clear error line, exit code 4 and nothing left.
 
 Each trial starts from one of two states, alternately: no output at all (then the outputs of
 a command must appear all together or not at all) or the previous complete result. The kill
 delays are spread uniformly over 0..1.1 x the command's run time (measured first, median of
-3 runs). Leftover hidden temporaries (.NAME.tmp-PID) of killed runs are counted, and a final
+3 runs); with --during-write F a share F of the trials instead kills the command while it
+writes: under strace, SIGKILL injected at its k-th write/writev/pwrite64/rename/renameat/renameat2
+system call, the call and k drawn uniformly among those a reference run made (`strace -c`).
+Leftover hidden temporaries (.NAME.tmp-PID, files or staging folders) of killed runs are
+counted (inside an output folder they are not part of the compared result), and a final
 complete run checks whether it cleans them.
 
 usage: bench/crash_consistency.py [--heed build/release/heed] [--trials 100]
-                                  [--commands analyze,report,headpose,track] [--work DIR]
-                                  [--no-disk-full] [--seed 1]
+                                  [--commands analyze,report,headpose,track,ingest]
+                                  [--work DIR] [--no-disk-full] [--seed 1]
+                                  [--images 36] [--during-write 0.0]
 Exits 1 when any check fails. Needs root for the tmpfs mounts (else --no-disk-full).
 """
 import argparse
@@ -34,14 +39,16 @@ def run(cmd, **kw):
     return subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
-def tree(path):
-    """Relative paths of the files under `path` (a file: itself), hidden ones included."""
+def tree(path, hidden=True):
+    """Relative paths of the files under `path` (a file: itself), hidden ones unless told."""
     if os.path.isfile(path):
         return {""}
     out = set()
     for d, _, files in os.walk(path):
         for f in files:
-            out.add(os.path.relpath(os.path.join(d, f), path))
+            rel = os.path.relpath(os.path.join(d, f), path)
+            if hidden or not is_temp(rel):
+                out.add(rel)
     return out
 
 
@@ -64,7 +71,7 @@ class Command:
         return [os.path.join(self.out_root, o) for o in self.outputs]
 
 
-def setup(heed, work, images):
+def setup(heed, work, images, recordings):
     """The inputs: a simulated study, its analysis, a few dozen face crops, detections."""
     if not os.path.isdir(CROPS):
         sys.exit(f"crash_consistency: missing {CROPS} (../shared/data, see its README)")
@@ -82,10 +89,15 @@ def setup(heed, work, images):
     os.makedirs(crops)
     for f in sorted(os.listdir(CROPS))[:images]:
         os.symlink(os.path.join(CROPS, f), os.path.join(crops, f))
-    return drives, sites, analysis_in, crops
+    rec = os.path.join(work, "rec")
+    if recordings:
+        r = run([heed, "simulate", "-q", "--seed", "1", "--format", "mcap", "--out", rec])
+        if r.returncode != 0:
+            sys.exit("crash_consistency: heed simulate --format mcap failed: " + r.stderr)
+    return drives, sites, analysis_in, crops, rec
 
 
-def commands(heed, work, drives, sites, analysis_in, crops):
+def commands(heed, work, drives, sites, analysis_in, crops, rec):
     out = os.path.join(work, "out")
     return {
         "analyze": Command("analyze",
@@ -104,6 +116,15 @@ def commands(heed, work, drives, sites, analysis_in, crops):
                          lambda o: [heed, "track", "-q", os.path.join(drives[0], "objects.csv"),
                                     "--out", os.path.join(o, "tracks.csv")],
                          out, ["tracks.csv"]),
+        # 7 MCAP recordings into OUT/drive_X/ (a new OUT staged whole; an existing one drive by
+        # drive, each folder swapped in one step).
+        "ingest": Command("ingest",
+                          lambda o: [heed, "ingest", "-q",
+                                     *sorted(os.path.join(rec, f) for f in os.listdir(rec)
+                                             if f.endswith(".mcap")),
+                                     "--topics", os.path.join(rec, "topics.yaml"),
+                                     "--out", os.path.join(o, "study")],
+                          out, ["study"]),
     }
 
 
@@ -129,7 +150,7 @@ def same(a, b):
     """Byte-equal files, or folders with byte-equal files."""
     if os.path.isfile(a) or os.path.isfile(b):
         return os.path.isfile(a) and os.path.isfile(b) and filecmp.cmp(a, b, shallow=False)
-    ta, tb = tree(a), tree(b)
+    ta, tb = tree(a, hidden=False), tree(b, hidden=False)
     return ta == tb and all(filecmp.cmp(os.path.join(a, f), os.path.join(b, f), shallow=False)
                             for f in ta)
 
@@ -156,9 +177,32 @@ def check_outputs(cmd, ref, out, start_absent):
     return problems, temps
 
 
-def kill_trials(cmd, ref, runtime, trials, rng):
+WRITE_CALLS = "write,writev,pwrite64,rename,renameat,renameat2"
+
+
+def write_calls(cmd, work):
+    """{syscall: calls} of the write/rename calls of a complete run (strace -c): the larger
+    count of a run into an empty folder and of one replacing its result."""
+    out = os.path.join(work, "strace_" + cmd.name)
+    shutil.rmtree(out, ignore_errors=True)
+    os.makedirs(out)
+    log = os.path.join(work, "strace_" + cmd.name + ".txt")
+    calls = {}
+    for _ in range(2):
+        r = run(["strace", "-f", "-qq", "-c", "-o", log, "-e", "trace=" + WRITE_CALLS,
+                 *cmd.argv(out)])
+        if r.returncode != 0:
+            sys.exit(f"crash_consistency: strace of heed {cmd.name} failed: {r.stderr}")
+        for line in open(log):
+            f = line.split()
+            if len(f) >= 5 and f[-1] in WRITE_CALLS.split(",") and f[3].isdigit():
+                calls[f[-1]] = max(calls.get(f[-1], 0), int(f[3]))
+    return calls
+
+
+def kill_trials(cmd, ref, runtime, trials, rng, during_write, calls):
     out = cmd.out_root
-    survived, temps_seen, finished = 0, 0, 0
+    survived, temps_seen, finished, watched = 0, 0, 0, 0
     failures = []
     for i in range(trials):
         start_absent = i % 2 == 0
@@ -169,17 +213,36 @@ def kill_trials(cmd, ref, runtime, trials, rng):
                 src, dst = os.path.join(ref, o), os.path.join(out, o)
                 (shutil.copytree if os.path.isdir(src) else shutil.copy2)(src, dst)
         delay = rng.uniform(0, 1.1 * runtime)
-        p = subprocess.Popen(cmd.argv(out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(delay)
-        if p.poll() is None:
-            p.send_signal(signal.SIGKILL)
+        if calls and rng.random() < during_write:  # SIGKILL at the k-th call of a write/rename
+            watched += 1
+            n = sum(calls.values())
+            pick = rng.randrange(n)
+            for name, c in sorted(calls.items()):
+                if pick < c:
+                    break
+                pick -= c
+            k = pick + 1
+            delay = f"{name} #{k}"
+            p = subprocess.run(["strace", "-f", "-qq", "-o", "/dev/null",
+                                "-e", "trace=" + WRITE_CALLS,
+                                "-e", f"inject={name}:signal=KILL:when={k}", *cmd.argv(out)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            if p.returncode == 0:
+                finished += 1  # that thread made fewer such calls this time
         else:
-            finished += 1
-        p.wait()
+            p = subprocess.Popen(cmd.argv(out), stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+            time.sleep(delay)
+            if p.poll() is None:
+                p.send_signal(signal.SIGKILL)
+            else:
+                finished += 1
+            p.wait()
+            delay = f"{delay:.3f} s"
         problems, temps = check_outputs(cmd, ref, out, start_absent)
         temps_seen += 1 if temps else 0
         if problems:
-            failures.append(f"trial {i} (kill at {delay:.3f} s, start "
+            failures.append(f"trial {i} (kill at {delay}, start "
                             f"{'empty' if start_absent else 'previous'}): {'; '.join(problems)}")
         else:
             survived += 1
@@ -197,6 +260,7 @@ def kill_trials(cmd, ref, runtime, trials, rng):
     if r.returncode != 0 or problems:
         failures.append(f"the run after a kill failed: {r.stderr.strip()} {problems}")
     return {"survived": survived, "trials": trials, "finished_before_kill": finished,
+            "watched": watched,
             "trials_with_temps": temps_seen, "stale_before": stale_before,
             "stale_after": stale_after, "failures": failures}
 
@@ -241,29 +305,34 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--heed", default=os.path.join(ROOT, "build", "release", "heed"))
     ap.add_argument("--trials", type=int, default=100)
-    ap.add_argument("--commands", default="analyze,report,headpose,track")
+    ap.add_argument("--commands", default="analyze,report,headpose,track,ingest")
     ap.add_argument("--images", type=int, default=36, help="face crops for heed headpose")
     ap.add_argument("--work", default="")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--no-disk-full", action="store_true")
+    ap.add_argument("--during-write", type=float, default=0.0,
+                    help="share of the trials killed the moment a temporary appears")
     a = ap.parse_args()
     rng = random.Random(a.seed)
     work = a.work or os.path.join("/tmp", f"heed_crash_{os.getpid()}")
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)
     heed = os.path.abspath(a.heed)
-    cmds = commands(heed, work, *setup(heed, work, a.images))
+    names = a.commands.split(",")
+    cmds = commands(heed, work, *setup(heed, work, a.images, "ingest" in names))
     failed = False
-    print(f"{'command':<10} {'run s':>6} {'survived':>10} {'ran out':>8} {'w/ temps':>9}  "
-          "stale temp after next run")
-    for name in a.commands.split(","):
+    print(f"{'command':<10} {'run s':>6} {'survived':>10} {'ran out':>8} {'w/ temps':>9} "
+          f"{'watched':>8}  stale temp after next run")
+    for name in names:
         cmd = cmds[name]
         ref, runtime = reference(cmd, work)
-        k = kill_trials(cmd, ref, runtime, a.trials, rng)
+        calls = write_calls(cmd, work) if a.during_write > 0 else {}
+        k = kill_trials(cmd, ref, runtime, a.trials, rng, a.during_write, calls)
         stale = ("none left" if not k["stale_before"] else
                  f"{len(k['stale_before'])} -> {len(k['stale_after'])}")
         print(f"{name:<10} {runtime:6.2f} {k['survived']:>4}/{k['trials']:<5} "
-              f"{k['finished_before_kill']:>8} {k['trials_with_temps']:>9}  {stale}")
+              f"{k['finished_before_kill']:>8} {k['trials_with_temps']:>9} {k['watched']:>8}  "
+              f"{stale}  calls {calls}")
         for f in k["failures"][:10]:
             print(f"    FAIL {f}")
         failed |= bool(k["failures"])
