@@ -22,6 +22,8 @@ PKGS=(
   zlib1g-dev lz4
   # fuzzing and ThreadSanitizer
   clang libfuzzer-14-dev
+  # bench/crash_consistency.py --during-write: SIGKILL injected at a write/rename syscall
+  strace
 )
 missing=()
 for p in "${PKGS[@]}"; do
