@@ -5,7 +5,9 @@ previous complete result (byte-equal to a reference run) or absent, never partia
 a small tmpfs (a full disk) and checks for one clear error line, exit code 4 and nothing left.
 
 Each trial starts from one of two states, alternately: no output at all (then the outputs of
-a command must appear all together or not at all) or the previous complete result. The kill
+a command must appear all together or not at all) or the complete result of a previous run on
+other inputs (other options, another drive, another study), so that a mix of old and new
+outputs is seen: afterwards every output is the previous one, or every output is the new one. The kill
 delays are spread uniformly over 0..1.1 x the command's run time (measured first, median of
 3 runs); with --during-write F a share F of the trials instead kills the command while it
 writes: under strace, SIGKILL injected at its k-th write/writev/pwrite64/rename/renameat/renameat2
@@ -62,10 +64,12 @@ def is_temp(rel):
 
 
 class Command:
-    """One heed command: `argv(out)` writes the outputs `outputs` (relative to out_root)."""
+    """One heed command: `argv(out)` writes the outputs `outputs` (relative to out_root);
+    `prev_argv(out)` writes the same outputs from other inputs (the previous result)."""
 
-    def __init__(self, name, argv, out_root, outputs):
+    def __init__(self, name, argv, out_root, outputs, prev_argv):
         self.name, self.argv, self.out_root, self.outputs = name, argv, out_root, outputs
+        self.prev_argv = prev_argv
 
     def out_paths(self):
         return [os.path.join(self.out_root, o) for o in self.outputs]
@@ -82,50 +86,73 @@ def setup(heed, work, images, recordings):
     drives = sorted(os.path.join(study, d) for d in os.listdir(study) if d.startswith("drive_"))
     sites = os.path.join(study, "sites.geojson")
     analysis_in = os.path.join(work, "analysis_in")
-    r = run([heed, "analyze", "-q", *drives, "--sites", sites, "--out", analysis_in])
-    if r.returncode != 0:
-        sys.exit("crash_consistency: heed analyze failed: " + r.stderr)
+    analysis_prev = os.path.join(work, "analysis_prev")
+    for out, extra in [(analysis_in, []), (analysis_prev, ["--fv-half-deg", "6"])]:
+        r = run([heed, "analyze", "-q", *drives, "--sites", sites, "--out", out, *extra])
+        if r.returncode != 0:
+            sys.exit("crash_consistency: heed analyze failed: " + r.stderr)
     crops = os.path.join(work, "crops")
     os.makedirs(crops)
     for f in sorted(os.listdir(CROPS))[:images]:
         os.symlink(os.path.join(CROPS, f), os.path.join(crops, f))
     rec = os.path.join(work, "rec")
     if recordings:
-        r = run([heed, "simulate", "-q", "--seed", "1", "--format", "mcap", "--out", rec])
-        if r.returncode != 0:
-            sys.exit("crash_consistency: heed simulate --format mcap failed: " + r.stderr)
-    return drives, sites, analysis_in, crops, rec
+        for seed, d in [("1", rec), ("2", rec + "_prev")]:
+            r = run([heed, "simulate", "-q", "--seed", seed, "--format", "mcap", "--out", d])
+            if r.returncode != 0:
+                sys.exit("crash_consistency: heed simulate --format mcap failed: " + r.stderr)
+    return drives, sites, (analysis_in, analysis_prev), crops, rec
 
 
-def commands(heed, work, drives, sites, analysis_in, crops, rec):
+def commands(heed, work, drives, sites, analyses, crops, rec):
     out = os.path.join(work, "out")
+
+    def ingest(o, rec):
+        return [heed, "ingest", "-q",
+                *sorted(os.path.join(rec, f) for f in os.listdir(rec) if f.endswith(".mcap")),
+                "--topics", os.path.join(rec, "topics.yaml"), "--out", os.path.join(o, "study")]
+
     return {
         "analyze": Command("analyze",
                            lambda o: [heed, "analyze", "-q", *drives, "--sites", sites,
                                       "--out", o],
-                           out, ["cases.csv", "drivers.csv", "model.json", "analysis.json"]),
+                           out, ["cases.csv", "drivers.csv", "model.json", "analysis.json"],
+                           lambda o: [heed, "analyze", "-q", *drives, "--sites", sites,
+                                      "--fv-half-deg", "6", "--out", o]),
         "report": Command("report",
-                          lambda o: [heed, "report", "-q", analysis_in, "--out",
+                          lambda o: [heed, "report", "-q", analyses[0], "--out",
                                      os.path.join(o, "report.html")],
-                          out, ["report.html", "report_figures"]),
+                          out, ["report.html", "report_figures"],
+                          lambda o: [heed, "report", "-q", analyses[1], "--out",
+                                     os.path.join(o, "report.html")]),
         "headpose": Command("headpose",
                             lambda o: [heed, "headpose", "-q", crops, "--out",
                                        os.path.join(o, "head.csv"), "--fps", "30"],
-                            out, ["head.csv"]),
+                            out, ["head.csv"],
+                            lambda o: [heed, "headpose", "-q", crops, "--out",
+                                       os.path.join(o, "head.csv"), "--fps", "25"]),
         "track": Command("track",
                          lambda o: [heed, "track", "-q", os.path.join(drives[0], "objects.csv"),
                                     "--out", os.path.join(o, "tracks.csv")],
-                         out, ["tracks.csv"]),
-        # 7 MCAP recordings into OUT/drive_X/ (a new OUT staged whole; an existing one drive by
-        # drive, each folder swapped in one step).
-        "ingest": Command("ingest",
-                          lambda o: [heed, "ingest", "-q",
-                                     *sorted(os.path.join(rec, f) for f in os.listdir(rec)
-                                             if f.endswith(".mcap")),
-                                     "--topics", os.path.join(rec, "topics.yaml"),
-                                     "--out", os.path.join(o, "study")],
-                          out, ["study"]),
+                         out, ["tracks.csv"],
+                         lambda o: [heed, "track", "-q", os.path.join(drives[1], "objects.csv"),
+                                    "--out", os.path.join(o, "tracks.csv")]),
+        # 7 MCAP recordings into OUT/study/drive_X/ (staged whole, moved in one step); the
+        # previous result: the 7 recordings of another study.
+        "ingest": Command("ingest", lambda o: ingest(o, rec), out, ["study"],
+                          lambda o: ingest(o, rec + "_prev")),
     }
+
+
+def previous(cmd, work):
+    """The previous result (other inputs): a folder with every output, none equal to the new."""
+    prev = os.path.join(work, "prev_" + cmd.name)
+    shutil.rmtree(prev, ignore_errors=True)
+    os.makedirs(prev)
+    r = run(cmd.prev_argv(prev))
+    if r.returncode != 0:
+        sys.exit(f"crash_consistency: previous run of heed {cmd.name} failed: {r.stderr}")
+    return prev
 
 
 def reference(cmd, work):
@@ -155,24 +182,32 @@ def same(a, b):
                             for f in ta)
 
 
-def check_outputs(cmd, ref, out, start_absent):
-    """Problems of the outputs in `out` ([] when consistent) and the leftover temporaries."""
+def check_outputs(cmd, ref, prev, out, start_absent):
+    """Problems of the outputs in `out` ([] when consistent) and the leftover temporaries.
+    Consistent: every output absent or every output new (start empty); every output previous
+    or every output new (start previous). An output equal to both counts as either."""
     problems = []
-    present = []
+    new_ok, old_ok = True, not start_absent
     for o in cmd.outputs:
-        p, r = os.path.join(out, o), os.path.join(ref, o)
+        p = os.path.join(out, o)
         if not os.path.exists(p):
-            present.append(False)
+            new_ok = False
+            if start_absent:
+                continue
+            problems.append(f"{o}: previous result lost")
             continue
-        present.append(True)
-        if not same(p, r):
-            problems.append(f"{o} is partial or differs from the reference")
-    if start_absent and any(present) and not all(present):
-        have = [o for o, p in zip(cmd.outputs, present) if p]
-        problems.append(f"only some outputs appeared: {', '.join(have)}")
-    if not start_absent and not all(present):
-        gone = [o for o, p in zip(cmd.outputs, present) if not p]
-        problems.append(f"previous result lost: {', '.join(gone)}")
+        is_new, is_old = same(p, os.path.join(ref, o)), same(p, os.path.join(prev, o))
+        if not is_new and not is_old:
+            problems.append(f"{o} is partial or differs from both results")
+        new_ok &= is_new
+        old_ok &= is_old
+    if not problems:
+        present = [os.path.exists(os.path.join(out, o)) for o in cmd.outputs]
+        if start_absent and any(present) and not new_ok:
+            have = [o for o, x in zip(cmd.outputs, present) if x]
+            problems.append(f"only some outputs appeared: {', '.join(have)}")
+        elif not start_absent and not new_ok and not old_ok:
+            problems.append("a mix of the previous and the new outputs")
     temps = sorted(f for f in tree(out) if is_temp(f)) if os.path.isdir(out) else []
     return problems, temps
 
@@ -200,7 +235,7 @@ def write_calls(cmd, work):
     return calls
 
 
-def kill_trials(cmd, ref, runtime, trials, rng, during_write, calls):
+def kill_trials(cmd, ref, prev, runtime, trials, rng, during_write, calls):
     out = cmd.out_root
     survived, temps_seen, finished, watched = 0, 0, 0, 0
     failures = []
@@ -210,7 +245,7 @@ def kill_trials(cmd, ref, runtime, trials, rng, during_write, calls):
         os.makedirs(out)
         if not start_absent:
             for o in cmd.outputs:
-                src, dst = os.path.join(ref, o), os.path.join(out, o)
+                src, dst = os.path.join(prev, o), os.path.join(out, o)
                 (shutil.copytree if os.path.isdir(src) else shutil.copy2)(src, dst)
         delay = rng.uniform(0, 1.1 * runtime)
         if calls and rng.random() < during_write:  # SIGKILL at the k-th call of a write/rename
@@ -239,7 +274,7 @@ def kill_trials(cmd, ref, runtime, trials, rng, during_write, calls):
                 finished += 1
             p.wait()
             delay = f"{delay:.3f} s"
-        problems, temps = check_outputs(cmd, ref, out, start_absent)
+        problems, temps = check_outputs(cmd, ref, prev, out, start_absent)
         temps_seen += 1 if temps else 0
         if problems:
             failures.append(f"trial {i} (kill at {delay}, start "
@@ -256,7 +291,7 @@ def kill_trials(cmd, ref, runtime, trials, rng, during_write, calls):
     stale_before = sorted(f for f in tree(out) if is_temp(f))
     r = run(cmd.argv(out))
     stale_after = sorted(f for f in tree(out) if is_temp(f))
-    problems, _ = check_outputs(cmd, ref, out, True)
+    problems, _ = check_outputs(cmd, ref, prev, out, True)
     if r.returncode != 0 or problems:
         failures.append(f"the run after a kill failed: {r.stderr.strip()} {problems}")
     return {"survived": survived, "trials": trials, "finished_before_kill": finished,
@@ -326,13 +361,17 @@ def main():
     for name in names:
         cmd = cmds[name]
         ref, runtime = reference(cmd, work)
+        prev = previous(cmd, work)
+        differ = [o for o in cmd.outputs if not same(os.path.join(ref, o), os.path.join(prev, o))]
+        if not differ:
+            sys.exit(f"crash_consistency: heed {cmd.name}: the previous result equals the new one")
         calls = write_calls(cmd, work) if a.during_write > 0 else {}
-        k = kill_trials(cmd, ref, runtime, a.trials, rng, a.during_write, calls)
+        k = kill_trials(cmd, ref, prev, runtime, a.trials, rng, a.during_write, calls)
         stale = ("none left" if not k["stale_before"] else
                  f"{len(k['stale_before'])} -> {len(k['stale_after'])}")
         print(f"{name:<10} {runtime:6.2f} {k['survived']:>4}/{k['trials']:<5} "
               f"{k['finished_before_kill']:>8} {k['trials_with_temps']:>9} {k['watched']:>8}  "
-              f"{stale}  calls {calls}")
+              f"{stale}  calls {calls}; previous differs in {len(differ)}/{len(cmd.outputs)}")
         for f in k["failures"][:10]:
             print(f"    FAIL {f}")
         failed |= bool(k["failures"])

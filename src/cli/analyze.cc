@@ -124,7 +124,9 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   stage("classified");
   size_t eligible = 0;
   for (const auto& l : report.classification.labels) eligible += l.eligible ? 1 : 0;
-  io::OutputDir out(req.out_dir);
+  // A previous analysis in OUT_DIR is swapped for this one in one step (any of these files).
+  io::StagedDir out(req.out_dir, {"cases.csv", "drivers.csv", "model.json", "detections.csv",
+                                  "cases_evidence.csv", "objects_attention.csv", "analysis.json"});
   HEED_RETURN_IF_ERROR(
       out.Add("cases.csv", report::CasesCsv(report.cases, report.classification.labels)));
   HEED_RETURN_IF_ERROR(out.Add("drivers.csv", report::DriversCsv(report.drivers)));

@@ -2,6 +2,7 @@
 // bad-input contract (one line naming the file, non-zero exit, nothing written).
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <array>
@@ -930,6 +931,39 @@ TEST(OutputDirTest, StagedDirAppearsAndReplacesInOneStep) {
   EXPECT_EQ(ReadFile(dir.Sub("file")), "keep");
 }
 
+// `replaces`: files an earlier run of the same command left (analyze's detections.csv without
+// --detections this time) do not stop the one-step swap; the new folder replaces the old whole.
+// Without them such a file is foreign: kept, and the new files renamed in beside it.
+TEST(OutputDirTest, StagedDirReplacesAnEarlierRunsFilesInOneStep) {
+  ScratchDir dir;
+  const std::string out = dir.Sub("analysis");
+  dir.Write("analysis/cases.csv", "old\n");
+  dir.Write("analysis/detections.csv", "old\n");
+  struct stat before {};
+  ASSERT_EQ(::stat(out.c_str(), &before), 0);
+  {
+    io::StagedDir s(out, {"cases.csv", "detections.csv"});
+    ASSERT_TRUE(s.Add("cases.csv", "new\n").ok());
+    ASSERT_TRUE(s.Commit().ok());
+  }
+  struct stat after {};
+  ASSERT_EQ(::stat(out.c_str(), &after), 0);
+  EXPECT_NE(before.st_ino, after.st_ino);  // a new folder, swapped in
+  EXPECT_EQ(ReadFile(out + "/cases.csv"), "new\n");
+  EXPECT_FALSE(fs::exists(out + "/detections.csv"));
+  dir.Write("analysis/detections.csv", "old\n");
+  {
+    io::StagedDir s(out);
+    ASSERT_TRUE(s.Add("cases.csv", "newer\n").ok());
+    ASSERT_TRUE(s.Commit().ok());
+  }
+  struct stat kept {};
+  ASSERT_EQ(::stat(out.c_str(), &kept), 0);
+  EXPECT_EQ(kept.st_ino, after.st_ino);  // renamed in file by file
+  EXPECT_EQ(ReadFile(out + "/cases.csv"), "newer\n");
+  EXPECT_EQ(ReadFile(out + "/detections.csv"), "old\n");
+}
+
 // A run killed before its rename leaves `.NAME.tmp-PID`; the next complete write of NAME removes
 // those whose PID no longer runs (999999999 is above any pid_max), not a live one's (PID 1).
 TEST(OutputDirTest, StaleTemporariesOfKilledRunsAreRemoved) {
@@ -941,7 +975,7 @@ TEST(OutputDirTest, StaleTemporariesOfKilledRunsAreRemoved) {
   EXPECT_FALSE(fs::exists(dead));
   EXPECT_TRUE(fs::exists(live));
   const std::string dead2 = dir.Write("out/.cases.csv.tmp-999999999", "half");
-  io::OutputDir out(dir.Sub("out"));
+  io::StagedDir out(dir.Sub("out"));
   ASSERT_TRUE(out.Add("cases.csv", "b\n").ok());
   ASSERT_TRUE(out.Commit().ok());
   EXPECT_FALSE(fs::exists(dead2));

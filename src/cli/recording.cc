@@ -271,27 +271,18 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
       }
       drives.push_back(std::move(*d));
     }
-    // Every folder staged first, then moved into place (io::StagedDir): nothing half-written
-    // on failure or kill. Several recordings into a new OUT: OUT staged as a whole, so they
-    // appear all together; into an existing OUT: each drive folder swapped in one step.
-    std::error_code ec;
-    const bool whole = drives.size() == 1 || !fs::exists(args->out, ec);
-    std::vector<std::unique_ptr<io::StagedDir>> outs;
-    if (whole) outs.push_back(std::make_unique<io::StagedDir>(args->out));
+    // OUT staged as a whole, then moved into place in one step (io::StagedDir): nothing
+    // half-written on failure or kill, the drives appear (or replace a previous ingest's) all
+    // together. Beside files of its own in OUT (other drives, the recordings), each drive
+    // folder is swapped in one step. One recording: OUT is its drive folder.
+    io::StagedDir out(args->out);
     for (const auto& d : drives) {
       const std::string sub = drives.size() == 1 ? "" : d.drive.meta.drive + "/";
-      if (!whole) {
-        outs.push_back(
-            std::make_unique<io::StagedDir>((fs::path(args->out) / d.drive.meta.drive).string()));
-      }
       for (const auto& [name, content] : recording::DriveFolderFiles(d)) {
-        const Status st = outs.back()->Add(whole ? sub + name : name, content);
-        if (!st.ok()) return ReportError(st);
+        if (const Status st = out.Add(sub + name, content); !st.ok()) return ReportError(st);
       }
     }
-    for (auto& o : outs) {
-      if (const Status st = o->Commit(); !st.ok()) return ReportError(st);
-    }
+    if (const Status st = out.Commit(); !st.ok()) return ReportError(st);
     if (!args->quiet) {
       for (const auto& d : drives) {
         for (const auto& w : d.warnings) fmt::print(stderr, "warning: {}\n", w);

@@ -66,7 +66,7 @@ Result<std::vector<std::string>> DriveFolders(const std::string& analysis_dir,
     auto d = ReadRecordingForAnalysis(drives[i], *map, true, quiet);
     if (!d) return d.status();
     const std::string dir = (fs::path(tmp->path) / fmt::format("drive_{}", i)).string();
-    io::OutputDir o(dir);
+    io::StagedDir o(dir);
     for (const auto& [name, content] : recording::DriveFolderFiles(*d)) {
       HEED_RETURN_IF_ERROR(o.Add(name, content));
     }

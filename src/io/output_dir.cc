@@ -52,35 +52,8 @@ Status WriteNewFile(const fs::path& path, const std::string& content, const std:
 }
 }  // namespace
 
-OutputDir::~OutputDir() {
-  if (committed_) return;
-  std::error_code ec;
-  for (const auto& [tmp, final_path] : pending_) fs::remove(tmp, ec);
-}
-
-Status OutputDir::Add(const std::string& name, const std::string& content) {
-  std::error_code ec;
-  fs::create_directories(dir_, ec);
-  if (ec) return IoError(fmt::format("{}: cannot create folder ({})", dir_, ec.message()));
-  const fs::path final_path = fs::path(dir_) / name;
-  const fs::path tmp = fs::path(dir_) / fmt::format(".{}.tmp-{}", name, ::getpid());
-  pending_.emplace_back(tmp.string(), final_path.string());
-  return WriteNewFile(tmp, content, final_path.string());
-}
-
-Status OutputDir::Commit() {
-  std::error_code ec;
-  for (const auto& [tmp, final_path] : pending_) {
-    fs::rename(tmp, final_path, ec);
-    if (ec)
-      return IoError(fmt::format("{}: cannot rename into place ({})", final_path, ec.message()));
-  }
-  committed_ = true;
-  for (const auto& [tmp, final_path] : pending_) RemoveStaleTemporaries(final_path);
-  return Status::Ok();
-}
-
-StagedDir::StagedDir(std::string dir) {
+StagedDir::StagedDir(std::string dir, std::set<std::string> replaces)
+    : replaces_(std::move(replaces)) {
   fs::path d = fs::path(std::move(dir)).lexically_normal();
   if (d.has_filename() == false) d = d.parent_path();  // "out/" -> "out"
   if (d.empty() || d == "." || d == "..") d = fs::absolute(d).lexically_normal();
@@ -124,7 +97,9 @@ Status StagedDir::Commit() {
   if (exists) {
     for (const auto& e : fs::directory_iterator(dir, ec)) {
       const std::string n = e.path().filename().string();
-      if (top_names_.count(n) == 0 && n.find(".tmp-") == std::string::npos) only_ours = false;
+      if (top_names_.count(n) == 0 && replaces_.count(n) == 0 && n.find(".tmp-") == std::string::npos) {
+        only_ours = false;
+      }
     }
     if (ec) return IoError(fmt::format("{}: cannot list ({})", dir_, ec.message()));
   }
@@ -134,11 +109,17 @@ Status StagedDir::Commit() {
              renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, dir_.c_str(), RENAME_EXCHANGE) == 0) {
     // Swapped: the staging name now holds the previous folder, removed below.
   } else {
-    // Other files beside ours (or no exchange on this filesystem): ours renamed in one by one.
+    // Other files beside ours (or no exchange on this filesystem): ours moved in one by one,
+    // each in one step — a file renamed over its previous version, a folder swapped with its
+    // previous version (which then goes with the staging folder).
     for (const std::string& n : top_names_) {
-      const fs::path to = dir / n;
-      if (fs::is_directory(to, ec)) fs::remove_all(to, ec);
-      fs::rename(fs::path(staging_) / n, to, ec);
+      const fs::path from = fs::path(staging_) / n, to = dir / n;
+      if (fs::is_directory(to, ec) && renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(),
+                                                RENAME_EXCHANGE) == 0) {
+        continue;
+      }
+      if (fs::is_directory(to, ec)) fs::remove_all(to, ec);  // no exchange here: best effort
+      fs::rename(from, to, ec);
       if (ec) break;
     }
   }

@@ -51,7 +51,7 @@ double MessageTime(const MessageSchema& schema, const Value& message, int64_t lo
 
 // The drive folder (M2) of the roles a recording names, every number written so that reading it
 // back gives the same doubles (so analysing the folder equals analysing the recording). Files
-// as {name, content}, for io::OutputDir.
+// as {name, content}, for io::StagedDir.
 std::vector<std::pair<std::string, std::string>> DriveFolderFiles(const RecordingDrive& d);
 
 }  // namespace heed::recording
