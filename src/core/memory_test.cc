@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -35,23 +36,44 @@ std::string VmFlagsOf(const void* addr) {
 }
 #endif
 
-TEST(MemoryTest, HeapBlocksComeFromTheHugePagePool) {
+// PrepareHeap acts once per process, so the checks run in a fresh one (gtest's "threadsafe"
+// death-test style re-executes this test alone): an earlier test of the same binary that ran a
+// command (a report: no huge pages) cannot decide what this one sees.
+void CheckHeapInAFreshProcess() {
   const HeapSummary s = PrepareHeap();
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-  EXPECT_FALSE(s.tuned);  // the sanitizers' allocators are left alone, by design
-  EXPECT_FALSE(s.huge_pages);
+  // The sanitizers' allocators are left alone, by design.
+  if (s.tuned || s.huge_pages) {
+    std::fprintf(stderr, "heap tuned under a sanitizer\n");
+    std::exit(1);
+  }
 #else
-  ASSERT_TRUE(s.tuned);
-  ASSERT_TRUE(s.huge_pages) << "glibc's heap did not grow by the pool (madvise or sbrk failed)";
-  EXPECT_GE(s.pool_bytes, size_t{60} << 20);
+  if (!s.tuned || !s.huge_pages) {
+    std::fprintf(stderr, "glibc's heap did not grow by the pool (madvise or sbrk failed)\n");
+    std::exit(1);
+  }
+  if (s.pool_bytes < (size_t{60} << 20)) {
+    std::fprintf(stderr, "pool of %zu bytes\n", s.pool_bytes);
+    std::exit(1);
+  }
   // A large block (it would be mmapped by default) now lives in the marked stretch.
   std::unique_ptr<char, decltype(&std::free)> block(static_cast<char*>(std::malloc(4 << 20)),
                                                     &std::free);
-  ASSERT_NE(block, nullptr);
+  if (block == nullptr) std::exit(1);
   std::memset(block.get(), 1, 4 << 20);
   const std::string flags = VmFlagsOf(block.get() + (2 << 20));
-  EXPECT_NE(flags.find(" hg"), std::string::npos) << flags;  // MADV_HUGEPAGE
+  if (flags.find(" hg") == std::string::npos) {  // MADV_HUGEPAGE
+    std::fprintf(stderr, "block not in a huge-page stretch: %s\n", flags.c_str());
+    std::exit(1);
+  }
 #endif
+  std::fprintf(stderr, "heap as expected\n");
+  std::exit(0);
+}
+
+TEST(MemoryTest, HeapBlocksComeFromTheHugePagePool) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(CheckHeapInAFreshProcess(), testing::ExitedWithCode(0), "heap as expected");
 }
 
 }  // namespace
