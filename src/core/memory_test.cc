@@ -36,18 +36,18 @@ std::string VmFlagsOf(const void* addr) {
 }
 #endif
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+TEST(MemoryTest, HeapBlocksComeFromTheHugePagePool) {
+  const HeapSummary s = PrepareHeap();
+  EXPECT_FALSE(s.tuned);  // the sanitizers' allocators are left alone, by design
+  EXPECT_FALSE(s.huge_pages);
+}
+#else
 // PrepareHeap acts once per process, so the checks run in a fresh one (gtest's "threadsafe"
 // death-test style re-executes this test alone): an earlier test of the same binary that ran a
 // command (a report: no huge pages) cannot decide what this one sees.
 void CheckHeapInAFreshProcess() {
   const HeapSummary s = PrepareHeap();
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-  // The sanitizers' allocators are left alone, by design.
-  if (s.tuned || s.huge_pages) {
-    std::fprintf(stderr, "heap tuned under a sanitizer\n");
-    std::exit(1);
-  }
-#else
   if (!s.tuned || !s.huge_pages) {
     std::fprintf(stderr, "glibc's heap did not grow by the pool (madvise or sbrk failed)\n");
     std::exit(1);
@@ -66,7 +66,6 @@ void CheckHeapInAFreshProcess() {
     std::fprintf(stderr, "block not in a huge-page stretch: %s\n", flags.c_str());
     std::exit(1);
   }
-#endif
   std::fprintf(stderr, "heap as expected\n");
   std::exit(0);
 }
@@ -75,6 +74,7 @@ TEST(MemoryTest, HeapBlocksComeFromTheHugePagePool) {
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   EXPECT_EXIT(CheckHeapInAFreshProcess(), testing::ExitedWithCode(0), "heap as expected");
 }
+#endif
 
 }  // namespace
 }  // namespace heed
