@@ -169,7 +169,13 @@ TEST(PointCloudXyz, Badarg) {
 
 const std::string kKitti = std::string(HEED_SOURCE_DIR) + "/../shared/data/kitti_tracking";
 constexpr double kT0 = 1000.0;
+// 30 frames; 15 under the sanitizers, where each test (its own process under ctest: the suite's
+// set-up, ray-cast scans + heed localise + heed track, runs per test) took 60-80 s.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr int kFrames = 15;
+#else
 constexpr int kFrames = 30;
+#endif
 
 struct KittiFrame {
   double t;
@@ -402,7 +408,7 @@ class BoxCloudKitti : public ::testing::Test {
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const auto want = ReadObjects(dir_->Sub("objects.csv"));
     const auto got = ReadObjects(out + "/objects.csv");
-    ASSERT_GT(want.size(), 30u);
+    ASSERT_GT(want.size(), static_cast<size_t>(kFrames));  // 59 states in 30 frames, 20 in 15
     size_t unmatched = 0;
     double worst = 0.0;
     for (const ObjectRow& w : want) {
