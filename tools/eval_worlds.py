@@ -55,11 +55,11 @@ def score(ev, c):
     return min(parts)
 
 
-def run_study(heed, work, family, seed):
+def run_study(heed, work, family, seed, sim_args=()):
     study = os.path.join(work, f"{family}_{seed}")
     if not os.path.exists(os.path.join(study, "world.txt")):
         subprocess.run([heed, "simulate", "-q", "--world", family, "--seed", str(seed), "--out",
-                        study], check=True)
+                        study, *sim_args], check=True)
     drives = sorted(os.path.join(study, d) for d in os.listdir(study) if d.startswith("drive_"))
     res = {}
     for method in ("paper", "heed"):
@@ -119,13 +119,16 @@ def main():
     ap.add_argument("--seeds", default="1-4")
     ap.add_argument("--json", help="write the figures and every lap's result here")
     ap.add_argument("--no-lofo", action="store_true")
+    ap.add_argument("--simulate-args", default="",
+                    help="extra `heed simulate` options, e.g. '--head-noise-deg 4 --head-hz 15' "
+                         "(a stressed variant of the families; use its own --work)")
     args = ap.parse_args()
     os.makedirs(args.work, exist_ok=True)
     fams = args.families.split(",")
     laps = {f: [] for f in fams}
     for f in fams:
         for s in seeds_of(args.seeds):
-            laps[f].extend(run_study(args.heed, args.work, f, s))
+            laps[f].extend(run_study(args.heed, args.work, f, s, args.simulate_args.split()))
     report = dict(seeds=args.seeds, shipped=SHIPPED, families={})
     print("| family | laps | `--method heed` | paper's cascade | heed, pass marks tuned on the "
           "other families |")

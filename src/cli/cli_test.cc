@@ -231,6 +231,36 @@ TEST_F(CliTest, ClassifierThatCannotSplit) {
 namespace heed::cli {
 namespace {
 
+// --world-set replaces drawn parameters of a world (stress variants of the tuning families);
+// without it the study is the family's draw, and a bad NAME=VALUE is one clear error.
+TEST(CliWorldSetTest, ReplacesDrawnParametersAndRejectsBadOnes_badarg) {
+  ScratchDir dir;
+  ASSERT_EQ(RunHeed("simulate -q --world junction --seed 2 --out " + dir.Sub("a")).exit_code, 0);
+  RunResult r = RunHeed("simulate -q --world junction --seed 2 --world-set head_noise_deg=4.5 "
+                        "--world-set head_hz=15 --world-set p_detect=0.7 --out " + dir.Sub("b"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string a = ReadFile(dir.Sub("a/world.txt")), b = ReadFile(dir.Sub("b/world.txt"));
+  EXPECT_NE(b.find("head_noise_deg: 4.50\n"), std::string::npos) << b;
+  EXPECT_NE(b.find("head_hz: 15.0\n"), std::string::npos) << b;
+  EXPECT_NE(b.find("p_detect: 0.700\n"), std::string::npos) << b;
+  EXPECT_EQ(a.find("head_noise_deg: 4.50\n"), std::string::npos) << a;
+  // Everything else is the same draw: the site and the drivers' failure modes.
+  EXPECT_EQ(a.substr(0, a.find("perception_hz")), b.substr(0, b.find("perception_hz")));
+  EXPECT_EQ(ReadFile(dir.Sub("a/truth.csv")), ReadFile(dir.Sub("b/truth.csv")));
+  EXPECT_NE(ReadFile(dir.Sub("a/drive_A/head.csv")), ReadFile(dir.Sub("b/drive_A/head.csv")));
+  for (const char* bad : {"head_noise", "head_noise_deg=", "head_noise_deg=x",
+                          "head_noise_deg=-1", "nosuch=1"}) {
+    r = RunHeed(std::string("simulate -q --world junction --world-set ") + bad + " --out " +
+                dir.Sub("c"));
+    EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find("--world-set"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir.Sub("c"))) << bad;
+  }
+  r = RunHeed("simulate -q --world-set head_hz=15 --out " + dir.Sub("d"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_FALSE(fs::exists(dir.Sub("d")));
+}
+
 TEST(CliHeedMethodTest, EvidenceOutputsModelAndNoLabelLeak) {
   ScratchDir dir;
   const std::string study = dir.Sub("hard");

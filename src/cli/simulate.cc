@@ -1,9 +1,14 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
@@ -73,6 +78,30 @@ Result<sim::StudySummary> WriteStudyAsRecordings(const std::string& out_dir,
   return out;
 }
 
+// --world-set NAME=VALUE: replaces drawn parameters of a world (stress variants of a family).
+Status SetWorldParams(const std::vector<std::string>& sets, sim::WorldParams* w) {
+  const std::map<std::string, double*> fields = {
+      {"head_noise_deg", &w->head_noise_deg},   {"head_hz", &w->head_hz},
+      {"outlier_rate", &w->outlier_rate},       {"low_confidence_rate", &w->low_confidence_rate},
+      {"gap_rate_per_s", &w->gap_rate_per_s},   {"p_detect", &w->p_detect},
+      {"clutter_per_scan", &w->clutter_per_scan}, {"head_gain", &w->head_gain},
+      {"eye_offset_m", &w->eye_offset_m},       {"position_noise_m", &w->position_noise_m},
+      {"perception_hz", &w->perception_hz}};
+  for (const std::string& kv : sets) {
+    const size_t eq = kv.find('=');
+    const auto it = fields.find(kv.substr(0, eq));
+    char* end = nullptr;
+    const double v = eq == std::string::npos ? 0.0 : std::strtod(kv.c_str() + eq + 1, &end);
+    if (it == fields.end() || end == nullptr || *end != '\0' || end == kv.c_str() + eq + 1 ||
+        !std::isfinite(v) || v < 0) {
+      return InvalidInput(fmt::format("--world-set '{}': expected NAME=VALUE (VALUE >= 0) with "
+                                      "a NAME listed in --help", kv));
+    }
+    *it->second = v;
+  }
+  return {};
+}
+
 }  // namespace
 
 void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
@@ -85,6 +114,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
     std::string world;
     std::string format = "folder";
     double ego_hz = 10.0;
+    std::vector<std::string> world_set;  // NAME=VALUE overrides of the drawn world
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -116,14 +146,22 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
                   "step); not with --world")
       ->check(CLI::Range(0.01, 100.0))
       ->capture_default_str();
+  CLI::Option* world_set = sub->add_option("--world-set", args->world_set,
+                  "With --world: NAME=VALUE replaces one drawn parameter (repeatable), to stress a\n"
+                  "family: head_noise_deg, head_hz, outlier_rate, low_confidence_rate,\n"
+                  "gap_rate_per_s, p_detect, clutter_per_scan, head_gain, eye_offset_m,\n"
+                  "position_noise_m, perception_hz");
   sub->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
-  ctx.runs.emplace_back(sub, [args, ego_hz]() {
+  ctx.runs.emplace_back(sub, [args, ego_hz, world_set]() {
     sim::StudyOptions o;
     o.seed = args->seed;
     o.hard = args->hard;
     o.ego_rate_hz = args->ego_hz;
     if (!args->world.empty() && ego_hz->count() > 0) {
       return ReportError(InvalidInput("--ego-hz applies to the study and --hours, not --world"));
+    }
+    if (args->world.empty() && world_set->count() > 0) {
+      return ReportError(InvalidInput("--world-set applies to --world only"));
     }
     if (args->hours > 0) {
       o.drivers = sim::LongDrivePlan(args->hours, args->seed);
@@ -139,6 +177,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
       if (args->world.empty()) return sim::WriteStudy(out, o, progress);
       auto w = sim::DrawWorld(args->world, args->seed);
       if (!w) return w.status();
+      if (Status st = SetWorldParams(args->world_set, &*w); !st.ok()) return st;
       return sim::WriteWorldStudy(out, *w, args->seed, progress);
     };
     auto s = args->format == "folder"
