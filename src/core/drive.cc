@@ -68,6 +68,12 @@ bool PointInSite(const Site& site, Vec2 p) {
   return false;
 }
 
+Vec2 VehicleFromMap(const EgoPose& pose, Vec2 map_point) {
+  const double c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
+  const double dx = map_point.x - pose.x_m, dy = map_point.y - pose.y_m;
+  return {c * dx + s * dy, -s * dx + c * dy};
+}
+
 EgoPose InterpolateEgo(const std::vector<EgoPose>& ego, double t) {
   if (ego.empty()) return {};
   if (t <= ego.front().t) return ego.front();

@@ -93,23 +93,15 @@ Status LiveRoles::Decode(size_t index, const std::string& type, const std::strin
     std::string array;
     std::vector<std::string> element_paths;
     switch (tr.role) {
-      case LiveRole::kHead: {
-        accepted = {"geometry_msgs/PoseStamped", "geometry_msgs/QuaternionStamped"};
-        const std::string q =
-            base == "geometry_msgs/PoseStamped" ? "pose.orientation" : "quaternion";
-        paths = {q + ".x", q + ".y", q + ".z", q + ".w"};
+      case LiveRole::kHead:
+        accepted = internal::HeadPoseTypes();
+        paths = internal::HeadPosePaths(base);
         break;
-      }
-      case LiveRole::kEgo: {
-        accepted = {"nav_msgs/Odometry", "geometry_msgs/PoseStamped",
-                    "geometry_msgs/PoseWithCovarianceStamped"};
-        const std::string p = base == "geometry_msgs/PoseStamped" ? "pose" : "pose.pose";
-        paths = {p + ".position.x",    p + ".position.y",    p + ".orientation.x",
-                 p + ".orientation.y", p + ".orientation.z", p + ".orientation.w"};
+      case LiveRole::kEgo:
+        accepted = internal::EgoPoseTypes();
+        paths = internal::EgoPosePaths(base);
         rd.odometry = base == "nav_msgs/Odometry";
-        if (rd.odometry) paths.push_back("twist.twist.linear.x");
         break;
-      }
       case LiveRole::kObjects:
         if (objects_.array.empty()) {
           paths = internal::ObjectPaths(objects_);
@@ -182,7 +174,6 @@ Status LiveRoles::Decode(size_t index, const std::string& type, const std::strin
       const size_t base = is_array ? 0 : static_cast<size_t>(rd.time_slots);
       const bool to_vehicle = objects_.frame == ObjectsRole::Frame::kMap;
       if (to_vehicle && !have_ego_) break;  // no ego pose yet: the step cannot be placed
-      const double c = std::cos(ego_.heading_rad), s = std::sin(ego_.heading_rad);
       for (size_t i = 0; i < n; ++i) {
         const double* v = is_array ? &rd.out.element_values[i * w] : &rd.out.values[base];
         const std::string_view* str =
@@ -190,9 +181,9 @@ Status LiveRoles::Decode(size_t index, const std::string& type, const std::strin
         Detection d;
         if (!internal::ObjectFromFields(objects_, t, v, str, &d)) continue;
         if (to_vehicle) {
-          const double dx = d.x_m - ego_.x_m, dy = d.y_m - ego_.y_m;
-          d.x_m = c * dx + s * dy;
-          d.y_m = -s * dx + c * dy;
+          const Vec2 v_m = VehicleFromMap(ego_, {d.x_m, d.y_m});
+          d.x_m = v_m.x;
+          d.y_m = v_m.y;
         }
         out->step.push_back(d);
       }

@@ -100,6 +100,34 @@ inline bool ObjectFromFields(const ObjectsRole& role, double t, const double* v,
   return true;
 }
 
+// The types that can play head.pose, and the orientation's paths (x, y, z, w) in `base_type`.
+inline const std::vector<std::string>& HeadPoseTypes() {
+  static const std::vector<std::string> types = {"geometry_msgs/PoseStamped",
+                                                 "geometry_msgs/QuaternionStamped"};
+  return types;
+}
+inline std::vector<std::string> HeadPosePaths(const std::string& base_type) {
+  const std::string q =
+      base_type == "geometry_msgs/PoseStamped" ? "pose.orientation" : "quaternion";
+  return {q + ".x", q + ".y", q + ".z", q + ".w"};
+}
+
+// The pose types that can play ego.pose, and their paths: position x, y, orientation x, y, z,
+// w, and for Odometry the forward speed.
+inline const std::vector<std::string>& EgoPoseTypes() {
+  static const std::vector<std::string> types = {"nav_msgs/Odometry", "geometry_msgs/PoseStamped",
+                                                 "geometry_msgs/PoseWithCovarianceStamped"};
+  return types;
+}
+inline std::vector<std::string> EgoPosePaths(const std::string& base_type) {
+  const std::string p = base_type == "geometry_msgs/PoseStamped" ? "pose" : "pose.pose";
+  std::vector<std::string> paths = {p + ".position.x",    p + ".position.y",
+                                    p + ".orientation.x", p + ".orientation.y",
+                                    p + ".orientation.z", p + ".orientation.w"};
+  if (base_type == "nav_msgs/Odometry") paths.push_back("twist.twist.linear.x");
+  return paths;
+}
+
 // The element paths of the objects role, in the layout ObjectFromFields reads.
 inline std::vector<std::string> ObjectPaths(const ObjectsRole& role) {
   const ObjectFields& f = role.fields;

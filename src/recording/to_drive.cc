@@ -764,11 +764,9 @@ Status Converter::FinishObjects() {
                                       rec_.path(), map_.objects.topic));
     }
     for (Detection& d : objects_) {
-      const EgoPose p = InterpolateEgo(ego, d.t);
-      const double c = std::cos(p.heading_rad), s = std::sin(p.heading_rad);
-      const double dx = d.x_m - p.x_m, dy = d.y_m - p.y_m;
-      d.x_m = c * dx + s * dy;
-      d.y_m = -s * dx + c * dy;
+      const Vec2 v_m = VehicleFromMap(InterpolateEgo(ego, d.t), {d.x_m, d.y_m});
+      d.x_m = v_m.x;
+      d.y_m = v_m.y;
     }
   }
   auto& out = result_.drive.objects;
@@ -815,12 +813,9 @@ Result<RecordingDrive> Converter::Run() {
   if (mp.head.named()) {
     result_.has_head = true;
     if (!mp.head.pose.empty()) {
-      auto s = Open("head.pose", mp.head.pose,
-                    {"geometry_msgs/PoseStamped", "geometry_msgs/QuaternionStamped"});
+      auto s = Open("head.pose", mp.head.pose, internal::HeadPoseTypes());
       if (!s) return s.status();
-      const std::string q = (*s)->type == "geometry_msgs/PoseStamped" ? "pose.orientation"
-                                                                        : "quaternion";
-      HEED_RETURN_IF_ERROR(Compile(s->get(), {q + ".x", q + ".y", q + ".z", q + ".w"}));
+      HEED_RETURN_IF_ERROR(Compile(s->get(), internal::HeadPosePaths((*s)->type)));
       add(std::move(*s), [this](Source* x, const RawMessage& m) { return Head(x, m); });
     } else {
       auto s = Open("head.images", mp.head.images,
@@ -858,9 +853,9 @@ Result<RecordingDrive> Converter::Run() {
         });
       }
     } else if (!mp.ego.pose.empty()) {
-      auto s = Open("ego.pose", mp.ego.pose,
-                    {"nav_msgs/Odometry", "geometry_msgs/PoseStamped",
-                     "geometry_msgs/PoseWithCovarianceStamped", "tf2_msgs/TFMessage"});
+      std::vector<std::string> types = internal::EgoPoseTypes();
+      types.push_back("tf2_msgs/TFMessage");  // accepted here to say what the map lacks
+      auto s = Open("ego.pose", mp.ego.pose, types);
       if (!s) return s.status();
       const std::string& type = (*s)->type;
       if (type == "tf2_msgs/TFMessage") {
@@ -868,20 +863,10 @@ Result<RecordingDrive> Converter::Run() {
                                         "must name its 'parent' and 'child' frames",
                                         rec_.path(), mp.ego.pose));
       }
-      std::string p = "pose.pose";
-      if (type == "nav_msgs/Odometry") {
-        ego_kind_ = EgoKind::kOdometry;
-      } else if (type == "geometry_msgs/PoseStamped") {
-        ego_kind_ = EgoKind::kPose;
-        p = "pose";
-      } else {
-        ego_kind_ = EgoKind::kPoseCov;
-      }
-      std::vector<std::string> paths = {p + ".position.x",    p + ".position.y",
-                                        p + ".orientation.x", p + ".orientation.y",
-                                        p + ".orientation.z", p + ".orientation.w"};
-      if (ego_kind_ == EgoKind::kOdometry) paths.push_back("twist.twist.linear.x");
-      HEED_RETURN_IF_ERROR(Compile(s->get(), paths));
+      ego_kind_ = type == "nav_msgs/Odometry"           ? EgoKind::kOdometry
+                  : type == "geometry_msgs/PoseStamped" ? EgoKind::kPose
+                                                        : EgoKind::kPoseCov;
+      HEED_RETURN_IF_ERROR(Compile(s->get(), internal::EgoPosePaths(type)));
       add(std::move(*s), [this](Source* x, const RawMessage& m) { return EgoPoseMessage(x, m); });
     } else {
       auto f = Open("ego.fix", mp.ego.fix, {"sensor_msgs/NavSatFix"});

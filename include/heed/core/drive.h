@@ -49,6 +49,9 @@ struct EgoPose {
 // the first and last pose outside their time range. `ego` sorted by time.
 EgoPose InterpolateEgo(const std::vector<EgoPose>& ego, double t);
 
+// A map-frame point in the vehicle frame of `pose` (x ahead, y left).
+Vec2 VehicleFromMap(const EgoPose& pose, Vec2 map_point);
+
 struct LapInterval {
   int lap = 1;
   double start = -std::numeric_limits<double>::infinity();  // [start, end)
