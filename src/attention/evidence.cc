@@ -32,25 +32,35 @@ double Overlap(const std::vector<std::pair<double, double>>& iv, double t0, doub
   return s;
 }
 
-// Bearing, in the vehicle frame at each ego sample, of the ego position `ahead_m` further along
-// the driven path (0 when the drive ends before that).
-std::vector<double> PathAheadBearing(const std::vector<EgoPose>& ego, double ahead_m) {
+// The road ahead at each ego sample: the span [lo, hi] of bearings, in the vehicle frame, of the
+// ego positions between `near_m` and `far_m` further along the driven path (sampled every 2 m;
+// {0, 0} when the drive ends before near_m / 2).
+std::vector<std::pair<double, double>> PathAheadSpan(const std::vector<EgoPose>& ego, double near_m,
+                                                     double far_m) {
   const size_t n = ego.size();
-  std::vector<double> cum(n, 0.0), out(n, 0.0);
+  std::vector<double> cum(n, 0.0);
   for (size_t i = 1; i < n; ++i) {
     cum[i] = cum[i - 1] + std::hypot(ego[i].x_m - ego[i - 1].x_m, ego[i].y_m - ego[i - 1].y_m);
   }
-  size_t j = 0;
+  std::vector<double> dist{near_m};
+  for (double d = near_m + 2.0; d < far_m + 1e-9; d += 2.0) dist.push_back(d);
+  std::vector<size_t> j(dist.size(), 0);
+  std::vector<std::pair<double, double>> out(n, {0.0, 0.0});
   for (size_t i = 0; i < n; ++i) {
-    j = std::max(j, i);
-    while (j + 1 < n && cum[j] - cum[i] < ahead_m) ++j;
-    if (cum[j] - cum[i] < 0.5 * ahead_m) continue;  // end of the drive: no path ahead known
-    const double dx = ego[j].x_m - ego[i].x_m, dy = ego[j].y_m - ego[i].y_m;
-    out[i] = AngleDiffRad(std::atan2(dy, dx), ego[i].heading_rad);
+    bool any = false;
+    for (size_t k = 0; k < dist.size(); ++k) {
+      j[k] = std::max(j[k], i);
+      while (j[k] + 1 < n && cum[j[k]] - cum[i] < dist[k]) ++j[k];
+      if (cum[j[k]] - cum[i] < (k == 0 ? 0.5 * near_m : dist[k])) continue;  // drive ends
+      const double dx = ego[j[k]].x_m - ego[i].x_m, dy = ego[j[k]].y_m - ego[i].y_m;
+      const double a = AngleDiffRad(std::atan2(dy, dx), ego[i].heading_rad);
+      out[i] =
+          any ? std::pair{std::min(out[i].first, a), std::max(out[i].second, a)} : std::pair{a, a};
+      any = true;
+    }
   }
   return out;
 }
-
 
 // Least-squares slope of y over x (0 with fewer than 2 points or no spread).
 double Slope(const std::vector<double>& x, const std::vector<double>& y) {
@@ -80,7 +90,8 @@ struct UserTrack {
   std::vector<Sighting> dets;  // time order
   int side = 0;
   bool moving = false;
-  bool in_roi = false;  // seen in the ROI at least once
+  bool crossing = false;  // moving across the ego's heading (lateral speed >= moving_speed_mps)
+  bool in_roi = false;    // seen in the ROI at least once
 };
 
 // The confirmed road users of a case, wherever they are in front of the car (not only in the
@@ -125,9 +136,25 @@ std::vector<UserTrack> UsersOf(const std::vector<DetectionGaze>& detections,
     const Vec2 p1 = ToMap(e1, dets.back()->x_m, dets.back()->y_m);
     const double span = dets.back()->t - dets.front()->t;
     u.moving = std::hypot(p1.x - p0.x, p1.y - p0.y) / span >= o.moving_speed_mps;
+    {
+      const double h = EgoAt(ego, 0.5 * (dets.front()->t + dets.back()->t)).heading_rad;
+      const double lateral = (-(p1.x - p0.x) * std::sin(h) + (p1.y - p0.y) * std::cos(h)) / span;
+      u.crossing = std::abs(lateral) >= o.moving_speed_mps;
+    }
     out.push_back(std::move(u));
   }
   return out;
+}
+
+// The side of the car a look at `angle` counts for (+1 left, -1 right, 0 none): more than
+// `margin` beyond the car's axis, and with side_beyond_path also beyond the path ahead.
+int SideOf(double angle, double path, double margin, const EvidenceOptions& o) {
+  const double left = o.side_beyond_path ? std::max(0.0, path) : 0.0;
+  const double right = o.side_beyond_path ? std::min(0.0, path) : 0.0;
+  if (margin == 0.0 && !o.side_beyond_path) return angle >= 0 ? 1 : -1;
+  if (angle > left + margin) return 1;
+  if (angle < right - margin) return -1;
+  return 0;
 }
 
 // What the head rests on, sample by sample: a road user it looks at (and follows when the road
@@ -148,13 +175,16 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
   std::vector<uint8_t> cat(n, kNothing);
   std::vector<uint8_t> incidental(n, 0), available(n, 0), ahead_user(n, 0);
   std::vector<int8_t> engaged_side(n, 0);
+  std::vector<uint8_t> present(n, 0);  // bit 0: a road user beyond the road ahead left, 1: right
   std::vector<uint8_t> roi_engaged(n, 0), pursuit(n, 0);
   const double ahead = DegToRad(o.ahead_deg);
   const double on0 = DegToRad(o.on_user_deg);
   double side_presence[2] = {0, 0};
   for (const UserTrack& u : users) {
     const auto& d = u.dets;
-    if (u.moving) {  // time in view on each side of the car (by its bearing at the time)
+    if (o.side_demand_crossing
+            ? u.crossing
+            : u.moving) {  // time in view on each side of the car (by its bearing at the time)
       for (size_t q = 0; q + 1 < d.size(); ++q) {
         side_presence[d[q].bearing >= 0 ? 0 : 1] += std::min(d[q + 1].t - d[q].t, 0.5);
       }
@@ -174,6 +204,10 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
       const double th = head.yaw_rad[b + i];
       const double path = th - hc.rel_yaw()[b + i];  // bearing of the path ahead
       const bool user_ahead = std::abs(WrapRad(br - path)) <= ahead;
+      if (!user_ahead) {
+        const int side = SideOf(br, path, 0.0, o);
+        if (side != 0) present[i] |= side > 0 ? 1 : 2;
+      }
       if (!user_ahead && d[k].in_roi) available[i] = 1;
       const double off = std::abs(WrapRad(br - th)) - d[k].half_width;
       if (off <= on0 + o.gain_slack * std::abs(br)) {
@@ -220,7 +254,7 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
           if (credit <= 0) break;
           credit -= dt[q];
           cat[q] = kEngaged;
-          engaged_side[q] = static_cast<int8_t>(bear[q] >= 0 ? 1 : -1);  // side of the car
+          engaged_side[q] = SideOf(bear[q], head.yaw_rad[b + q] - hc.rel_yaw()[b + q], 0.0, o);
           roi_engaged[q] = roi_engaged[q] || roi[q];
         }
         if (followed && !is_ahead) glanced = true;
@@ -237,10 +271,14 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
   for (size_t i = 0; i < n; ++i) {
     if (hc.HeadDownAt(t[b + i])) {
       cat[i] = kDown;
-    } else if (std::abs(hc.rel_yaw()[b + i]) <= ahead ||
-               (cat[i] != kEngaged && ahead_user[i])) {
+    } else if (std::abs(hc.rel_yaw()[b + i]) <= ahead || (cat[i] != kEngaged && ahead_user[i])) {
       cat[i] = kAhead;  // the head on the road ahead, whatever lies near that direction
     }
+  }
+  double present_t[2] = {0, 0};
+  for (size_t i = 0; i < n; ++i) {
+    if (present[i] & 1) present_t[0] += dt[i];
+    if (present[i] & 2) present_t[1] += dt[i];
   }
   for (size_t i = 0; i < n;) {
     size_t j = i;
@@ -254,7 +292,7 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
         case kEngaged:
           engaged += dt[q];
           engaged_roi += roi_engaged[q] ? dt[q] : 0.0;
-          side_t[engaged_side[q] > 0 ? 0 : 1] += dt[q];
+          if (engaged_side[q] != 0) side_t[engaged_side[q] > 0 ? 0 : 1] += dt[q];
           break;
         case kAhead:
           ah += dt[q];
@@ -266,7 +304,8 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
             rest += dt[q];
           } else {
             const double y = head.yaw_rad[b + q];  // a short check to one side of the car
-            if (std::abs(y) > side_lim) side_t[y > 0 ? 0 : 1] += dt[q];
+            const int side = SideOf(y, y - hc.rel_yaw()[b + q], side_lim, o);
+            if (side != 0) side_t[side > 0 ? 0 : 1] += dt[q];
           }
           break;
         }
@@ -352,6 +391,8 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
   }
   ev->engaged_left_share = side_t[0] / total;
   ev->engaged_right_share = side_t[1] / total;
+  ev->present_left_share = present_t[0] / total;
+  ev->present_right_share = present_t[1] / total;
   ev->both_sides_demanded =
       side_presence[0] >= o.side_demand_s && side_presence[1] >= o.side_demand_s;
 }
@@ -378,10 +419,9 @@ std::string EvidenceOptions::Validate() const {
         both_sides_engaged_scale > 0)) {
     return "the engagement scales must be > 0";
   }
-  if (!(on_user_deg > 0 && gain_slack >= 0 && ahead_deg > 0 && rest_s > 0 &&
-        frame_max_age_s > 0 && static_glance_max_s > 0 && follow_ratio >= 0 &&
-        saccade_window_s > 0 && travel_min_deg_s > 0 && saccade_deg_s > travel_min_deg_s &&
-        saccade_scale > 0)) {
+  if (!(on_user_deg > 0 && gain_slack >= 0 && ahead_deg > 0 && rest_s > 0 && frame_max_age_s > 0 &&
+        static_glance_max_s > 0 && follow_ratio >= 0 && saccade_window_s > 0 &&
+        travel_min_deg_s > 0 && saccade_deg_s > travel_min_deg_s && saccade_scale > 0)) {
     return "the engagement angles and times must be > 0";
   }
   return {};
@@ -395,20 +435,25 @@ HeadContext::HeadContext(std::vector<double> down_t, std::vector<double> pitch_t
       head_(&head),
       window_s_(o.head_down_window_s) {
   // Head yaw relative to the path ahead, sample by sample.
-  const std::vector<double> ahead = PathAheadBearing(ego, o.path_ahead_m);
+  // Inside the span of the road ahead it is 0; outside, the angle to its nearer end.
+  const auto ahead = PathAheadSpan(ego, o.path_ahead_m, o.path_ahead_far_m);
+  const auto point = PathAheadSpan(ego, o.path_ahead_m, o.path_ahead_m);
   rel_yaw_.resize(head.t.size());
+  rel_point_.resize(head.t.size());
   {
     size_t k = 0;
     for (size_t i = 0; i < head.t.size(); ++i) {
       while (k + 1 < ego.size() && ego[k + 1].t <= head.t[i]) ++k;
-      const double a = ego.empty() ? 0.0 : ahead[k];
-      rel_yaw_[i] = WrapRad(head.yaw_rad[i] - a);
+      const auto [lo, hi] = ego.empty() ? std::pair{0.0, 0.0} : ahead[k];
+      const double to_lo = WrapRad(head.yaw_rad[i] - lo), to_hi = WrapRad(head.yaw_rad[i] - hi);
+      rel_yaw_[i] = to_lo < 0 ? to_lo : (to_hi > 0 ? to_hi : 0.0);
+      rel_point_[i] = WrapRad(head.yaw_rad[i] - (ego.empty() ? 0.0 : point[k].first));
     }
   }
   // Forward holds: maximal runs of conditioned samples without gaps whose yaw relative to the
   // path ahead stays within hold_range_deg and near 0, lasting at least hold_s.
   const auto& t = head.t;
-  const auto& y = rel_yaw_;
+  const auto& y = rel_point_;
   const double range = DegToRad(o.hold_range_deg), fwd = DegToRad(o.hold_forward_deg);
   size_t i = 0;
   while (i < t.size()) {
@@ -615,8 +660,7 @@ CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
     parts = {{ev.evidence / o.evidence_scale, "looked"},
              {1.0 - ev.forward_hold_share / o.hold_share_scale, "forward"},
              {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"},
-             {std::min(ev.look_left_share, ev.look_right_share) / o.both_sides_scale,
-              "both_ways"}};
+             {std::min(ev.look_left_share, ev.look_right_share) / o.both_sides_scale, "both_ways"}};
   } else {
     parts = {{ev.shift_rate_per_min / o.shift_rate_scale, "scanning"},
              {1.0 - ev.still_off_share / o.still_off_scale, "stares"},
@@ -624,9 +668,9 @@ CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
              {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"},
              {ev.saccade_share / o.saccade_scale, "saccades"}};
     if (ev.both_sides_demanded) {
-      parts.emplace_back(std::min(ev.engaged_left_share, ev.engaged_right_share) /
-                             o.both_sides_engaged_scale,
-                         "both_ways");
+      parts.emplace_back(
+          std::min(ev.engaged_left_share, ev.engaged_right_share) / o.both_sides_engaged_scale,
+          "both_ways");
     }
   }
   const auto* worst = &parts[0];

@@ -2,10 +2,9 @@
 
 #include <gtest/gtest.h>
 
-#include <memory>
-
 #include <cmath>
 #include <functional>
+#include <memory>
 
 #include "heed/core/angles.h"
 
@@ -16,6 +15,7 @@ namespace {
 // yaw follows yaw_deg(t) at 30 Hz, road users are at world positions pos(t) seen at 10 Hz.
 struct Scene {
   double speed = 0.0;
+  double turn_rate_dps = 0.0;  // > 0: the ego drives a left-hand arc
   double duration = 10.0;
   std::function<double(double)> yaw_deg = [](double) { return 0.0; };
   std::function<double(double)> pitch_deg = [](double) { return -5.0; };
@@ -31,8 +31,14 @@ struct Scene {
   std::vector<DetectionGaze> detections;
   std::vector<double> down, pitched;
 
+  EgoPose EgoAtTime(double t) const {
+    if (turn_rate_dps == 0.0) return {t, speed * t, 0.0, 0.0, speed};
+    const double w = DegToRad(turn_rate_dps), r = speed / w, h = w * t;
+    return {t, r * std::sin(h), r * (1 - std::cos(h)), h, speed};
+  }
   void Build() {
-    for (double t = 0; t <= duration + 1e-9; t += 0.1) ego.push_back({t, speed * t, 0.0, 0.0, speed});
+    // The ego drives on 5 s past the case, so that the path ahead is known to its end.
+    for (double t = 0; t <= duration + 5 + 1e-9; t += 0.1) ego.push_back(EgoAtTime(t));
     for (double t = 0; t <= duration + 1e-9; t += 1.0 / 30.0) {
       head.t.push_back(t);
       head.yaw_rad.push_back(DegToRad(yaw_deg(t)));
@@ -48,8 +54,10 @@ struct Scene {
         d.t = t;
         d.cls = o.cls;
         d.id = o.id;
-        d.x_m = p.x - speed * t;  // vehicle frame: heading 0
-        d.y_m = p.y;
+        const EgoPose e = EgoAtTime(t);  // into the vehicle frame
+        const double c = std::cos(e.heading_rad), sn = std::sin(e.heading_rad);
+        d.x_m = c * (p.x - e.x_m) + sn * (p.y - e.y_m);
+        d.y_m = -sn * (p.x - e.x_m) + c * (p.y - e.y_m);
         CaseMetrics m;
         detections.push_back(EvaluateDetection(d, 0, {0, 0}, sampler, g, &m));
       }
@@ -134,9 +142,9 @@ TEST(EvidenceTest, HeadDownIsNotLooking) {
   s.duration = 4.0;
   s.objects.push_back({9, ObjectClass::kVehicle, [](double) { return Vec2{12.0, 0.5}; }});
   s.pitch_deg = [](double) { return -40.0; };  // looking at a phone, yaw near 0
-  const CaseEvidence ev = s.Evidence();  // eyes_up decides in both decisions
+  const CaseEvidence ev = s.Evidence();        // eyes_up decides in both decisions
   ASSERT_EQ(ev.objects.size(), 1u);
-  EXPECT_GT(ev.objects[0].fv_s, 3.0);  // the head points at it ...
+  EXPECT_GT(ev.objects[0].fv_s, 3.0);     // the head points at it ...
   EXPECT_FALSE(ev.objects[0].looked_at);  // ... but the eyes are down
   EXPECT_NEAR(ev.head_down_share, 1.0, 1e-9);
   EXPECT_EQ(ev.limiting, "eyes_up");
@@ -187,7 +195,7 @@ TEST(EngagementTest, GlancesSpreadOverRoadUsersAreEngagement) {
   EXPECT_LT(ev.rest_share, 0.01);
   EXPECT_EQ(ev.still_off_share, 0.0);
   EXPECT_GT(ev.shift_rate_per_min, 50.0);  // two shifts every 1.8 s
-  EXPECT_FALSE(ev.both_sides_demanded);  // nobody moves: no crossing traffic to check
+  EXPECT_FALSE(ev.both_sides_demanded);    // nobody moves: no crossing traffic to check
   EXPECT_GE(ev.attention_score, 0.5) << ev.limiting;
 }
 
@@ -262,7 +270,7 @@ TEST(EngagementTest, FixedStarePastDenseParkedCarsIsNotEngagement) {
   const CaseEvidence ev = s.Evidence();
   size_t in_zones = 0;
   for (const auto& o : ev.objects) in_zones += (o.fv_s + o.pv_s) > 0 ? 1 : 0;
-  EXPECT_GT(in_zones, 5u);  // the paper's metric counts them as observed
+  EXPECT_GT(in_zones, 5u);            // the paper's metric counts them as observed
   EXPECT_LT(ev.engaged_share, 0.05);  // the head never follows one as it passes
   EXPECT_GT(ev.incidental_share, 0.3);
   EXPECT_GT(ev.rest_share, 0.6);
@@ -280,7 +288,7 @@ TEST(EngagementTest, FollowingACrossingCarIsEngagementAStillHeadIsNot) {
     return s.Evidence();
   };
   const CaseEvidence follow = scene(true), still = scene(false);
-  EXPECT_GT(follow.engaged_share, 0.55);  // off the road ahead for most of its crossing
+  EXPECT_GT(follow.engaged_share, 0.55);   // off the road ahead for most of its crossing
   EXPECT_GT(still.incidental_share, 0.1);  // it swept through the still head's view
   EXPECT_EQ(still.engaged_share, 0.0);
 }
@@ -305,7 +313,9 @@ TEST(EngagementTest, StaringAtTheLeadCarIsTheRoadAhead) {
   Scene s;
   s.speed = 8.0;
   s.duration = 10.0;
-  s.objects.push_back({7, ObjectClass::kVehicle, [](double t) { return Vec2{15.0 + 8.0 * t, 0.0}; }});
+  s.objects.push_back({7, ObjectClass::kVehicle, [](double t) {
+                         return Vec2{15.0 + 8.0 * t, 0.0};
+                       }});
   s.yaw_deg = [](double) { return 0.0; };
   const CaseEvidence ev = s.Evidence();
   EXPECT_EQ(ev.engaged_share, 0.0);
@@ -316,14 +326,19 @@ TEST(EngagementTest, StaringAtTheLeadCarIsTheRoadAhead) {
   EXPECT_LT(ev.attention_score, 0.5);
 }
 
-TEST(EngagementTest, BothWaysOnlyWhenTrafficComesFromBothSides) {
-  // Pedestrians walking on the left, looked at in turn with the road ahead.
-  auto scene = [](bool car_on_the_right) {
+TEST(EngagementTest, BothWaysOnlyWhenTrafficCrossesFromBothSides) {
+  // A pedestrian crossing from the left, looked at in turn with the road ahead; on the right
+  // either a car crossing toward the path (never looked at) or one driving along the road.
+  auto scene = [](int right) {  // 0 nothing, 1 crossing, 2 along the road
     Scene s;
     s.duration = 10.0;
-    auto walker = [](double t) { return Vec2{8.0 + 1.2 * t, 4.0}; };
+    auto walker = [](double t) { return Vec2{12.0, 14.0 - 1.2 * t}; };
     s.objects.push_back({1, ObjectClass::kPedestrian, walker});
-    if (car_on_the_right) {  // traffic on the right, never looked at
+    if (right == 1) {
+      s.objects.push_back({2, ObjectClass::kVehicle, [](double t) {
+                             return Vec2{20.0, -16.0 + 1.2 * t};
+                           }});
+    } else if (right == 2) {
       s.objects.push_back({2, ObjectClass::kVehicle, [](double t) {
                              return Vec2{20.0 - 3.0 * t, -6.0};
                            }});
@@ -331,15 +346,55 @@ TEST(EngagementTest, BothWaysOnlyWhenTrafficComesFromBothSides) {
     s.yaw_deg = [walker](double t) {
       return std::fmod(t, 2.0) < 1.0 ? 0.0 : BearingDeg(walker(t));
     };
-    return s.Evidence();
+    return s;
   };
-  const CaseEvidence one = scene(false), both = scene(true);
+  const CaseEvidence one = scene(0).Evidence(), both = scene(1).Evidence(),
+                     along = scene(2).Evidence();
   EXPECT_FALSE(one.both_sides_demanded);
   EXPECT_GE(one.attention_score, 0.5) << one.limiting;  // one-sided, but nothing on the other
+  EXPECT_FALSE(along.both_sides_demanded);              // traffic along the road: no demand
+  EXPECT_GE(along.attention_score, 0.5) << along.limiting;
+  EXPECT_GT(along.present_right_share, 0.5);  // though there was something to see
   EXPECT_TRUE(both.both_sides_demanded);
   EXPECT_EQ(both.engaged_right_share, 0.0);
+  EXPECT_GT(both.engaged_left_share, 0.2);
   EXPECT_EQ(both.limiting, "both_ways");
   EXPECT_LT(both.attention_score, 0.5);
+  EvidenceOptions moving;  // the previous rule: any moving road user demands its side
+  moving.side_demand_crossing = false;
+  EXPECT_TRUE(scene(2).Evidence(moving).both_sides_demanded);
+}
+
+TEST(EngagementTest, FollowingTheRoadIntoATurnIsNotALookToThatSide) {
+  // The ego turns left on a 10 m radius; the head follows the road 15 m ahead, onto the car in
+  // front there. Looking where the car is going is the road ahead, not a look to the left.
+  auto scene = [] {
+    Scene s;
+    s.speed = 5.0;
+    s.turn_rate_dps = RadToDeg(0.5);  // radius 10 m
+    s.duration = 4.0;
+    const Scene ref = s;
+    // The point 15 m further along the arc from where the ego is at time t.
+    auto ahead = [ref](double t) {
+      const EgoPose e = ref.EgoAtTime(t + 15.0 / ref.speed);
+      return Vec2{e.x_m, e.y_m};
+    };
+    s.objects.push_back({3, ObjectClass::kVehicle, ahead});
+    s.yaw_deg = [ref, ahead](double t) {
+      const EgoPose e = ref.EgoAtTime(t);
+      const Vec2 p = ahead(t);
+      return RadToDeg(WrapRad(std::atan2(p.y - e.y_m, p.x - e.x_m) - e.heading_rad));
+    };
+    return s;
+  };
+  const CaseEvidence now = scene().Evidence();
+  EXPECT_EQ(now.engaged_left_share, 0.0);
+  EXPECT_GT(now.ahead_share, 0.9);
+  EvidenceOptions point;  // the road ahead as the one point 12 m on, sides by the car's axis
+  point.path_ahead_far_m = point.path_ahead_m;
+  point.side_beyond_path = false;
+  const CaseEvidence before = scene().Evidence(point);
+  EXPECT_GT(before.engaged_left_share, 0.3);  // the old rule credited a look to the left
 }
 
 TEST(EvidenceTest, OptionsValidate) {

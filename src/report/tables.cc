@@ -1,10 +1,10 @@
 #include "heed/report/tables.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
-
-#include <fmt/format.h>
 
 #include "heed/core/angles.h"
 
@@ -45,11 +45,11 @@ std::string DetectionsCsv(const std::vector<attention::CaseResult>& cases) {
       out += fmt::format("{},{},{:.6f},{},{},{},{}", c.c.id, d.index + 2, d.t, d.id,
                          ObjectClassName(d.cls), d.in_roi ? 1 : 0, d.has_head ? 1 : 0);
       if (d.in_roi && d.has_head) {
-        out += fmt::format(",{},{},{},{},{}\n", Num(RadToDeg(d.head_yaw_rad)),
-                           Num(RadToDeg(d.angles.bearing_rad)),
-                           Num(RadToDeg(d.angles.half_width_rad)),
-                           Num(RadToDeg(attention::OffAxisRad(d.angles, d.head_yaw_rad))),
-                           attention::GazeZoneName(d.zone));
+        out +=
+            fmt::format(",{},{},{},{},{}\n", Num(RadToDeg(d.head_yaw_rad)),
+                        Num(RadToDeg(d.angles.bearing_rad)), Num(RadToDeg(d.angles.half_width_rad)),
+                        Num(RadToDeg(attention::OffAxisRad(d.angles, d.head_yaw_rad))),
+                        attention::GazeZoneName(d.zone));
       } else if (d.in_roi) {
         out += fmt::format(",,{},{},,\n", Num(RadToDeg(d.angles.bearing_rad)),
                            Num(RadToDeg(d.angles.half_width_rad)));
@@ -72,27 +72,27 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
       "look_left_share,look_right_share,side_balance,attention_score,limiting,"
       "engaged_share,incidental_share,ahead_share,nothing_share,rest_share,available_share,"
       "glance_rate_per_min,users_glanced,users_present,both_sides_demanded,engaged_left_share,"
-      "engaged_right_share,roi_engaged_share,shift_rate_per_min,still_off_share,saccade_share\n";
+      "engaged_right_share,roi_engaged_share,shift_rate_per_min,still_off_share,saccade_share,"
+      "present_left_share,present_right_share\n";
   for (const auto& c : cases) {
     if (!c.evidence) continue;
     const auto& e = *c.evidence;
     out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", c.c.id, Num(e.evidence),
                        Nan(e.evidence_left), Nan(e.evidence_right), Nan(e.evidence_vehicle),
-                       Nan(e.evidence_pedestrian), e.n_objects,
-                       Nan(e.mean_time_to_first_glance_s), Num(e.pursuit_share),
-                       Num(e.head_down_share), Num(e.forward_hold_share), Num(e.look_left_share),
-                       Num(e.look_right_share), Num(e.side_balance), Num(e.attention_score),
-                       e.limiting);
+                       Nan(e.evidence_pedestrian), e.n_objects, Nan(e.mean_time_to_first_glance_s),
+                       Num(e.pursuit_share), Num(e.head_down_share), Num(e.forward_hold_share),
+                       Num(e.look_left_share), Num(e.look_right_share), Num(e.side_balance),
+                       Num(e.attention_score), e.limiting);
     out.pop_back();  // the engagement columns follow
     out += fmt::format(",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", Num(e.engaged_share),
                        Num(e.incidental_share), Num(e.ahead_share), Num(e.nothing_share),
                        Num(e.rest_share), Num(e.available_share), Num(e.glance_rate_per_min),
                        e.users_glanced, e.users_present, e.both_sides_demanded ? 1 : 0,
                        Num(e.engaged_left_share), Num(e.engaged_right_share),
-                       Num(e.roi_engaged_share), Num(e.shift_rate_per_min),
-                       Num(e.still_off_share));
+                       Num(e.roi_engaged_share), Num(e.shift_rate_per_min), Num(e.still_off_share));
     out.pop_back();
-    out += fmt::format(",{}\n", Num(e.saccade_share));
+    out += fmt::format(",{},{},{}\n", Num(e.saccade_share), Num(e.present_left_share),
+                       Num(e.present_right_share));
   }
   return out;
 }
@@ -105,15 +105,14 @@ std::string ObjectsAttentionCsv(const std::vector<attention::CaseResult>& cases)
   for (const auto& c : cases) {
     if (!c.evidence) continue;
     for (const auto& o : c.evidence->objects) {
-      out += fmt::format("{},{},{},{},{:.6f},{:.6f},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                         c.c.id, o.id, ObjectClassName(o.cls), o.n_detections, o.first_seen_t,
-                         o.last_seen_t, Num(o.fv_s), Num(o.pv_s), Num(o.directed_s),
-                         o.looked_at ? 1 : 0,
-                         std::isnan(o.first_glance_t) ? std::string()
-                                                      : fmt::format("{:.6f}", o.first_glance_t),
-                         Nan(o.time_to_first_glance_s), Num(o.unobserved_s), Num(o.pursuit_s),
-                         Num(o.min_distance_m), Num(o.speed_mps), o.near_path ? 1 : 0,
-                         o.side > 0 ? "left" : "right", Num(o.relevance));
+      out += fmt::format(
+          "{},{},{},{},{:.6f},{:.6f},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", c.c.id, o.id,
+          ObjectClassName(o.cls), o.n_detections, o.first_seen_t, o.last_seen_t, Num(o.fv_s),
+          Num(o.pv_s), Num(o.directed_s), o.looked_at ? 1 : 0,
+          std::isnan(o.first_glance_t) ? std::string() : fmt::format("{:.6f}", o.first_glance_t),
+          Nan(o.time_to_first_glance_s), Num(o.unobserved_s), Num(o.pursuit_s),
+          Num(o.min_distance_m), Num(o.speed_mps), o.near_path ? 1 : 0,
+          o.side > 0 ? "left" : "right", Num(o.relevance));
     }
   }
   return out;

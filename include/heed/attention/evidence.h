@@ -16,9 +16,9 @@ namespace heed::attention {
 
 struct EvidenceOptions {
   // Looking at a road user.
-  double min_dwell_s = 0.3;         // looked at: directed FV time + pv_weight * PV time >= this
+  double min_dwell_s = 0.3;  // looked at: directed FV time + pv_weight * PV time >= this
   double pv_weight = 0.5;
-  int min_track_detections = 3;     // fewer ROI detections: not a confirmed road user
+  int min_track_detections = 3;  // fewer ROI detections: not a confirmed road user
   // What does not count as looking.
   double head_down_pitch_deg = -25.0;  // head pitched further down: eyes off the road
   double head_down_window_s = 0.2;     // a head-down sample this close marks a detection
@@ -28,16 +28,20 @@ struct EvidenceOptions {
   double incidental_weight = 0.25;     // an alignment during a forward hold counts this much
   double side_look_deg = 12.0;         // head yaw beyond this from the path ahead: a side look
   double path_ahead_m = 12.0;          // the path ahead: where the ego is this far further on
+  // ... up to this far on: the road ahead is the span of bearings of the driven path between
+  // path_ahead_m and path_ahead_far_m (a driver following the road through a turn looks
+  // somewhere along it, 1-2 s ahead); path_ahead_far_m <= path_ahead_m: one point.
+  double path_ahead_far_m = 16.0;
   // Following a road user with the head (smooth pursuit).
   double pursuit_min_s = 0.5;
   double pursuit_min_sweep_deg = 3.0;
   // Relevance of a road user.
-  double vulnerable_weight = 2.0;      // pedestrians and cyclists
-  double moving_weight = 1.5;          // moving in the map frame
+  double vulnerable_weight = 2.0;  // pedestrians and cyclists
+  double moving_weight = 1.5;      // moving in the map frame
   double moving_speed_mps = 1.0;
-  double near_path_weight = 2.0;       // vulnerable road user within the ego's path corridor
+  double near_path_weight = 2.0;  // vulnerable road user within the ego's path corridor
   double near_path_half_width_m = 2.5;
-  double proximity_scale_m = 10.0;     // weight * scale / (scale + closest distance)
+  double proximity_scale_m = 10.0;  // weight * scale / (scale + closest distance)
   // Decision. Four components, each scaled so that 0.5 is its pass mark:
   //   looked    = evidence / evidence_scale                  (>= 25 % of road users looked at)
   //   forward   = 1 - forward_hold_share / hold_share_scale  (<= 20 % of the time in holds)
@@ -64,13 +68,17 @@ struct EvidenceOptions {
   double static_glance_max_s = 2.5;  // a still look at a still road user counts up to this
   double rest_s = 1.5;               // on nothing (not ahead, no road user) this long: a rest
   double side_demand_s = 2.0;        // moving road users this long on each side: check both
-  double shift_deg = 8.0;            // a gaze shift: the smoothed yaw moves this far ...
-  double shift_window_s = 0.25;      // ... within this time
-  double shift_smooth_s = 0.15;      // smoothing of the yaw for shifts and still holds
-  double still_off_s = 2.0;          // off the road ahead, yaw within hold_range_deg this long
-  double saccade_window_s = 0.3;     // yaw velocity over this window (smoothed yaw) ...
-  double travel_min_deg_s = 8.0;     // ... at least this is head travel ...
-  double saccade_deg_s = 35.0;       // ... and at least this is a saccade
+  bool side_demand_crossing = true;  // ... only those moving across the ego's heading
+  // A look counts for a side of the car only beyond both the car's axis and the path ahead (in a
+  // turn the head follows the road into it: that is not a look to the inside of the turn).
+  bool side_beyond_path = true;
+  double shift_deg = 8.0;         // a gaze shift: the smoothed yaw moves this far ...
+  double shift_window_s = 0.25;   // ... within this time
+  double shift_smooth_s = 0.15;   // smoothing of the yaw for shifts and still holds
+  double still_off_s = 2.0;       // off the road ahead, yaw within hold_range_deg this long
+  double saccade_window_s = 0.3;  // yaw velocity over this window (smoothed yaw) ...
+  double travel_min_deg_s = 8.0;  // ... at least this is head travel ...
+  double saccade_deg_s = 35.0;    // ... and at least this is a saccade
   // The decision (each component scaled so that 0.5 is its pass mark):
   //   scanning  = shift_rate_per_min / shift_rate_scale   (>= 30 gaze shifts a minute)
   //   stares    = 1 - still_off_share / still_off_scale   (<= 20 % of the time in still holds
@@ -87,7 +95,7 @@ struct EvidenceOptions {
   double engaged_hold_scale = 1.0;
   double both_sides_engaged_scale = 0.04;
   double saccade_scale = 0.8;
-  bool legacy_decision = false;      // the previous decision (looked/forward/eyes_up/both_ways)
+  bool legacy_decision = false;  // the previous decision (looked/forward/eyes_up/both_ways)
   std::string Validate() const;
 };
 
@@ -95,36 +103,36 @@ struct EvidenceOptions {
 struct ObjectEvidence {
   int64_t id = -1;
   ObjectClass cls = ObjectClass::kUnknown;
-  size_t n_detections = 0;           // ROI detections
+  size_t n_detections = 0;  // ROI detections
   double first_seen_t = 0.0, last_seen_t = 0.0;
-  double fv_s = 0.0, pv_s = 0.0;     // time in FV / PV with head data (any alignment)
-  double directed_s = 0.0;           // FV + pv_weight * PV, weighted by how directed the head was
+  double fv_s = 0.0, pv_s = 0.0;  // time in FV / PV with head data (any alignment)
+  double directed_s = 0.0;        // FV + pv_weight * PV, weighted by how directed the head was
   bool looked_at = false;
-  double first_glance_t = kNaN;      // first directed FV/PV detection
+  double first_glance_t = kNaN;  // first directed FV/PV detection
   double time_to_first_glance_s = kNaN;
-  double unobserved_s = 0.0;         // time in the ROI before the first glance (all if never)
+  double unobserved_s = 0.0;  // time in the ROI before the first glance (all if never)
   double pursuit_s = 0.0;
   double min_distance_m = 0.0;
-  double speed_mps = 0.0;            // in the map frame
+  double speed_mps = 0.0;  // in the map frame
   bool near_path = false;
-  int side = 0;                      // +1 left, -1 right (mean lateral position)
+  int side = 0;  // +1 left, -1 right (mean lateral position)
   double relevance = 0.0;
 };
 
 struct CaseEvidence {
-  double evidence = 0.0;             // mean of the two sides' weighted shares (one side if alone)
+  double evidence = 0.0;  // mean of the two sides' weighted shares (one side if alone)
   double evidence_left = kNaN, evidence_right = kNaN;
   double evidence_vehicle = kNaN, evidence_pedestrian = kNaN;
   size_t n_objects = 0;
   double mean_time_to_first_glance_s = kNaN;
-  double pursuit_share = 0.0;        // relevance share of road users followed by the head
-  double head_down_share = 0.0;      // share of head samples looking down
-  double forward_hold_share = 0.0;   // share of time in forward holds
-  double look_left_share = 0.0;      // share of head samples looking left / right
+  double pursuit_share = 0.0;       // relevance share of road users followed by the head
+  double head_down_share = 0.0;     // share of head samples looking down
+  double forward_hold_share = 0.0;  // share of time in forward holds
+  double look_left_share = 0.0;     // share of head samples looking left / right
   double look_right_share = 0.0;
-  double side_balance = 0.0;         // min / max of the two: 0 = one side only
-  double attention_score = 0.0;      // see EvidenceOptions
-  std::string limiting;              // the component that sets the score
+  double side_balance = 0.0;     // min / max of the two: 0 = one side only
+  double attention_score = 0.0;  // see EvidenceOptions
+  std::string limiting;          // the component that sets the score
   // Engagement with the scene (shares of the head time in the case).
   double head_time_s = 0.0;
   double engaged_share = 0.0;        // on a road user off the road ahead, and following it
@@ -140,7 +148,9 @@ struct CaseEvidence {
   size_t users_glanced = 0, users_present = 0;
   bool both_sides_demanded = false;
   double engaged_left_share = 0.0, engaged_right_share = 0.0;  // incl. side looks
-  double saccade_share = 1.0;        // share of the head's yaw travel made fast (saccades)
+  // Time with a confirmed road user beyond the road ahead on each side (what there was to see).
+  double present_left_share = 0.0, present_right_share = 0.0;
+  double saccade_share = 1.0;  // share of the head's yaw travel made fast (saccades)
   std::vector<ObjectEvidence> objects;
 };
 
@@ -149,9 +159,8 @@ struct CaseEvidence {
 // side looks. Keeps a reference to `head`.
 class HeadContext {
  public:
-  HeadContext(std::vector<double> down_t, std::vector<double> pitch_t,
-              const ConditionedHead& head, const std::vector<EgoPose>& ego,
-              const EvidenceOptions& options);
+  HeadContext(std::vector<double> down_t, std::vector<double> pitch_t, const ConditionedHead& head,
+              const std::vector<EgoPose>& ego, const EvidenceOptions& options);
   bool HeadDownAt(double t) const;
   bool InForwardHold(double t) const;
   // Shares over [t0, t1].
@@ -168,7 +177,8 @@ class HeadContext {
   std::vector<double> pitch_t_;  // times of samples with a pitch
   std::vector<std::pair<double, double>> holds_;
   const ConditionedHead* head_;
-  std::vector<double> rel_yaw_;  // conditioned yaw minus the path-ahead bearing, per sample
+  std::vector<double> rel_yaw_;    // conditioned yaw off the road ahead's span, per sample
+  std::vector<double> rel_point_;  // conditioned yaw minus the path-ahead bearing, per sample
   double window_s_;
 };
 
