@@ -83,7 +83,8 @@ struct EvidenceOptions {
   //   scanning  = shift_rate_per_min / shift_rate_scale   (>= 30 gaze shifts a minute)
   //   stares    = 1 - still_off_share / still_off_scale   (<= 20 % of the time in still holds
   //               off the road ahead that follow nothing)
-  //   forward   = 1 - forward_hold_share / engaged_hold_scale  (<= 50 % in forward holds)
+  //   forward   = 1 - forward_hold_share / engaged_hold_scale  (<= 70 % in forward holds;
+  //               1.4 since issue #12's fifth pass, chosen on the tuning worlds)
   //   eyes_up   = 1 - head_down_share / head_down_scale   (<= 10 % head down)
   //   both_ways = min(engaged left, engaged right) / both_sides_engaged_scale (>= 2 % of the
   //               time each side), only when moving road users were on both sides
@@ -92,7 +93,7 @@ struct EvidenceOptions {
   // Chosen on the junction, crossroads and crossing worlds only (docs/method.md).
   double shift_rate_scale = 60.0;
   double still_off_scale = 0.4;
-  double engaged_hold_scale = 1.0;
+  double engaged_hold_scale = 1.4;
   double both_sides_engaged_scale = 0.04;
   double saccade_scale = 0.8;
   bool legacy_decision = false;  // the previous decision (looked/forward/eyes_up/both_ways)
