@@ -26,7 +26,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from eval_study import seeds_of  # noqa: E402  (the same seed ranges as the study evaluation)
 
 # EvidenceOptions' defaults (include/heed/attention/evidence.h) and the grid searched per fold.
-SHIPPED = dict(shift_rate_scale=60.0, still_off_scale=0.4, engaged_hold_scale=1.4,
+SHIPPED = dict(shift_rate_scale=50.0, still_off_scale=0.4, engaged_hold_scale=1.4,
                head_down_scale=0.2, both_sides_engaged_scale=0.04, saccade_scale=0.8)
 GRID = dict(shift_rate_scale=[40, 50, 60, 70, 80, 90], still_off_scale=[0.2, 0.3, 0.4, 0.6],
             engaged_hold_scale=[0.6, 0.8, 1.0, 1.2, 1.4, 1.6], head_down_scale=[0.2],

@@ -32,6 +32,9 @@ double Overlap(const std::vector<std::pair<double, double>>& iv, double t0, doub
   return s;
 }
 
+constexpr double kMaxStepM = 5.0;      // ego samples farther apart than this and ...
+constexpr double kMaxSpeedMps = 60.0;  // ... than this speed allows are not one path
+
 // The road ahead at each ego sample: the span [lo, hi] of bearings, in the vehicle frame, of the
 // ego positions between `near_m` and `far_m` further along the driven path (sampled every 2 m;
 // {0, 0} when the drive ends before near_m / 2).
@@ -39,8 +42,12 @@ std::vector<std::pair<double, double>> PathAheadSpan(const std::vector<EgoPose>&
                                                      double far_m) {
   const size_t n = ego.size();
   std::vector<double> cum(n, 0.0);
+  std::vector<size_t> seg(n, 0);  // a jump no vehicle makes (a new lap's start) ends the path
   for (size_t i = 1; i < n; ++i) {
-    cum[i] = cum[i - 1] + std::hypot(ego[i].x_m - ego[i - 1].x_m, ego[i].y_m - ego[i - 1].y_m);
+    const double step = std::hypot(ego[i].x_m - ego[i - 1].x_m, ego[i].y_m - ego[i - 1].y_m);
+    const bool jump = step > std::max(kMaxStepM, kMaxSpeedMps * (ego[i].t - ego[i - 1].t));
+    seg[i] = seg[i - 1] + (jump ? 1 : 0);
+    cum[i] = cum[i - 1] + (jump ? 0.0 : step);
   }
   std::vector<double> dist{near_m};
   for (double d = near_m + 2.0; d < far_m + 1e-9; d += 2.0) dist.push_back(d);
@@ -50,7 +57,7 @@ std::vector<std::pair<double, double>> PathAheadSpan(const std::vector<EgoPose>&
     bool any = false;
     for (size_t k = 0; k < dist.size(); ++k) {
       j[k] = std::max(j[k], i);
-      while (j[k] + 1 < n && cum[j[k]] - cum[i] < dist[k]) ++j[k];
+      while (j[k] + 1 < n && seg[j[k] + 1] == seg[i] && cum[j[k]] - cum[i] < dist[k]) ++j[k];
       if (cum[j[k]] - cum[i] < (k == 0 ? 0.5 * near_m : dist[k])) continue;  // drive ends
       const double dx = ego[j[k]].x_m - ego[i].x_m, dy = ego[j[k]].y_m - ego[i].y_m;
       const double a = AngleDiffRad(std::atan2(dy, dx), ego[i].heading_rad);
@@ -241,6 +248,9 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
         const bool followed = !moving_across || eta / beta >= o.follow_ratio;
         const bool is_ahead = 2 * n_ahead > static_cast<int>(j - i);
         double credit = moving_across ? dur : std::min(dur, o.static_glance_max_s);
+        // The side the glance went to: where the road user was when it began (the ego's own
+        // turn can sweep it across the axis while the head stays on it).
+        const int start_side = SideOf(bear[i], head.yaw_rad[b + i] - hc.rel_yaw()[b + i], 0.0, o);
         for (size_t q = i; q < j; ++q) {
           if (!followed) {
             incidental[q] = 1;
@@ -254,7 +264,7 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
           if (credit <= 0) break;
           credit -= dt[q];
           cat[q] = kEngaged;
-          engaged_side[q] = SideOf(bear[q], head.yaw_rad[b + q] - hc.rel_yaw()[b + q], 0.0, o);
+          engaged_side[q] = static_cast<int8_t>(start_side);
           roi_engaged[q] = roi_engaged[q] || roi[q];
         }
         if (followed && !is_ahead) glanced = true;

@@ -397,6 +397,40 @@ TEST(EngagementTest, FollowingTheRoadIntoATurnIsNotALookToThatSide) {
   EXPECT_GT(before.engaged_left_share, 0.3);  // the old rule credited a look to the left
 }
 
+TEST(EngagementTest, AGlanceCountsForTheSideItWentTo) {
+  // Waiting at a crossing, the head follows a pedestrian who comes from the right (27 deg) and
+  // walks across to the left: one glance, to the right-hand side's traffic. (In a turn the ego's
+  // own rotation sweeps road users across the axis the same way.)
+  Scene s;
+  s.duration = 5.0;
+  auto walker = [](double t) { return Vec2{8.0, -4.0 + 1.4 * t}; };
+  s.objects.push_back({5, ObjectClass::kPedestrian, walker});
+  s.yaw_deg = [walker](double t) { return BearingDeg(walker(t)); };
+  const CaseEvidence ev = s.Evidence();
+  EXPECT_GT(ev.engaged_right_share, 0.5);
+  EXPECT_EQ(ev.engaged_left_share, 0.0);
+}
+
+TEST(EngagementTest, TheRoadAheadEndsWhereTheEgoJumps) {
+  // The ego drives 50 m along x, then reappears 100 m away heading along y (a new lap's start,
+  // as a simulator or a cut recording gives). The road ahead near the end of the first part is
+  // unknown (straight on), not the bearing of the far-away restart.
+  std::vector<EgoPose> ego;
+  for (double t = 0; t <= 5.0 + 1e-9; t += 0.1) ego.push_back({t, 10.0 * t, 0.0, 0.0, 10.0});
+  for (double t = 5.1; t <= 10.0 + 1e-9; t += 0.1) {
+    ego.push_back({t, -100.0, 50.0 + 10.0 * (t - 5.1), kPi / 2, 10.0});
+  }
+  ConditionedHead head;
+  for (double t = 0; t <= 10.0 + 1e-9; t += 1.0 / 30.0) {
+    head.t.push_back(t);
+    head.yaw_rad.push_back(0.0);
+  }
+  const HeadContext ctx({}, head.t, head, ego, EvidenceOptions{});
+  double worst = 0.0;
+  for (const double r : ctx.rel_yaw()) worst = std::max(worst, std::abs(RadToDeg(r)));
+  EXPECT_LT(worst, 0.5);
+}
+
 TEST(EvidenceTest, OptionsValidate) {
   EvidenceOptions o;
   EXPECT_EQ(o.Validate(), "");

@@ -80,7 +80,8 @@ struct EvidenceOptions {
   double travel_min_deg_s = 8.0;  // ... at least this is head travel ...
   double saccade_deg_s = 35.0;    // ... and at least this is a saccade
   // The decision (each component scaled so that 0.5 is its pass mark):
-  //   scanning  = shift_rate_per_min / shift_rate_scale   (>= 30 gaze shifts a minute)
+  //   scanning  = shift_rate_per_min / shift_rate_scale   (>= 25 gaze shifts a minute;
+  //               60, >= 30, before issue #12's fifth pass)
   //   stares    = 1 - still_off_share / still_off_scale   (<= 20 % of the time in still holds
   //               off the road ahead that follow nothing)
   //   forward   = 1 - forward_hold_share / engaged_hold_scale  (<= 70 % in forward holds;
@@ -91,7 +92,7 @@ struct EvidenceOptions {
   //   saccades  = saccade_share / saccade_scale  (>= 40 % of the head's travel saccadic;
   //               chosen on the tuning worlds in issue #12's third pass, docs/method.md)
   // Chosen on the junction, crossroads and crossing worlds only (docs/method.md).
-  double shift_rate_scale = 60.0;
+  double shift_rate_scale = 50.0;
   double still_off_scale = 0.4;
   double engaged_hold_scale = 1.4;
   double both_sides_engaged_scale = 0.04;
