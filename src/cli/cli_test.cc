@@ -236,8 +236,10 @@ namespace {
 TEST(CliWorldSetTest, ReplacesDrawnParametersAndRejectsBadOnes_badarg) {
   ScratchDir dir;
   ASSERT_EQ(RunHeed("simulate -q --world junction --seed 2 --out " + dir.Sub("a")).exit_code, 0);
-  RunResult r = RunHeed("simulate -q --world junction --seed 2 --world-set head_noise_deg=4.5 "
-                        "--world-set head_hz=15 --world-set p_detect=0.7 --out " + dir.Sub("b"));
+  RunResult r = RunHeed(
+      "simulate -q --world junction --seed 2 --world-set head_noise_deg=4.5 "
+      "--world-set head_hz=15 --world-set p_detect=0.7 --out " +
+      dir.Sub("b"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string a = ReadFile(dir.Sub("a/world.txt")), b = ReadFile(dir.Sub("b/world.txt"));
   EXPECT_NE(b.find("head_noise_deg: 4.50\n"), std::string::npos) << b;
@@ -248,8 +250,19 @@ TEST(CliWorldSetTest, ReplacesDrawnParametersAndRejectsBadOnes_badarg) {
   EXPECT_EQ(a.substr(0, a.find("perception_hz")), b.substr(0, b.find("perception_hz")));
   EXPECT_EQ(ReadFile(dir.Sub("a/truth.csv")), ReadFile(dir.Sub("b/truth.csv")));
   EXPECT_NE(ReadFile(dir.Sub("a/drive_A/head.csv")), ReadFile(dir.Sub("b/drive_A/head.csv")));
-  for (const char* bad : {"head_noise", "head_noise_deg=", "head_noise_deg=x",
-                          "head_noise_deg=-1", "nosuch=1"}) {
+  // Traffic: fewer road users (a sparse variant of the family).
+  r = RunHeed(
+      "simulate -q --world junction --seed 2 --world-set parked_density=0.05 "
+      "--world-set pedestrians=1 --world-set traffic_headway_s=20 --out " +
+      dir.Sub("e"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string e = ReadFile(dir.Sub("e/world.txt"));
+  EXPECT_NE(e.find("parked_density: 0.050\n"), std::string::npos) << e;
+  EXPECT_NE(e.find("pedestrians: 1\n"), std::string::npos) << e;
+  EXPECT_LT(ReadFile(dir.Sub("e/drive_A/objects.csv")).size(),
+            ReadFile(dir.Sub("a/drive_A/objects.csv")).size() / 2);
+  for (const char* bad : {"head_noise", "head_noise_deg=", "head_noise_deg=x", "head_noise_deg=-1",
+                          "nosuch=1", "pedestrians=1.5", "pedestrians=-1"}) {
     r = RunHeed(std::string("simulate -q --world junction --world-set ") + bad + " --out " +
                 dir.Sub("c"));
     EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
@@ -766,8 +779,8 @@ constexpr long kHostileVmKb = 512L << 10;  // 512 MiB
 // Drive A with `file` replaced by `content`, analysed with the study's model; the run's result.
 class CliHostileTest : public CliTest {
  protected:
-  RunResult AnalyzeWith(const ScratchDir& dir, const std::string& file,
-                        const std::string& content, const std::string& extra = "") {
+  RunResult AnalyzeWith(const ScratchDir& dir, const std::string& file, const std::string& content,
+                        const std::string& extra = "") {
     fs::remove_all(dir.Sub("broken"));
     fs::remove_all(dir.Sub("out"));
     const std::string drive = BrokenDrive(dir, dir_->Sub("study/drive_A"), file, content);
@@ -850,9 +863,9 @@ TEST_F(CliHostileTest, DeepNestingIsAnErrorNotAStackOverflow) {
   }
   const std::string deep_json = std::string(1000000, '[') + std::string(1000000, ']');
   const std::string model = dir.Write("model.json", "{\"format\": " + deep_json + "}");
-  RunResult r = RunHeedLimited(kHostileVmKb, "analyze -q " + dir_->Sub("study/drive_A") +
-                                                 " --sites " + Sites() + " --model " + model +
-                                                 " --out " + dir.Sub("o"));
+  RunResult r =
+      RunHeedLimited(kHostileVmKb, "analyze -q " + dir_->Sub("study/drive_A") + " --sites " +
+                                       Sites() + " --model " + model + " --out " + dir.Sub("o"));
   EXPECT_EQ(r.exit_code, 2) << r.output.substr(0, 300);
   EXPECT_NE(r.output.find("model.json"), std::string::npos) << r.output.substr(0, 300);
   const std::string sites = dir.Write("sites.geojson", deep_json);
@@ -882,8 +895,8 @@ TEST_F(CliHostileTest, SitePolygonWithAMillionVertices) {
   ASSERT_TRUE(io::WriteSitesGeoJson(big, *sites).ok());
   ASSERT_GT(fs::file_size(big), 20u << 20);
   const std::string args = "analyze -q " + dir_->Sub("study/drive_A") + " --model " + Model();
-  RunResult r = RunHeedLimited(kHostileVmKb, args + " --sites " + Sites() + " --out " +
-                                                 dir.Sub("small"));
+  RunResult r =
+      RunHeedLimited(kHostileVmKb, args + " --sites " + Sites() + " --out " + dir.Sub("small"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // The bound (docs/evaluation.md): the file (40 MB) + ~36 B per vertex, parsed into compact
   // tokens, not nlohmann's tree: 200 MiB of address space suffice (peak RSS measured 122 MB).

@@ -80,24 +80,44 @@ Result<sim::StudySummary> WriteStudyAsRecordings(const std::string& out_dir,
 
 // --world-set NAME=VALUE: replaces drawn parameters of a world (stress variants of a family).
 Status SetWorldParams(const std::vector<std::string>& sets, sim::WorldParams* w) {
-  const std::map<std::string, double*> fields = {
-      {"head_noise_deg", &w->head_noise_deg},   {"head_hz", &w->head_hz},
-      {"outlier_rate", &w->outlier_rate},       {"low_confidence_rate", &w->low_confidence_rate},
-      {"gap_rate_per_s", &w->gap_rate_per_s},   {"p_detect", &w->p_detect},
-      {"clutter_per_scan", &w->clutter_per_scan}, {"head_gain", &w->head_gain},
-      {"eye_offset_m", &w->eye_offset_m},       {"position_noise_m", &w->position_noise_m},
-      {"perception_hz", &w->perception_hz}};
+  const std::map<std::string, double*> fields = {{"head_noise_deg", &w->head_noise_deg},
+                                                 {"head_hz", &w->head_hz},
+                                                 {"outlier_rate", &w->outlier_rate},
+                                                 {"low_confidence_rate", &w->low_confidence_rate},
+                                                 {"gap_rate_per_s", &w->gap_rate_per_s},
+                                                 {"p_detect", &w->p_detect},
+                                                 {"clutter_per_scan", &w->clutter_per_scan},
+                                                 {"head_gain", &w->head_gain},
+                                                 {"eye_offset_m", &w->eye_offset_m},
+                                                 {"position_noise_m", &w->position_noise_m},
+                                                 {"perception_hz", &w->perception_hz},
+                                                 {"parked_density", &w->parked_density},
+                                                 {"traffic_headway_s", &w->traffic_headway_s},
+                                                 {"p_lead", &w->p_lead},
+                                                 {"v_max_mps", &w->v_max_mps}};
+  const std::map<std::string, int*> counts = {{"pedestrians", &w->pedestrians},
+                                              {"crossers_max", &w->crossers_max},
+                                              {"cyclists_max", &w->cyclists_max}};
   for (const std::string& kv : sets) {
     const size_t eq = kv.find('=');
-    const auto it = fields.find(kv.substr(0, eq));
+    const std::string name = kv.substr(0, eq);
+    const auto it = fields.find(name);
+    const auto ic = counts.find(name);
     char* end = nullptr;
     const double v = eq == std::string::npos ? 0.0 : std::strtod(kv.c_str() + eq + 1, &end);
-    if (it == fields.end() || end == nullptr || *end != '\0' || end == kv.c_str() + eq + 1 ||
-        !std::isfinite(v) || v < 0) {
-      return InvalidInput(fmt::format("--world-set '{}': expected NAME=VALUE (VALUE >= 0) with "
-                                      "a NAME listed in --help", kv));
+    if ((it == fields.end() && ic == counts.end()) || end == nullptr || *end != '\0' ||
+        end == kv.c_str() + eq + 1 || !std::isfinite(v) || v < 0 ||
+        (ic != counts.end() && (v != std::floor(v) || v > 1000))) {
+      return InvalidInput(
+          fmt::format("--world-set '{}': expected NAME=VALUE (VALUE >= 0, a whole "
+                      "number for a count) with a NAME listed in --help",
+                      kv));
     }
-    *it->second = v;
+    if (it != fields.end()) {
+      *it->second = v;
+    } else {
+      *ic->second = static_cast<int>(v);
+    }
   }
   return {};
 }
@@ -131,26 +151,32 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("--hard", args->hard,
                 "Low laps draw hard behaviours: daydreaming forward, phone glances, one-side "
                 "checks, looking away");
-  sub->add_option("--world", args->world,
-                  "Instead of the paper's study: a study drawn from a world family (site, traffic,\n"
-                  "perception, head-pose noise, driver behaviours): junction, crossroads,\n"
-                  "roundabout, crossing, harsh, sparse, arterial. Writes world.txt with what was\n"
-                  "drawn");
+  sub->add_option(
+      "--world", args->world,
+      "Instead of the paper's study: a study drawn from a world family (site, traffic,\n"
+      "perception, head-pose noise, driver behaviours): junction, crossroads,\n"
+      "roundabout, crossing, harsh, sparse, arterial. Writes world.txt with what was\n"
+      "drawn");
   sub->add_option("--format", args->format,
                   "folder: drive folders; bag / mcap: each drive as a ROS 1 bag / ROS 2 MCAP "
                   "recording (drive_X.bag + drive_X.yaml) with OUT/topics.yaml (METHOD.md M10)")
       ->check(CLI::IsMember({"folder", "bag", "mcap"}))
       ->capture_default_str();
-  CLI::Option* ego_hz = sub->add_option("--ego-hz", args->ego_hz,
-                  "Odometry rate (ego.csv rows, /odom messages), Hz: at most 100 (the simulation "
-                  "step); not with --world")
-      ->check(CLI::Range(0.01, 100.0))
-      ->capture_default_str();
-  CLI::Option* world_set = sub->add_option("--world-set", args->world_set,
-                  "With --world: NAME=VALUE replaces one drawn parameter (repeatable), to stress a\n"
-                  "family: head_noise_deg, head_hz, outlier_rate, low_confidence_rate,\n"
-                  "gap_rate_per_s, p_detect, clutter_per_scan, head_gain, eye_offset_m,\n"
-                  "position_noise_m, perception_hz");
+  CLI::Option* ego_hz =
+      sub->add_option(
+             "--ego-hz", args->ego_hz,
+             "Odometry rate (ego.csv rows, /odom messages), Hz: at most 100 (the simulation "
+             "step); not with --world")
+          ->check(CLI::Range(0.01, 100.0))
+          ->capture_default_str();
+  CLI::Option* world_set = sub->add_option(
+      "--world-set", args->world_set,
+      "With --world: NAME=VALUE replaces one drawn parameter (repeatable), to stress a\n"
+      "family: head_noise_deg, head_hz, outlier_rate, low_confidence_rate,\n"
+      "gap_rate_per_s, p_detect, clutter_per_scan, head_gain, eye_offset_m,\n"
+      "position_noise_m, perception_hz; traffic (changes the road users drawn):\n"
+      "parked_density, traffic_headway_s, p_lead, v_max_mps, pedestrians, crossers_max,\n"
+      "cyclists_max");
   sub->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   ctx.runs.emplace_back(sub, [args, ego_hz, world_set]() {
     sim::StudyOptions o;
@@ -173,7 +199,8 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
         fmt::print(stderr, "simulated {}/{} laps\n", done, total);
       }
     };
-    const FolderStudyWriter write_folders = [&](const std::string& out) -> Result<sim::StudySummary> {
+    const FolderStudyWriter write_folders =
+        [&](const std::string& out) -> Result<sim::StudySummary> {
       if (args->world.empty()) return sim::WriteStudy(out, o, progress);
       auto w = sim::DrawWorld(args->world, args->seed);
       if (!w) return w.status();
@@ -188,10 +215,11 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
                                           quiet);
     if (!s) return ReportError(s.status());
     if (!quiet) {
-      fmt::print("simulated {} drive(s), {} laps, {:.1f} min of driving: {} head rows, {} "
-                 "detections\nfiles in {} (sites: {}, truth: {})\n",
-                 s->drives, s->laps, s->driven_s / 60.0, s->head_rows, s->object_rows, args->out,
-                 s->sites_path, s->truth_path);
+      fmt::print(
+          "simulated {} drive(s), {} laps, {:.1f} min of driving: {} head rows, {} "
+          "detections\nfiles in {} (sites: {}, truth: {})\n",
+          s->drives, s->laps, s->driven_s / 60.0, s->head_rows, s->object_rows, args->out,
+          s->sites_path, s->truth_path);
     }
     return 0;
   });
