@@ -108,7 +108,7 @@ def tune(laps):
 
 
 def pct(a, n):
-    return f"{a}/{n} ({100 * a / n:.0f} %)" if n else "-"
+    return f"{a}/{n} ({100 * a / n:.1f} %)" if n else "-"  # one decimal: 359/400 is not 90 %
 
 
 def main():
@@ -160,7 +160,7 @@ def main():
           + (pct(sum(report['families'][f]['lofo'] for f in fams), n)
              if all('lofo' in report['families'][f] for f in fams) else "-") + " |")
     print("| worst | | " + " | ".join(
-        f"{worst[k][0]} {100 * worst[k][1]:.0f} %" if worst[k] else "-"
+        f"{worst[k][0]} {100 * worst[k][1]:.1f} %" if worst[k] else "-"
         for k in ("heed", "paper", "lofo")) + " |")
     report["worst"] = {k: v for k, v in worst.items() if v}
     print()
