@@ -35,11 +35,14 @@ double Overlap(const std::vector<std::pair<double, double>>& iv, double t0, doub
 constexpr double kMaxStepM = 5.0;      // ego samples farther apart than this and ...
 constexpr double kMaxSpeedMps = 60.0;  // ... than this speed allows are not one path
 
-// The road ahead at each ego sample: the span [lo, hi] of bearings, in the vehicle frame, of the
-// ego positions between `near_m` and `far_m` further along the driven path (sampled every 2 m;
-// {0, 0} when the drive ends before near_m / 2).
-std::vector<std::pair<double, double>> PathAheadSpan(const std::vector<EgoPose>& ego, double near_m,
-                                                     double far_m) {
+// The road ahead at each ego sample: the bearing, in the vehicle frame, of the ego position
+// `near_m` further along the driven path, and the span [lo, hi] of the bearings of the positions
+// between `near_m` and `far_m` on (sampled every 2 m; all 0 when the drive ends before
+// near_m / 2).
+struct RoadAhead {
+  double near = 0.0, lo = 0.0, hi = 0.0;
+};
+std::vector<RoadAhead> PathAheadSpan(const std::vector<EgoPose>& ego, double near_m, double far_m) {
   const size_t n = ego.size();
   std::vector<double> cum(n, 0.0);
   std::vector<size_t> seg(n, 0);  // a jump no vehicle makes (a new lap's start) ends the path
@@ -52,7 +55,7 @@ std::vector<std::pair<double, double>> PathAheadSpan(const std::vector<EgoPose>&
   std::vector<double> dist{near_m};
   for (double d = near_m + 2.0; d < far_m + 1e-9; d += 2.0) dist.push_back(d);
   std::vector<size_t> j(dist.size(), 0);
-  std::vector<std::pair<double, double>> out(n, {0.0, 0.0});
+  std::vector<RoadAhead> out(n);
   for (size_t i = 0; i < n; ++i) {
     bool any = false;
     for (size_t k = 0; k < dist.size(); ++k) {
@@ -61,8 +64,9 @@ std::vector<std::pair<double, double>> PathAheadSpan(const std::vector<EgoPose>&
       if (cum[j[k]] - cum[i] < (k == 0 ? 0.5 * near_m : dist[k])) continue;  // drive ends
       const double dx = ego[j[k]].x_m - ego[i].x_m, dy = ego[j[k]].y_m - ego[i].y_m;
       const double a = AngleDiffRad(std::atan2(dy, dx), ego[i].heading_rad);
-      out[i] =
-          any ? std::pair{std::min(out[i].first, a), std::max(out[i].second, a)} : std::pair{a, a};
+      if (k == 0) out[i].near = a;
+      out[i].lo = any ? std::min(out[i].lo, a) : a;
+      out[i].hi = any ? std::max(out[i].hi, a) : a;
       any = true;
     }
   }
@@ -143,22 +147,20 @@ std::vector<UserTrack> UsersOf(const std::vector<DetectionGaze>& detections,
     const Vec2 p1 = ToMap(e1, dets.back()->x_m, dets.back()->y_m);
     const double span = dets.back()->t - dets.front()->t;
     u.moving = std::hypot(p1.x - p0.x, p1.y - p0.y) / span >= o.moving_speed_mps;
-    {
-      const double h = EgoAt(ego, 0.5 * (dets.front()->t + dets.back()->t)).heading_rad;
-      const double lateral = (-(p1.x - p0.x) * std::sin(h) + (p1.y - p0.y) * std::cos(h)) / span;
-      u.crossing = std::abs(lateral) >= o.moving_speed_mps;
-    }
+    const EgoPose mid = EgoAt(ego, 0.5 * (dets.front()->t + dets.back()->t));
+    const double lateral_m = VehicleFromMap(mid, p1).y - VehicleFromMap(mid, p0).y;
+    u.crossing = std::abs(lateral_m) / span >= o.moving_speed_mps;
     out.push_back(std::move(u));
   }
   return out;
 }
 
-// The side of the car a look at `angle` counts for (+1 left, -1 right, 0 none): more than
-// `margin` beyond the car's axis, and with side_beyond_path also beyond the path ahead.
-int SideOf(double angle, double path, double margin, const EvidenceOptions& o) {
-  const double left = o.side_beyond_path ? std::max(0.0, path) : 0.0;
-  const double right = o.side_beyond_path ? std::min(0.0, path) : 0.0;
-  if (margin == 0.0 && !o.side_beyond_path) return angle >= 0 ? 1 : -1;
+// The side of the car a look at `angle` counts for at head sample `i` (+1 left, -1 right, 0
+// none): more than `margin` beyond the car's axis, and with side_beyond_path also beyond the road
+// ahead's span.
+int SideOf(double angle, const HeadContext& hc, size_t i, double margin, const EvidenceOptions& o) {
+  const double left = o.side_beyond_path ? std::max(0.0, hc.ahead_hi()[i]) : 0.0;
+  const double right = o.side_beyond_path ? std::min(0.0, hc.ahead_lo()[i]) : 0.0;
   if (angle > left + margin) return 1;
   if (angle < right - margin) return -1;
   return 0;
@@ -189,9 +191,9 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
   double side_presence[2] = {0, 0};
   for (const UserTrack& u : users) {
     const auto& d = u.dets;
-    if (o.side_demand_crossing
-            ? u.crossing
-            : u.moving) {  // time in view on each side of the car (by its bearing at the time)
+    // Time in view on each side of the car (by its bearing at the time) of the road users that
+    // demand both sides be checked.
+    if (o.side_demand_crossing ? u.crossing : u.moving) {
       for (size_t q = 0; q + 1 < d.size(); ++q) {
         side_presence[d[q].bearing >= 0 ? 0 : 1] += std::min(d[q + 1].t - d[q].t, 0.5);
       }
@@ -209,10 +211,9 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
       if (std::abs(d[k].t - ti) > o.frame_max_age_s) continue;
       const double br = d[k].bearing;
       const double th = head.yaw_rad[b + i];
-      const double path = th - hc.rel_yaw()[b + i];  // bearing of the path ahead
-      const bool user_ahead = std::abs(WrapRad(br - path)) <= ahead;
+      const bool user_ahead = std::abs(hc.OffRoadAhead(b + i, br)) <= ahead;
       if (!user_ahead) {
-        const int side = SideOf(br, path, 0.0, o);
+        const int side = SideOf(br, hc, b + i, 0.0, o);
         if (side != 0) present[i] |= side > 0 ? 1 : 2;
       }
       if (!user_ahead && d[k].in_roi) available[i] = 1;
@@ -250,7 +251,7 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
         double credit = moving_across ? dur : std::min(dur, o.static_glance_max_s);
         // The side the glance went to: where the road user was when it began (the ego's own
         // turn can sweep it across the axis while the head stays on it).
-        const int start_side = SideOf(bear[i], head.yaw_rad[b + i] - hc.rel_yaw()[b + i], 0.0, o);
+        const int start_side = SideOf(bear[i], hc, b + i, 0.0, o);
         for (size_t q = i; q < j; ++q) {
           if (!followed) {
             incidental[q] = 1;
@@ -314,7 +315,7 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
             rest += dt[q];
           } else {
             const double y = head.yaw_rad[b + q];  // a short check to one side of the car
-            const int side = SideOf(y, y - hc.rel_yaw()[b + q], side_lim, o);
+            const int side = SideOf(y, hc, b + q, side_lim, o);
             if (side != 0) side_t[side > 0 ? 0 : 1] += dt[q];
           }
           break;
@@ -446,19 +447,19 @@ HeadContext::HeadContext(std::vector<double> down_t, std::vector<double> pitch_t
       window_s_(o.head_down_window_s) {
   // Head yaw relative to the path ahead, sample by sample.
   // Inside the span of the road ahead it is 0; outside, the angle to its nearer end.
-  const auto ahead = PathAheadSpan(ego, o.path_ahead_m, o.path_ahead_far_m);
-  const auto point = PathAheadSpan(ego, o.path_ahead_m, o.path_ahead_m);
-  rel_yaw_.resize(head.t.size());
-  rel_point_.resize(head.t.size());
-  {
-    size_t k = 0;
-    for (size_t i = 0; i < head.t.size(); ++i) {
-      while (k + 1 < ego.size() && ego[k + 1].t <= head.t[i]) ++k;
-      const auto [lo, hi] = ego.empty() ? std::pair{0.0, 0.0} : ahead[k];
-      const double to_lo = WrapRad(head.yaw_rad[i] - lo), to_hi = WrapRad(head.yaw_rad[i] - hi);
-      rel_yaw_[i] = to_lo < 0 ? to_lo : (to_hi > 0 ? to_hi : 0.0);
-      rel_point_[i] = WrapRad(head.yaw_rad[i] - (ego.empty() ? 0.0 : point[k].first));
-    }
+  const std::vector<RoadAhead> ahead = PathAheadSpan(ego, o.path_ahead_m, o.path_ahead_far_m);
+  const size_t n = head.t.size();
+  ahead_lo_.assign(n, 0.0);
+  ahead_hi_.assign(n, 0.0);
+  rel_yaw_.resize(n);
+  rel_point_.resize(n);
+  for (size_t i = 0, k = 0; i < n; ++i) {
+    while (k + 1 < ego.size() && ego[k + 1].t <= head.t[i]) ++k;
+    const RoadAhead r = ego.empty() ? RoadAhead{} : ahead[k];
+    ahead_lo_[i] = r.lo;
+    ahead_hi_[i] = r.hi;
+    rel_yaw_[i] = OffRoadAhead(i, head.yaw_rad[i]);
+    rel_point_[i] = WrapRad(head.yaw_rad[i] - r.near);
   }
   // Forward holds: maximal runs of conditioned samples without gaps whose yaw relative to the
   // path ahead stays within hold_range_deg and near 0, lasting at least hold_s.
@@ -483,6 +484,11 @@ HeadContext::HeadContext(std::vector<double> down_t, std::vector<double> pitch_t
     if (t[j - 1] - t[i] >= o.hold_s) holds_.emplace_back(t[i], t[j - 1]);
     i = j;
   }
+}
+
+double HeadContext::OffRoadAhead(size_t i, double angle) const {
+  const double to_lo = WrapRad(angle - ahead_lo_[i]), to_hi = WrapRad(angle - ahead_hi_[i]);
+  return to_lo < 0 ? to_lo : (to_hi > 0 ? to_hi : 0.0);
 }
 
 bool HeadContext::HeadDownAt(double t) const {

@@ -54,10 +54,9 @@ struct Scene {
         d.t = t;
         d.cls = o.cls;
         d.id = o.id;
-        const EgoPose e = EgoAtTime(t);  // into the vehicle frame
-        const double c = std::cos(e.heading_rad), sn = std::sin(e.heading_rad);
-        d.x_m = c * (p.x - e.x_m) + sn * (p.y - e.y_m);
-        d.y_m = -sn * (p.x - e.x_m) + c * (p.y - e.y_m);
+        const Vec2 v = VehicleFromMap(EgoAtTime(t), p);
+        d.x_m = v.x;
+        d.y_m = v.y;
         CaseMetrics m;
         detections.push_back(EvaluateDetection(d, 0, {0, 0}, sampler, g, &m));
       }

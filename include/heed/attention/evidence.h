@@ -171,15 +171,21 @@ class HeadContext {
   // Shares of conditioned samples in [t0, t1] looking left (> deg) and right (< -deg).
   std::pair<double, double> SideShares(double t0, double t1, double deg) const;
   const ConditionedHead& head() const { return *head_; }
-  // Conditioned yaw minus the bearing of the path ahead, per conditioned sample.
+  // Conditioned yaw off the road ahead (0 inside its span), per conditioned sample.
   const std::vector<double>& rel_yaw() const { return rel_yaw_; }
+  // The road ahead's span of bearings at each conditioned sample, and how far `angle` lies off
+  // it at sample i (signed, 0 inside).
+  const std::vector<double>& ahead_lo() const { return ahead_lo_; }
+  const std::vector<double>& ahead_hi() const { return ahead_hi_; }
+  double OffRoadAhead(size_t i, double angle) const;
 
  private:
   std::vector<double> down_t_;   // times of head-down samples
   std::vector<double> pitch_t_;  // times of samples with a pitch
   std::vector<std::pair<double, double>> holds_;
   const ConditionedHead* head_;
-  std::vector<double> rel_yaw_;    // conditioned yaw off the road ahead's span, per sample
+  std::vector<double> ahead_lo_, ahead_hi_;  // the road ahead's span, per sample
+  std::vector<double> rel_yaw_;              // conditioned yaw off that span, per sample
   std::vector<double> rel_point_;  // conditioned yaw minus the path-ahead bearing, per sample
   double window_s_;
 };
