@@ -203,6 +203,7 @@ if(HEED_BUILD_TESTS)
     src/core/memory_test.cc
     src/core/geometry_test.cc
     src/core/time_test.cc
+    src/attention/analysis_test.cc
     src/attention/cascade_test.cc
     src/attention/cases_test.cc
     src/attention/conditioning_test.cc

@@ -141,7 +141,13 @@ Result<StudyClassification> ClassifyCases(const std::vector<CaseResult>& cases,
     CaseLabels& l = out.labels[i];
     const CaseFeatures& f = features[i];
     const auto& ev = cases[i].evidence;
-    l.eligible = IsEligible(f, options.eligibility) && ev.has_value() && ev->n_objects > 0;
+    // Eligible by the evidence's own coverage: head data over enough of the case's time. (The
+    // paper's coverage of ROI detections drops a case whenever the head turns beyond what the
+    // head tracker sees, which is a look to the side, not a lack of data.)
+    const double span_s = cases[i].c.t_end - cases[i].c.t_start;
+    l.eligible = ev.has_value() && ev->n_objects > 0 &&
+                 f.n_vehicle + f.n_pedestrian >= options.eligibility.min_detections &&
+                 ev->head_time_s >= options.evidence.min_head_time_share * span_s;
     if (!l.eligible) {
       l.attention = "insufficient";
       continue;

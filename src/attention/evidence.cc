@@ -338,6 +338,10 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
       ys[i] = sum / static_cast<double>(hi - lo);
     }
   }
+  // The head's measurement noise (deg, one sample): still holds and head travel are judged
+  // above it, so that noise neither breaks a stare into pieces nor passes for slow travel.
+  const double noise_deg = hc.yaw_noise_deg();
+  ev->head_noise_deg = noise_deg;
   size_t shifts = 0;
   const double shift = DegToRad(o.shift_deg);
   for (size_t i = 0, j = 0; i < n;) {
@@ -352,7 +356,7 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
     }
   }
   double still = 0;
-  const double range = DegToRad(o.hold_range_deg);
+  const double range = DegToRad(std::max(o.hold_range_deg, o.hold_noise_k * noise_deg));
   for (size_t i = 0; i < n;) {
     auto off = [&](size_t q) { return (cat[q] == kNothing || cat[q] == kEngaged) && !pursuit[q]; };
     if (!off(i)) {
@@ -383,18 +387,21 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
   ev->available_share = avail / total;
   ev->glance_rate_per_min = static_cast<double>(glances) / (total / 60.0);
   // Saccades: how much of the head's yaw travel is fast. The yaw velocity over
-  // +-saccade_window_s/2 (on the smoothed yaw); travel at >= travel_min_deg_s (above the noise)
-  // not following a road user counts, and the part of it at >= saccade_deg_s is saccadic. An
-  // engaged head jumps from one thing to the next; a drowsy head drifts slowly after them.
+  // +-saccade_window_s/2 (on the smoothed yaw); travel at >= travel_min_deg_s and at >=
+  // travel_noise_k noise sds over that window (above the noise) not following a road user
+  // counts, and the part of it at >= saccade_deg_s is saccadic. An engaged head jumps from one
+  // thing to the next; a drowsy head drifts slowly after them.
   {
     const double hw = o.saccade_window_s / 2;
+    const double travel_min =
+        std::max(o.travel_min_deg_s, o.travel_noise_k * noise_deg / o.saccade_window_s);
     double travel = 0, fast = 0;
     for (size_t i = 0, lo = 0, hi = 0; i < n; ++i) {
       while (t[b + lo] < t[b + i] - hw) ++lo;
       while (hi + 1 < n && t[b + hi + 1] <= t[b + i] + hw) ++hi;
       if (pursuit[i] || cat[i] == kDown || hi <= lo || t[b + hi] - t[b + lo] <= hw) continue;
       const double v = std::abs(RadToDeg(ys[hi] - ys[lo])) / (t[b + hi] - t[b + lo]);
-      if (v < o.travel_min_deg_s) continue;
+      if (v < travel_min) continue;
       travel += v * dt[i];
       if (v >= o.saccade_deg_s) fast += v * dt[i];
     }
@@ -418,6 +425,12 @@ std::string EvidenceOptions::Validate() const {
     return "incidental_weight must be in [0, 1]";
   }
   if (!(hold_s > 0 && hold_range_deg > 0)) return "hold_s and hold_range_deg must be > 0";
+  if (!(travel_noise_k >= 0 && hold_noise_k >= 0)) {
+    return "travel_noise_k and hold_noise_k must be >= 0";
+  }
+  if (!(min_head_time_share >= 0 && min_head_time_share <= 1)) {
+    return "min_head_time_share must be in [0, 1]";
+  }
   if (!(regular_threshold >= 0 && regular_threshold <= 1)) {
     return "regular_threshold must be in [0, 1]";
   }
@@ -437,6 +450,28 @@ std::string EvidenceOptions::Validate() const {
   }
   return {};
 }
+
+namespace {
+// The conditioned yaw's measurement noise, deg: the robust spread (1.4826 MAD) of its second
+// differences over samples at most 0.1 s apart, which are near zero for fixations, pursuits and
+// slow drifts alike and large only at a saccade's two ends, divided by sqrt(6) (the spread of
+// the second difference of white noise of sd 1). 0 with fewer than 20 such samples.
+double YawNoiseDeg(const std::vector<double>& t, const std::vector<double>& yaw_rad) {
+  std::vector<double> d2;
+  d2.reserve(t.size());
+  for (size_t i = 1; i + 1 < t.size(); ++i) {
+    if (t[i + 1] - t[i] > 0.1 || t[i] - t[i - 1] > 0.1) continue;
+    d2.push_back(RadToDeg(yaw_rad[i + 1] - 2 * yaw_rad[i] + yaw_rad[i - 1]));
+  }
+  if (d2.size() < 20) return 0.0;
+  auto mid = d2.begin() + static_cast<long>(d2.size() / 2);
+  std::nth_element(d2.begin(), mid, d2.end());
+  const double med = *mid;
+  for (double& v : d2) v = std::abs(v - med);
+  std::nth_element(d2.begin(), mid, d2.end());
+  return 1.4826 * *mid / std::sqrt(6.0);
+}
+}  // namespace
 
 HeadContext::HeadContext(std::vector<double> down_t, std::vector<double> pitch_t,
                          const ConditionedHead& head, const std::vector<EgoPose>& ego,
@@ -462,10 +497,13 @@ HeadContext::HeadContext(std::vector<double> down_t, std::vector<double> pitch_t
     rel_point_[i] = WrapRad(head.yaw_rad[i] - r.near);
   }
   // Forward holds: maximal runs of conditioned samples without gaps whose yaw relative to the
-  // path ahead stays within hold_range_deg and near 0, lasting at least hold_s.
+  // path ahead stays within hold_range_deg (or hold_noise_k noise sds) and near 0, lasting at
+  // least hold_s.
   const auto& t = head.t;
   const auto& y = rel_point_;
-  const double range = DegToRad(o.hold_range_deg), fwd = DegToRad(o.hold_forward_deg);
+  noise_deg_ = YawNoiseDeg(head.t, head.yaw_rad);
+  const double range = DegToRad(std::max(o.hold_range_deg, o.hold_noise_k * noise_deg_));
+  const double fwd = DegToRad(o.hold_forward_deg);
   size_t i = 0;
   while (i < t.size()) {
     if (std::abs(y[i]) > fwd) {

@@ -5,7 +5,9 @@
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <random>
 
+#include "heed/attention/conditioning.h"
 #include "heed/core/angles.h"
 
 namespace heed::attention {
@@ -17,6 +19,12 @@ struct Scene {
   double speed = 0.0;
   double turn_rate_dps = 0.0;  // > 0: the ego drives a left-hand arc
   double duration = 10.0;
+  double head_hz = 30.0;
+  // > 0: the head is measured with this white noise (deg) and conditioned as in the pipeline
+  // (METHOD.md M3), instead of being given exactly.
+  double raw_noise_deg = 0.0;
+  double raw_outlier_rate = 0.0;  // and this share of samples off by 10-40 deg
+  unsigned seed = 1;
   std::function<double(double)> yaw_deg = [](double) { return 0.0; };
   std::function<double(double)> pitch_deg = [](double) { return -5.0; };
   struct Object {
@@ -39,12 +47,23 @@ struct Scene {
   void Build() {
     // The ego drives on 5 s past the case, so that the path ahead is known to its end.
     for (double t = 0; t <= duration + 5 + 1e-9; t += 0.1) ego.push_back(EgoAtTime(t));
-    for (double t = 0; t <= duration + 1e-9; t += 1.0 / 30.0) {
-      head.t.push_back(t);
-      head.yaw_rad.push_back(DegToRad(yaw_deg(t)));
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> noise(0.0, raw_noise_deg > 0 ? raw_noise_deg : 1.0);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    std::vector<HeadSample> raw;
+    for (double t = 0; t <= duration + 1e-9; t += 1.0 / head_hz) {
+      if (raw_noise_deg > 0) {
+        double y = yaw_deg(t) + noise(rng);
+        if (u01(rng) < raw_outlier_rate) y += (u01(rng) < 0.5 ? -1 : 1) * (10 + 30 * u01(rng));
+        raw.push_back({t, y, pitch_deg(t), 0.0, 1.0});
+      } else {
+        head.t.push_back(t);
+        head.yaw_rad.push_back(DegToRad(yaw_deg(t)));
+      }
       pitched.push_back(t);
       if (pitch_deg(t) < -25.0) down.push_back(t);
     }
+    if (raw_noise_deg > 0) head = ConditionHeadYaw(raw, HeadConditioningOptions{});
     const GazeOptions g;
     HeadSampler sampler(head);
     for (double t = 0; t <= duration + 1e-9; t += 0.1) {
@@ -239,6 +258,90 @@ TEST(EngagementTest, SaccadesBetweenTargetsPassASlowDriftDoesNot) {
   Scene still;
   still.yaw_deg = [](double) { return 0.0; };
   EXPECT_EQ(still.Evidence().saccade_share, 1.0);
+}
+
+// Saccades between pedestrians left and right and the road ahead, 1.2 s a target.
+Scene SaccadeScene(double lateral_scale = 1.0, double slot_s = 1.2) {
+  Scene s;
+  s.duration = 14.0;
+  const Vec2 p[3] = {{10.0, 6.0 * lateral_scale}, {9.0, -5.0 * lateral_scale},
+                     {12.0, 8.0 * lateral_scale}};
+  for (int k = 0; k < 3; ++k) {
+    s.objects.push_back({30 + k, ObjectClass::kPedestrian, [q = p[k]](double) { return q; }});
+  }
+  const double b[3] = {BearingDeg(p[0]), BearingDeg(p[1]), BearingDeg(p[2])};
+  auto target = [b, slot_s](double t) {
+    const int slot = static_cast<int>(t / slot_s);
+    return slot % 2 == 0 ? 0.0 : b[(slot / 2) % 3];
+  };
+  s.yaw_deg = [target, slot_s](double t) {
+    const double t0 = std::floor(t / slot_s) * slot_s;
+    const double from = target(std::max(0.0, t0 - 0.01));
+    const double u = std::clamp((t - t0) / 0.1, 0.0, 1.0);
+    return from + u * (target(t) - from);
+  };
+  return s;
+}
+
+// The head's measurement noise is measured from the conditioned yaw, not from how the head
+// moves: saccades and a slow sweep measured exactly give (almost) none.
+TEST(EngagementTest, HeadNoiseIsMeasuredNotTheHeadsMovement) {
+  Scene exact = SaccadeScene();
+  EXPECT_LT(exact.Evidence().head_noise_deg, 0.05);
+  Scene sweep;
+  sweep.yaw_deg = [](double t) { return 40.0 * std::sin(t / 2.0); };
+  EXPECT_LT(sweep.Evidence().head_noise_deg, 0.05);
+  double at[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    Scene s = SaccadeScene();
+    s.head_hz = 15.0;
+    s.raw_noise_deg = k == 0 ? 2.0 : 4.0;
+    at[k] = s.Evidence().head_noise_deg;
+  }
+  EXPECT_GT(at[0], 0.3);
+  EXPECT_NEAR(at[1] / at[0], 2.0, 0.4);  // proportional to the noise
+}
+
+// A noisy head: a stare into an empty direction stays one still hold, and the noise's jitter
+// does not count as slow head travel between saccades.
+TEST(EngagementTest, NoiseNeitherBreaksAStareNorPassesForSlowTravel) {
+  EvidenceOptions plain;
+  plain.hold_noise_k = 0.0;
+  plain.travel_noise_k = 0.0;
+  // Stares of 2.6 s at 16 deg every 5 s, 15 s, five noise draws.
+  double still = 0, still_plain = 0;
+  for (unsigned seed = 1; seed <= 5; ++seed) {
+    auto stare = [&](const EvidenceOptions& o) {
+      Scene s;
+      s.duration = 15.0;
+      s.head_hz = 15.0;
+      s.raw_noise_deg = 4.0;
+      s.seed = seed;
+      s.objects.push_back({1, ObjectClass::kPedestrian, [](double) { return Vec2{10.0, -3.0}; }});
+      s.yaw_deg = [](double t) { return std::fmod(t, 5.0) < 2.6 ? 16.0 : 0.0; };
+      return s.Evidence(o);
+    };
+    still += stare(EvidenceOptions{}).still_off_share / 5;
+    still_plain += stare(plain).still_off_share / 5;
+  }
+  EXPECT_GT(still, 0.45);                // each stare one still hold (0.52 at most)
+  EXPECT_LT(still_plain, still - 0.05);  // the noise breaks some into pieces under 2 s
+  // Saccades of 9-19 deg between a road user and the road ahead every 2.4 s, five draws.
+  double sacc = 0, sacc_plain = 0;
+  for (unsigned seed = 1; seed <= 5; ++seed) {
+    auto quick = [&](const EvidenceOptions& o) {
+      Scene s = SaccadeScene(0.5, 2.4);
+      s.head_hz = 15.0;
+      s.raw_noise_deg = 4.0;
+      s.raw_outlier_rate = 0.05;
+      s.seed = seed;
+      return s.Evidence(o);
+    };
+    sacc += quick(EvidenceOptions{}).saccade_share / 5;
+    sacc_plain += quick(plain).saccade_share / 5;
+  }
+  EXPECT_GT(sacc, 0.5);  // passes the saccade mark (0.4) with room
+  EXPECT_LT(sacc_plain, sacc - 0.08);
 }
 
 TEST(EngagementTest, StareIntoAnEmptyDirectionIsARest) {

@@ -73,7 +73,7 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
       "engaged_share,incidental_share,ahead_share,nothing_share,rest_share,available_share,"
       "glance_rate_per_min,users_glanced,users_present,both_sides_demanded,engaged_left_share,"
       "engaged_right_share,roi_engaged_share,shift_rate_per_min,still_off_share,saccade_share,"
-      "present_left_share,present_right_share\n";
+      "present_left_share,present_right_share,head_noise_deg\n";
   for (const auto& c : cases) {
     if (!c.evidence) continue;
     const auto& e = *c.evidence;
@@ -91,8 +91,8 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
                        Num(e.engaged_left_share), Num(e.engaged_right_share),
                        Num(e.roi_engaged_share), Num(e.shift_rate_per_min), Num(e.still_off_share));
     out.pop_back();
-    out += fmt::format(",{},{},{}\n", Num(e.saccade_share), Num(e.present_left_share),
-                       Num(e.present_right_share));
+    out += fmt::format(",{},{},{},{}\n", Num(e.saccade_share), Num(e.present_left_share),
+                       Num(e.present_right_share), Num(e.head_noise_deg));
   }
   return out;
 }

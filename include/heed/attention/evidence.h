@@ -79,6 +79,15 @@ struct EvidenceOptions {
   double saccade_window_s = 0.3;  // yaw velocity over this window (smoothed yaw) ...
   double travel_min_deg_s = 8.0;  // ... at least this is head travel ...
   double saccade_deg_s = 35.0;    // ... and at least this is a saccade
+  // Noisy heads (issue #12, sixth pass): with the head's measured noise sd (HeadContext::
+  // yaw_noise_deg), travel is also at least travel_noise_k sds over saccade_window_s, and a
+  // hold's range (forward and still holds) at least hold_noise_k sds.
+  double travel_noise_k = 4.0;
+  double hold_noise_k = 10.0;
+  // --method heed decides a case only with head data over at least this share of its time
+  // (HeadContext time, gaps beyond 0.2 s not counted) and at least min_detections road-user
+  // detections in the ROI; otherwise it is "insufficient".
+  double min_head_time_share = 0.5;
   // The decision (each component scaled so that 0.5 is its pass mark):
   //   scanning  = shift_rate_per_min / shift_rate_scale   (>= 25 gaze shifts a minute;
   //               60, >= 30, before issue #12's fifth pass)
@@ -143,6 +152,7 @@ struct CaseEvidence {
   double ahead_share = 0.0;          // on the road ahead (a lead vehicle included)
   double nothing_share = 0.0;        // neither the road ahead nor a road user
   double rest_share = 0.0;           // in runs on nothing of at least rest_s
+  double head_noise_deg = 0.0;       // the head yaw's measurement noise over the drive (deg)
   double available_share = 0.0;      // a confirmed road user in the ROI off the road ahead
   double glance_rate_per_min = 0.0;  // glances at road users (off the road ahead) per minute
   double shift_rate_per_min = 0.0;   // gaze shifts (shift_deg within shift_window_s) per minute
@@ -178,6 +188,8 @@ class HeadContext {
   const std::vector<double>& ahead_lo() const { return ahead_lo_; }
   const std::vector<double>& ahead_hi() const { return ahead_hi_; }
   double OffRoadAhead(size_t i, double angle) const;
+  // The conditioned yaw's measurement noise over the drive (deg, one sample's sd).
+  double yaw_noise_deg() const { return noise_deg_; }
 
  private:
   std::vector<double> down_t_;   // times of head-down samples
@@ -188,6 +200,7 @@ class HeadContext {
   std::vector<double> rel_yaw_;              // conditioned yaw off that span, per sample
   std::vector<double> rel_point_;  // conditioned yaw minus the path-ahead bearing, per sample
   double window_s_;
+  double noise_deg_ = 0.0;
 };
 
 // Evidence of one case from its detections (DetectionGaze with positions) and the ego poses.

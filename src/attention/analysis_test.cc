@@ -1,0 +1,71 @@
+#include "heed/attention/analysis.h"
+
+#include <gtest/gtest.h>
+
+namespace heed::attention {
+namespace {
+
+// A 60 s case with `n` vehicle and `n_ped` pedestrian ROI detections with head data (and
+// `nohead` without), whose evidence has head data over `head_s` seconds and the given score.
+CaseResult Case60(const std::string& id, size_t n, size_t n_ped, size_t nohead, double head_s,
+                  double score) {
+  CaseResult r;
+  r.c.id = id;
+  r.c.t_start = 100.0;
+  r.c.t_end = 160.0;
+  r.metrics.vehicle.n = n;
+  r.metrics.vehicle.n_nohead = nohead;
+  r.metrics.vehicle.n_fv = static_cast<size_t>(score * static_cast<double>(n));
+  r.metrics.pedestrian.n = n_ped;
+  r.metrics.pedestrian.n_fv = static_cast<size_t>(score * static_cast<double>(n_ped));
+  if (n > 0) {
+    r.metrics.vehicle_share =
+        static_cast<double>(n) / static_cast<double>(n + r.metrics.pedestrian.n);
+  }
+  if (n + nohead > 0) {
+    r.metrics.head_coverage = static_cast<double>(n + r.metrics.pedestrian.n) /
+                              static_cast<double>(n + r.metrics.pedestrian.n + nohead);
+  }
+  CaseEvidence ev;
+  ev.n_objects = 4;
+  ev.head_time_s = head_s;
+  ev.attention_score = score;
+  r.evidence = ev;
+  return r;
+}
+
+// --method heed decides a case by the head's time coverage, not by the paper's coverage of ROI
+// detections: a head that turns beyond what the head tracker sees leaves detections without
+// head data, yet the case has head data most of the time.
+TEST(AnalysisTest, HeedDecidesByHeadTimeCoverage) {
+  AnalysisOptions o;
+  o.method = Method::kHeed;
+  const std::vector<CaseResult> cases = {
+      Case60("a", 80, 10, 10, 55.0, 0.8),  // both coverages fine
+      Case60("b", 60, 40, 10, 55.0, 0.2),
+      Case60("c", 10, 20, 70, 45.0, 0.7),  // ROI coverage 0.3 (paper: insufficient), head 75 %
+      Case60("d", 70, 30, 10, 25.0, 0.9),  // head data over 42 % of the time only
+      Case60("e", 3, 2, 0, 58.0, 0.9),     // too few ROI detections
+  };
+  auto r = ClassifyCases(cases, o, nullptr);
+  ASSERT_TRUE(r) << r.status().message();
+  ASSERT_EQ(r->labels.size(), cases.size());
+  EXPECT_EQ(r->labels[0].attention, "regular");
+  EXPECT_EQ(r->labels[1].attention, "low");
+  EXPECT_EQ(r->labels[2].attention, "regular");
+  EXPECT_EQ(r->labels[3].attention, "insufficient");
+  EXPECT_EQ(r->labels[4].attention, "insufficient");
+  // The share is an option.
+  o.evidence.min_head_time_share = 0.4;
+  r = ClassifyCases(cases, o, nullptr);
+  ASSERT_TRUE(r) << r.status().message();
+  EXPECT_EQ(r->labels[3].attention, "regular");
+  // The paper's method keeps METHOD.md's eligibility.
+  o.method = Method::kPaper;
+  r = ClassifyCases(cases, o, nullptr);
+  ASSERT_TRUE(r) << r.status().message();
+  EXPECT_EQ(r->labels[2].attention, "insufficient");
+}
+
+}  // namespace
+}  // namespace heed::attention
