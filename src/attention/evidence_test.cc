@@ -264,8 +264,8 @@ TEST(EngagementTest, SaccadesBetweenTargetsPassASlowDriftDoesNot) {
 Scene SaccadeScene(double lateral_scale = 1.0, double slot_s = 1.2) {
   Scene s;
   s.duration = 14.0;
-  const Vec2 p[3] = {{10.0, 6.0 * lateral_scale}, {9.0, -5.0 * lateral_scale},
-                     {12.0, 8.0 * lateral_scale}};
+  const Vec2 p[3] = {
+      {10.0, 6.0 * lateral_scale}, {9.0, -5.0 * lateral_scale}, {12.0, 8.0 * lateral_scale}};
   for (int k = 0; k < 3; ++k) {
     s.objects.push_back({30 + k, ObjectClass::kPedestrian, [q = p[k]](double) { return q; }});
   }
