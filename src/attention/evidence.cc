@@ -22,6 +22,29 @@ double MedianOf(std::vector<double> v, double fallback) {
   return v[v.size() / 2];
 }
 
+// The conditioned yaw's measurement noise, deg: the robust spread (1.4826 MAD) of its second
+// differences over samples at most 0.1 s apart, which are near zero for fixations, pursuits and
+// slow drifts alike and large only at a saccade's two ends, divided by sqrt(6) (the spread of
+// the second difference of white noise of sd 1). 0 with fewer than 20 such samples.
+double YawNoiseDeg(const std::vector<double>& t, const std::vector<double>& yaw_rad) {
+  std::vector<double> d2;
+  d2.reserve(t.size());
+  for (size_t i = 1; i + 1 < t.size(); ++i) {
+    if (t[i + 1] - t[i] > 0.1 || t[i] - t[i - 1] > 0.1) continue;
+    d2.push_back(RadToDeg(yaw_rad[i + 1] - 2 * yaw_rad[i] + yaw_rad[i - 1]));
+  }
+  if (d2.size() < 20) return 0.0;
+  const double med = MedianOf(d2, 0.0);
+  for (double& v : d2) v = std::abs(v - med);
+  return 1.4826 * MedianOf(std::move(d2), 0.0) / std::sqrt(6.0);
+}
+
+// The yaw range a hold (forward or still) may span, rad: hold_range_deg, or hold_noise_k noise
+// sds of a noisy head.
+double HoldRangeRad(const EvidenceOptions& o, double noise_deg) {
+  return DegToRad(std::max(o.hold_range_deg, o.hold_noise_k * noise_deg));
+}
+
 // Total length of the parts of sorted, disjoint intervals inside [t0, t1].
 double Overlap(const std::vector<std::pair<double, double>>& iv, double t0, double t1) {
   double s = 0.0;
@@ -356,7 +379,7 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
     }
   }
   double still = 0;
-  const double range = DegToRad(std::max(o.hold_range_deg, o.hold_noise_k * noise_deg));
+  const double range = HoldRangeRad(o, noise_deg);
   for (size_t i = 0; i < n;) {
     auto off = [&](size_t q) { return (cat[q] == kNothing || cat[q] == kEngaged) && !pursuit[q]; };
     if (!off(i)) {
@@ -451,28 +474,6 @@ std::string EvidenceOptions::Validate() const {
   return {};
 }
 
-namespace {
-// The conditioned yaw's measurement noise, deg: the robust spread (1.4826 MAD) of its second
-// differences over samples at most 0.1 s apart, which are near zero for fixations, pursuits and
-// slow drifts alike and large only at a saccade's two ends, divided by sqrt(6) (the spread of
-// the second difference of white noise of sd 1). 0 with fewer than 20 such samples.
-double YawNoiseDeg(const std::vector<double>& t, const std::vector<double>& yaw_rad) {
-  std::vector<double> d2;
-  d2.reserve(t.size());
-  for (size_t i = 1; i + 1 < t.size(); ++i) {
-    if (t[i + 1] - t[i] > 0.1 || t[i] - t[i - 1] > 0.1) continue;
-    d2.push_back(RadToDeg(yaw_rad[i + 1] - 2 * yaw_rad[i] + yaw_rad[i - 1]));
-  }
-  if (d2.size() < 20) return 0.0;
-  auto mid = d2.begin() + static_cast<long>(d2.size() / 2);
-  std::nth_element(d2.begin(), mid, d2.end());
-  const double med = *mid;
-  for (double& v : d2) v = std::abs(v - med);
-  std::nth_element(d2.begin(), mid, d2.end());
-  return 1.4826 * *mid / std::sqrt(6.0);
-}
-}  // namespace
-
 HeadContext::HeadContext(std::vector<double> down_t, std::vector<double> pitch_t,
                          const ConditionedHead& head, const std::vector<EgoPose>& ego,
                          const EvidenceOptions& o)
@@ -502,7 +503,7 @@ HeadContext::HeadContext(std::vector<double> down_t, std::vector<double> pitch_t
   const auto& t = head.t;
   const auto& y = rel_point_;
   noise_deg_ = YawNoiseDeg(head.t, head.yaw_rad);
-  const double range = DegToRad(std::max(o.hold_range_deg, o.hold_noise_k * noise_deg_));
+  const double range = HoldRangeRad(o, noise_deg_);
   const double fwd = DegToRad(o.hold_forward_deg);
   size_t i = 0;
   while (i < t.size()) {

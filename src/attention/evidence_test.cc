@@ -217,51 +217,10 @@ TEST(EngagementTest, GlancesSpreadOverRoadUsersAreEngagement) {
   EXPECT_GE(ev.attention_score, 0.5) << ev.limiting;
 }
 
-// The same sequence of targets (pedestrians left and right, the road ahead between), reached
-// once by saccades and once by a head that drifts after them with a 1.5 s lag (drowsy).
-TEST(EngagementTest, SaccadesBetweenTargetsPassASlowDriftDoesNot) {
-  const Vec2 p[3] = {{10.0, 6.0}, {9.0, -5.0}, {12.0, 8.0}};
-  auto target = [p](double t) {
-    const int slot = static_cast<int>(t / 1.2);
-    if (slot % 2 == 0) return 0.0;
-    return BearingDeg(p[(slot / 2) % 3]);
-  };
-  auto scene = [&](bool drowsy) {
-    Scene s;
-    s.duration = 14.0;
-    for (int k = 0; k < 3; ++k) {
-      s.objects.push_back({30 + k, ObjectClass::kPedestrian, [q = p[k]](double) { return q; }});
-    }
-    if (drowsy) {  // first-order lag, integrated at 300 Hz
-      auto lagged = std::make_shared<std::vector<double>>();
-      double h = 0;
-      for (double t = 0; t <= s.duration + 0.1; t += 1.0 / 300) {
-        h += (target(t) - h) * (1.0 / 300) / 1.5;
-        lagged->push_back(h);
-      }
-      s.yaw_deg = [lagged](double t) { return (*lagged)[static_cast<size_t>(t * 300)]; };
-    } else {  // 0.1 s saccades
-      s.yaw_deg = [&target](double t) {
-        const double from = target(std::max(0.0, std::floor(t / 1.2) * 1.2 - 0.01));
-        const double u = std::clamp((t - std::floor(t / 1.2) * 1.2) / 0.1, 0.0, 1.0);
-        return from + u * (target(t) - from);
-      };
-    }
-    return s.Evidence();
-  };
-  const CaseEvidence quick = scene(false), slow = scene(true);
-  EXPECT_GT(quick.saccade_share, 0.7);
-  EXPECT_LT(slow.saccade_share, 0.3);
-  EXPECT_GE(quick.attention_score, 0.5) << quick.limiting;
-  EXPECT_LT(slow.attention_score, 0.5);
-  // A still head makes no travel at all: nothing to judge, the component passes.
-  Scene still;
-  still.yaw_deg = [](double) { return 0.0; };
-  EXPECT_EQ(still.Evidence().saccade_share, 1.0);
-}
-
-// Saccades between pedestrians left and right and the road ahead, 1.2 s a target.
-Scene SaccadeScene(double lateral_scale = 1.0, double slot_s = 1.2) {
+// The road ahead and pedestrians left and right in turn, `slot_s` a target (their lateral
+// offsets scaled by `lateral_scale`), over 14 s: reached by 0.1 s saccades, or (drowsy) by a
+// head that drifts after them with a 1.5 s lag.
+Scene TargetsScene(bool drowsy, double lateral_scale = 1.0, double slot_s = 1.2) {
   Scene s;
   s.duration = 14.0;
   const Vec2 p[3] = {
@@ -274,26 +233,49 @@ Scene SaccadeScene(double lateral_scale = 1.0, double slot_s = 1.2) {
     const int slot = static_cast<int>(t / slot_s);
     return slot % 2 == 0 ? 0.0 : b[(slot / 2) % 3];
   };
-  s.yaw_deg = [target, slot_s](double t) {
-    const double t0 = std::floor(t / slot_s) * slot_s;
-    const double from = target(std::max(0.0, t0 - 0.01));
-    const double u = std::clamp((t - t0) / 0.1, 0.0, 1.0);
-    return from + u * (target(t) - from);
-  };
+  if (drowsy) {  // first-order lag, integrated at 300 Hz
+    auto lagged = std::make_shared<std::vector<double>>();
+    double h = 0;
+    for (double t = 0; t <= s.duration + 0.1; t += 1.0 / 300) {
+      h += (target(t) - h) * (1.0 / 300) / 1.5;
+      lagged->push_back(h);
+    }
+    s.yaw_deg = [lagged](double t) { return (*lagged)[static_cast<size_t>(t * 300)]; };
+  } else {
+    s.yaw_deg = [target, slot_s](double t) {
+      const double t0 = std::floor(t / slot_s) * slot_s;
+      const double from = target(std::max(0.0, t0 - 0.01));
+      const double u = std::clamp((t - t0) / 0.1, 0.0, 1.0);
+      return from + u * (target(t) - from);
+    };
+  }
   return s;
+}
+
+// The same sequence of targets reached once by saccades and once by a drowsy drifting head.
+TEST(EngagementTest, SaccadesBetweenTargetsPassASlowDriftDoesNot) {
+  const CaseEvidence quick = TargetsScene(false).Evidence(), slow = TargetsScene(true).Evidence();
+  EXPECT_GT(quick.saccade_share, 0.7);
+  EXPECT_LT(slow.saccade_share, 0.3);
+  EXPECT_GE(quick.attention_score, 0.5) << quick.limiting;
+  EXPECT_LT(slow.attention_score, 0.5);
+  // A still head makes no travel at all: nothing to judge, the component passes.
+  Scene still;
+  still.yaw_deg = [](double) { return 0.0; };
+  EXPECT_EQ(still.Evidence().saccade_share, 1.0);
 }
 
 // The head's measurement noise is measured from the conditioned yaw, not from how the head
 // moves: saccades and a slow sweep measured exactly give (almost) none.
 TEST(EngagementTest, HeadNoiseIsMeasuredNotTheHeadsMovement) {
-  Scene exact = SaccadeScene();
+  Scene exact = TargetsScene(false);
   EXPECT_LT(exact.Evidence().head_noise_deg, 0.05);
   Scene sweep;
   sweep.yaw_deg = [](double t) { return 40.0 * std::sin(t / 2.0); };
   EXPECT_LT(sweep.Evidence().head_noise_deg, 0.05);
   double at[2] = {0, 0};
   for (int k = 0; k < 2; ++k) {
-    Scene s = SaccadeScene();
+    Scene s = TargetsScene(false);
     s.head_hz = 15.0;
     s.raw_noise_deg = k == 0 ? 2.0 : 4.0;
     at[k] = s.Evidence().head_noise_deg;
@@ -330,7 +312,7 @@ TEST(EngagementTest, NoiseNeitherBreaksAStareNorPassesForSlowTravel) {
   double sacc = 0, sacc_plain = 0;
   for (unsigned seed = 1; seed <= 5; ++seed) {
     auto quick = [&](const EvidenceOptions& o) {
-      Scene s = SaccadeScene(0.5, 2.4);
+      Scene s = TargetsScene(false, 0.5, 2.4);
       s.head_hz = 15.0;
       s.raw_noise_deg = 4.0;
       s.raw_outlier_rate = 0.05;
