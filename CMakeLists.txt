@@ -311,6 +311,12 @@ if(HEED_BUILD_TESTS)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_reference.py
             --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/reference_check
             --seeds 1,2,3,4)
+  # The blind world generators (tools/blind_worlds, held out from all tuning) still write
+  # studies both methods read, with every lap labelled (~60 s).
+  add_test(NAME blind_worlds_readable
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/blind_worlds/check_readable.py
+            --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/blind_worlds_check)
+  set_tests_properties(blind_worlds_readable PROPERTIES TIMEOUT 300)
 endif()
 
 if(HEED_BUILD_BENCH)
