@@ -107,10 +107,15 @@ add_library(heed_recording
   src/recording/mcap.cc
   src/recording/mcap_writer.cc
   src/recording/open.cc
+  src/recording/json_message.cc
+  src/recording/protobuf_message.cc
 )
 target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
   BZip2::BZip2)
 target_link_libraries(heed_recording PRIVATE ZLIB::ZLIB)
+# MCAP protobuf messages: DescriptorPool + DynamicMessageFactory (Debian libprotobuf-dev)
+pkg_check_modules(PROTOBUF REQUIRED IMPORTED_TARGET protobuf)
+target_link_libraries(heed_recording PRIVATE PkgConfig::PROTOBUF)
 target_include_directories(heed_recording PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(heed_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
@@ -229,6 +234,7 @@ if(HEED_BUILD_TESTS)
     src/monitor/monitor_test.cc
     fuzz/regressions_test.cc
     src/cli/recording_cli_test.cc
+    src/cli/mcap_encodings_cli_test.cc
     src/cli/monitor_serve_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
@@ -252,8 +258,12 @@ if(HEED_BUILD_TESTS)
     src/recording/to_drive_test.cc
     src/recording/mcap_test.cc
     src/recording/box_cloud_test.cc
+    src/recording/mcap_conformance_test.cc
+    src/recording/json_message_test.cc
+    src/recording/protobuf_message_test.cc
   )
-  target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main)
+  target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main
+    PkgConfig::PROTOBUF PkgConfig::ZSTD)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(heed_recording_tests PRIVATE
     HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"

@@ -22,6 +22,8 @@ PKGS=(
   # MCAP (src/recording/mcap*.cc): zlib's CRC-32; the lz4 CLI compresses the test reference's
   # lz4 chunks (tools/mcap/mcap_ref.mjs)
   zlib1g-dev lz4
+  # MCAP protobuf messages (src/recording/protobuf_message.cc): DescriptorPool + DynamicMessage
+  libprotobuf-dev
   # fuzzing and ThreadSanitizer
   clang libfuzzer-14-dev
   # bench/crash_consistency.py --during-write: SIGKILL injected at a write/rename syscall

@@ -15,6 +15,7 @@
 #include "heed/cli/commands.h"
 #include "heed/io/output_dir.h"
 #include "heed/recording/image_head.h"
+#include "heed/recording/mcap.h"
 #include "heed/recording/message.h"
 #include "heed/recording/to_drive.h"
 
@@ -49,17 +50,53 @@ std::string TopicTable(const Recording& rec) {
                        Seconds(last), static_cast<double>(last - first) * 1e-9);
   }
   out += fmt::format("topics:   {}\n", rec.topics().size());
-  out += fmt::format("  {:<{}}  {:<{}}  {:>9}  {:>9}  {}\n", "topic", wn, "type", wt, "messages",
-                     "rate_hz", "encoding");
+  out += fmt::format("  {:<{}}  {:<{}}  {:>9}  {:>9}  {:<8}  {}\n", "topic", wn, "type", wt,
+                     "messages", "rate_hz", "encoding", "schema");
   for (const auto& t : rec.topics()) {
     const double span = static_cast<double>(t.last_log_time_ns - t.first_log_time_ns) * 1e-9;
     const std::string rate =
         t.message_count > 1 && span > 0
             ? fmt::format("{:.2f}", static_cast<double>(t.message_count - 1) / span)
             : "-";
-    out += fmt::format("  {:<{}}  {:<{}}  {:>9}  {:>9}  {}\n", t.name, wn, t.type, wt,
-                       t.message_count, rate,
-                       t.format == recording::WireFormat::kRos1 ? "ros1" : "cdr");
+    // The channel's own message and schema encodings (MCAP), ros1/ros1msg for a bag.
+    const size_t slash = t.encoding.find('/');
+    const std::string enc = t.encoding.empty() ? "ros1" : t.encoding.substr(0, slash);
+    const std::string schema = t.encoding.empty() ? "ros1msg" : t.encoding.substr(slash + 1);
+    out += fmt::format("  {:<{}}  {:<{}}  {:>9}  {:>9}  {:<8}  {}\n", t.name, wn, t.type, wt,
+                       t.message_count, rate, enc, schema.empty() ? "-" : schema);
+  }
+  // An MCAP file's attachments and metadata.
+  std::error_code ec;
+  std::string magic(8, '\0');
+  if (std::FILE* f = fs::is_regular_file(rec.path(), ec) ? std::fopen(rec.path().c_str(), "rb")
+                                                         : nullptr) {
+    magic.resize(std::fread(magic.data(), 1, magic.size(), f));
+    std::fclose(f);
+  }
+  {
+    if (magic == std::string("\x89MCAP0\r\n", 8)) {
+      auto extras = recording::ReadMcapExtras(rec.path());
+      if (!extras) {
+        out += fmt::format("warning:  attachments and metadata: {}\n", extras.status().message());
+      } else {
+        if (!extras->attachments.empty()) {
+          out += fmt::format("attachments: {}\n", extras->attachments.size());
+        }
+        for (const auto& a : extras->attachments) {
+          out += fmt::format("  {}  {}  {} bytes  log_time {}  create_time {}\n", a.name,
+                             a.media_type, a.data_bytes, Seconds(a.log_time_ns),
+                             Seconds(a.create_time_ns));
+        }
+        if (!extras->metadata.empty()) {
+          out += fmt::format("metadata: {}\n", extras->metadata.size());
+        }
+        for (const auto& m : extras->metadata) {
+          out += "  " + m.name;
+          for (const auto& [k, v] : m.entries) out += fmt::format("  {}={}", k, v);
+          out += "\n";
+        }
+      }
+    }
   }
   for (const auto& w : rec.warnings()) out += fmt::format("warning:  {}\n", w);
   return out;
@@ -140,6 +177,7 @@ Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
     if (!selected[i]) continue;
     const auto& t = rec.topics()[i];
     total += t.message_count;
+    if (!t.undecodable.empty()) return InvalidInput(rec.path() + ": " + t.undecodable);
     auto s = recording::ParseSchema(t.type, t.definition, t.format);
     if (!s) {
       return InvalidInput(fmt::format("{}: topic {}: message definition of {}: {}", rec.path(),

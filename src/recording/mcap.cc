@@ -17,6 +17,7 @@
 #include <zstd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -31,12 +32,14 @@
 #include <fmt/format.h>
 
 #include "src/recording/mcap_format.h"
+#include "src/recording/transcode.h"
 
 namespace heed::recording {
 
 std::string McapReaderOptions::Validate() const {
   if (max_record_bytes < 1024) return "max_record_bytes must be at least 1024";
   if (max_record_bytes > (1ull << 40)) return "max_record_bytes must be at most 2^40";
+  if (max_held_chunk_bytes < (1ull << 20)) return "max_held_chunk_bytes must be at least 1 MiB";
   return "";
 }
 
@@ -46,6 +49,15 @@ namespace mf = mcap_format;
 namespace fs = std::filesystem;
 
 constexpr uint64_t kRunBytes = 4ull << 20;  // messages outside chunks: read in runs of ≤ this
+
+// Bytes held for chunks by every reader of the process (McapReaderOptions::max_held_chunk_bytes).
+std::atomic<uint64_t> g_held_chunk_bytes{0};
+
+std::string BudgetError(uint64_t budget, uint64_t held) {
+  return fmt::format("the chunks held at once (overlapping in time) would pass "
+                     "max_held_chunk_bytes {} ({} bytes held already)",
+                     budget, held);
+}
 
 // Bounded little-endian reader over one record's content; any read past the end sets bad().
 class Cursor {
@@ -152,8 +164,17 @@ class File {
   File& operator=(const File&) = delete;
 
   Status Open(uint32_t index, std::vector<Block>* blocks);
+  // Opens the file, checks the magic and finds the footer (none when the file is not closed).
+  Status OpenFd(std::optional<uint64_t>* footer_at, uint64_t* summary_start,
+                uint32_t* summary_crc);
+  // The attachments and metadata (mcap.h ReadMcapExtras), after OpenFd.
+  Status ReadExtras(std::optional<uint64_t> footer_at, uint64_t summary_start, bool with_data,
+                    McapExtras* out);
+  // The scan's buffers are not needed once the file is open.
+  void FreeScanBuffers();
+  // `limit`: the most bytes the decompressed records may take (the budget left).
   Status Load(const Block& b, std::vector<uint8_t>* raw, std::vector<uint8_t>* out,
-              const uint8_t** records, uint64_t* records_size);
+              const uint8_t** records, uint64_t* records_size, uint64_t limit);
 
   const std::string& path() const { return path_; }
   const std::map<uint16_t, SchemaRec>& schemas() const { return schemas_; }
@@ -178,10 +199,14 @@ class File {
   // Records of a decompressed chunk or a run: schemas and channels are taken, messages counted.
   Status TakeRecords(const uint8_t* p, uint64_t n, const std::string& where, Block* b,
                      uint64_t* messages);
+  // Only the Schema records of a decompressed chunk.
+  Status TakeSchemas(const uint8_t* p, uint64_t n, uint64_t at);
   Status AddSchema(Cursor c, uint64_t at);
   Status AddChannel(Cursor c, uint64_t at);
   Result<ChunkHeader> ParseChunk(const uint8_t* content, uint64_t n, uint64_t at) const;
-  Status Decompress(const ChunkHeader& h, uint64_t at, std::vector<uint8_t>* out) const;
+  // Into *out, which grows with the bytes the data yields up to `limit`.
+  Status Decompress(const ChunkHeader& h, uint64_t at, std::vector<uint8_t>* out,
+                    uint64_t limit) const;
 
   std::string path_;
   McapReaderOptions opt_;
@@ -228,7 +253,8 @@ Result<const uint8_t*> File::Window(uint64_t offset, uint64_t n) {
   return window_.data();
 }
 
-Status File::Open(uint32_t index, std::vector<Block>* blocks) {
+Status File::OpenFd(std::optional<uint64_t>* footer_at, uint64_t* summary_start,
+                    uint32_t* summary_crc) {
   fd_ = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd_ < 0) return IoError(fmt::format("{}: cannot open: {}", path_, std::strerror(errno)));
   struct stat st;
@@ -246,20 +272,33 @@ Status File::Open(uint32_t index, std::vector<Block>* blocks) {
     return Err(0, "not an MCAP file (no \\x89MCAP0\\r\\n magic)");
   }
   // The footer and the closing magic, when the file was closed.
-  std::optional<uint64_t> footer_at;
-  uint64_t summary_start = 0;
-  uint32_t summary_crc = 0;
+  *summary_start = 0;
+  *summary_crc = 0;
   const uint64_t tail = mf::kFooterRecordBytes + sizeof(mf::kMagic);
   if (size_ >= sizeof(mf::kMagic) + tail) {
     std::vector<uint8_t> t;
     HEED_RETURN_IF_ERROR(ReadAt(size_ - tail, tail, &t));
     if (std::memcmp(t.data() + mf::kFooterRecordBytes, mf::kMagic, sizeof(mf::kMagic)) == 0 &&
         t[0] == mf::kFooter && mf::LoadU64(t.data() + 1) == mf::kFooterContentBytes) {
-      footer_at = size_ - tail;
-      summary_start = mf::LoadU64(t.data() + 9);
-      summary_crc = mf::LoadU32(t.data() + 25);
+      *footer_at = size_ - tail;
+      *summary_start = mf::LoadU64(t.data() + 9);
+      *summary_crc = mf::LoadU32(t.data() + 25);
     }
   }
+  if (*footer_at && *summary_start != 0 &&
+      (*summary_start < sizeof(mf::kMagic) || *summary_start > **footer_at)) {
+    return Err(**footer_at, fmt::format("footer's summary_start {} is outside the file "
+                                        "(the footer is at byte {})",
+                                        *summary_start, **footer_at));
+  }
+  return Status::Ok();
+}
+
+Status File::Open(uint32_t index, std::vector<Block>* blocks) {
+  std::optional<uint64_t> footer_at;
+  uint64_t summary_start = 0;
+  uint32_t summary_crc = 0;
+  HEED_RETURN_IF_ERROR(OpenFd(&footer_at, &summary_start, &summary_crc));
   if (footer_at && summary_start != 0) {
     if (summary_start < sizeof(mf::kMagic) || summary_start > *footer_at) {
       return Err(*footer_at, fmt::format("footer's summary_start {} is outside the file "
@@ -283,6 +322,13 @@ Status File::Open(uint32_t index, std::vector<Block>* blocks) {
     warnings_.push_back("no footer (file not closed or cut short): read by scanning");
   }
   return Scan(footer_at ? *footer_at : size_, footer_at.has_value(), index, blocks);
+}
+
+void File::FreeScanBuffers() {
+  std::vector<uint8_t>().swap(window_);
+  std::vector<uint8_t>().swap(chunk_raw_);
+  std::vector<uint8_t>().swap(chunk_out_);
+  window_at_ = window_len_ = 0;
 }
 
 Status File::AddSchema(Cursor c, uint64_t at) {
@@ -413,11 +459,33 @@ Status File::ReadSummary(uint64_t summary_start, uint64_t footer_at, uint32_t su
     if (b.channels_known) continue;
     const uint8_t* records = nullptr;
     uint64_t records_size = 0;
-    HEED_RETURN_IF_ERROR(Load(b, &raw, &out, &records, &records_size));
+    HEED_RETURN_IF_ERROR(Load(b, &raw, &out, &records, &records_size, opt_.max_held_chunk_bytes));
     b.channels.clear();
     uint64_t messages = 0;
     HEED_RETURN_IF_ERROR(TakeRecords(records, records_size,
                                      fmt::format("chunk at byte {}", b.offset), &b, &messages));
+  }
+  // Schemas the summary's channels name but the summary does not hold: inside the chunks
+  // (the summary repeats channels, not schemas). Chunks are read in file order until found.
+  auto missing = [&]() {
+    for (const auto& [id, ch] : channels_) {
+      if (ch.schema_id != 0 && !schemas_.count(ch.schema_id)) return true;
+    }
+    return false;
+  };
+  if (missing()) {
+    std::vector<const Block*> order;
+    for (const Block& b : chunks) order.push_back(&b);
+    std::sort(order.begin(), order.end(),
+              [](const Block* a, const Block* b) { return a->offset < b->offset; });
+    for (const Block* b : order) {
+      if (!missing()) break;
+      const uint8_t* records = nullptr;
+      uint64_t records_size = 0;
+      HEED_RETURN_IF_ERROR(
+          Load(*b, &raw, &out, &records, &records_size, opt_.max_held_chunk_bytes));
+      HEED_RETURN_IF_ERROR(TakeSchemas(records, records_size, b->offset));
+    }
   }
   *indexed = true;
   *blocks = std::move(chunks);
@@ -486,47 +554,100 @@ Result<ChunkHeader> File::ParseChunk(const uint8_t* content, uint64_t n, uint64_
   return h;
 }
 
-Status File::Decompress(const ChunkHeader& h, uint64_t at, std::vector<uint8_t>* out) const {
+Status File::Decompress(const ChunkHeader& h, uint64_t at, std::vector<uint8_t>* out,
+                        uint64_t limit) const {
   const std::string where = fmt::format("chunk at byte {} ({})", at, h.compression);
-  if (out->size() < h.uncompressed_size) out->resize(h.uncompressed_size);
-  if (h.compression == "zstd") {
-    const size_t r = ZSTD_decompress(out->data(), h.uncompressed_size, h.records, h.records_size);
-    if (ZSTD_isError(r)) {
-      return Err(at, fmt::format("{}: zstd: {}", where, ZSTD_getErrorName(r)));
+  const uint64_t want = h.uncompressed_size;
+  uint64_t produced = 0;
+  // The buffer grows with what the data yields: a chunk that declares 1 GiB but holds 3 KB
+  // allocates about what it holds.
+  auto grow = [&]() -> Status {
+    if (out->size() > produced && produced < want) return Status::Ok();
+    if (produced >= want) {
+      return Err(at, fmt::format("{}: decompresses to more than the {} bytes the chunk says",
+                                 where, want));
     }
-    if (r != h.uncompressed_size) {
-      return Err(at, fmt::format("{}: decompressed to {} bytes, the chunk says {}", where, r,
-                                 h.uncompressed_size));
+    const uint64_t next =
+        std::min(want, out->empty() ? std::max<uint64_t>(1ull << 20, 4 * h.records_size)
+                                    : 2 * out->size());
+    if (next > limit) {
+      return Err(at, fmt::format("{}: {}", where,
+                                 BudgetError(opt_.max_held_chunk_bytes,
+                                             g_held_chunk_bytes.load(std::memory_order_relaxed))));
     }
+    out->resize(next);
     return Status::Ok();
+  };
+  if (h.compression == "zstd") {
+    ZSTD_DCtx* ctx = ZSTD_createDCtx();
+    if (ctx == nullptr) return Err(at, where + ": zstd: cannot create a decompression context");
+    ZSTD_inBuffer in{h.records, h.records_size, 0};
+    Status st = Status::Ok();
+    while (true) {
+      if (produced == std::min<uint64_t>(out->size(), want) && produced < want) {
+        st = grow();
+        if (!st.ok()) break;
+      }
+      ZSTD_outBuffer o{out->data(), std::min<uint64_t>(out->size(), want), produced};
+      const size_t in_before = in.pos;
+      const size_t r = ZSTD_decompressStream(ctx, &o, &in);
+      if (ZSTD_isError(r)) {
+        st = Err(at, fmt::format("{}: zstd: {}", where, ZSTD_getErrorName(r)));
+        break;
+      }
+      const bool progress = o.pos != produced || in.pos != in_before;
+      produced = o.pos;
+      if (r == 0 && in.pos == in.size) break;
+      if (!progress) {
+        st = produced >= want
+                 ? Err(at, fmt::format("{}: decompresses to more than the {} bytes the chunk "
+                                       "says", where, want))
+                 : Err(at, where + ": zstd frame is truncated");
+        break;
+      }
+    }
+    ZSTD_freeDCtx(ctx);
+    HEED_RETURN_IF_ERROR(st);
+  } else {
+    LZ4F_dctx* ctx = nullptr;
+    if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) {
+      return Err(at, where + ": lz4: cannot create a decompression context");
+    }
+    uint64_t in = 0;
+    size_t r = 1;
+    Status st = Status::Ok();
+    while (true) {
+      if (produced == std::min<uint64_t>(out->size(), want) && produced < want) {
+        st = grow();
+        if (!st.ok()) break;
+      }
+      size_t dst = std::min<uint64_t>(out->size(), want) - produced, src = h.records_size - in;
+      r = LZ4F_decompress(ctx, out->data() + produced, &dst, h.records + in, &src, nullptr);
+      if (LZ4F_isError(r)) break;
+      in += src;
+      produced += dst;
+      if (r == 0 || (src == 0 && dst == 0) || (in == h.records_size && dst == 0)) break;
+    }
+    LZ4F_freeDecompressionContext(ctx);
+    HEED_RETURN_IF_ERROR(st);
+    if (LZ4F_isError(r)) return Err(at, fmt::format("{}: lz4: {}", where, LZ4F_getErrorName(r)));
+    if (r != 0) {
+      return produced >= want
+                 ? Err(at, fmt::format("{}: decompresses to more than the {} bytes the chunk "
+                                       "says", where, want))
+                 : Err(at, where + ": lz4 frame is truncated");
+    }
   }
-  LZ4F_dctx* ctx = nullptr;
-  if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) {
-    return Err(at, where + ": lz4: cannot create a decompression context");
-  }
-  uint64_t in = 0, produced = 0;
-  size_t r = 1;
-  while (true) {
-    size_t dst = h.uncompressed_size - produced, src = h.records_size - in;
-    r = LZ4F_decompress(ctx, out->data() + produced, &dst, h.records + in, &src, nullptr);
-    if (LZ4F_isError(r)) break;
-    in += src;
-    produced += dst;
-    if (r == 0 || (src == 0 && dst == 0) || in == h.records_size) break;
-  }
-  LZ4F_freeDecompressionContext(ctx);
-  if (LZ4F_isError(r)) return Err(at, fmt::format("{}: lz4: {}", where, LZ4F_getErrorName(r)));
-  if (r != 0) return Err(at, where + ": lz4 frame is truncated");
-  if (produced != h.uncompressed_size) {
+  if (produced != want) {
     return Err(at, fmt::format("{}: decompressed to {} bytes, the chunk says {}", where,
-                               produced, h.uncompressed_size));
+                               produced, want));
   }
   return Status::Ok();
 }
 
 // Reads a block and returns its records (decompressed and CRC-checked for a chunk).
 Status File::Load(const Block& b, std::vector<uint8_t>* raw, std::vector<uint8_t>* out,
-                  const uint8_t** records, uint64_t* records_size) {
+                  const uint8_t** records, uint64_t* records_size, uint64_t limit) {
   if (b.length > opt_.max_record_bytes + mf::kRecordHeaderBytes) {
     return Err(b.offset, fmt::format("chunk of {} bytes exceeds max_record_bytes {}", b.length,
                                      opt_.max_record_bytes));
@@ -549,7 +670,7 @@ Status File::Load(const Block& b, std::vector<uint8_t>* raw, std::vector<uint8_t
   if (h->compression.empty()) {
     *records = h->records;
   } else {
-    HEED_RETURN_IF_ERROR(Decompress(*h, b.offset, out));
+    HEED_RETURN_IF_ERROR(Decompress(*h, b.offset, out, limit));
     *records = out->data();
   }
   *records_size = h->uncompressed_size;
@@ -601,6 +722,26 @@ Status File::TakeRecords(const uint8_t* p, uint64_t n, const std::string& where,
   }
   b->channels.assign(channels.begin(), channels.end());
   b->channels_known = true;
+  return Status::Ok();
+}
+
+Status File::TakeSchemas(const uint8_t* p, uint64_t n, uint64_t at) {
+  uint64_t pos = 0;
+  while (pos < n) {
+    if (n - pos < mf::kRecordHeaderBytes) {
+      return Err(at, fmt::format("chunk at byte {}: ends inside a record header", at));
+    }
+    const uint8_t op = p[pos];
+    const uint64_t len = mf::LoadU64(p + pos + 1);
+    if (len > n - pos - mf::kRecordHeaderBytes) {
+      return Err(at, fmt::format("chunk at byte {}: {} record of {} bytes runs past its end", at,
+                                 OpName(op), len));
+    }
+    if (op == mf::kSchema) {
+      HEED_RETURN_IF_ERROR(AddSchema(Cursor(p + pos + mf::kRecordHeaderBytes, len), at));
+    }
+    pos += mf::kRecordHeaderBytes + len;
+  }
   return Status::Ok();
 }
 
@@ -666,7 +807,8 @@ Status File::Scan(uint64_t end, bool closed, uint32_t index, std::vector<Block>*
       const uint8_t* records = nullptr;
       uint64_t records_size = 0;
       // Decompressed and checked now: the scan counts the chunk's messages.
-      HEED_RETURN_IF_ERROR(Load(b, &chunk_raw_, &chunk_out_, &records, &records_size));
+      HEED_RETURN_IF_ERROR(Load(b, &chunk_raw_, &chunk_out_, &records, &records_size,
+                                opt_.max_held_chunk_bytes));
       if (opt_.check_crc) crc = mf::Crc32(crc, chunk_raw_.data(), total);
       HEED_RETURN_IF_ERROR(TakeRecords(records, records_size,
                                        fmt::format("chunk at byte {}", pos), &b, &messages));
@@ -729,6 +871,115 @@ Status File::Scan(uint64_t end, bool closed, uint32_t index, std::vector<Block>*
   return Status::Ok();
 }
 
+Status File::ReadExtras(std::optional<uint64_t> footer_at, uint64_t summary_start,
+                        bool with_data, McapExtras* out) {
+  auto attachment = [&](const uint8_t* p, uint64_t len, uint64_t at) -> Status {
+    Cursor c(p, len);
+    McapAttachment a;
+    a.log_time_ns = static_cast<int64_t>(c.U64());
+    a.create_time_ns = static_cast<int64_t>(c.U64());
+    a.name = c.Str();
+    a.media_type = c.Str();
+    a.data_bytes = c.U64();
+    if (c.bad() || a.data_bytes > c.left()) {
+      return Err(at, "Attachment record shorter than its fields");
+    }
+    if (with_data) a.data.assign(c.here(), c.here() + a.data_bytes);
+    out->attachments.push_back(std::move(a));
+    return Status::Ok();
+  };
+  auto metadata = [&](const uint8_t* p, uint64_t len, uint64_t at) -> Status {
+    Cursor c(p, len);
+    McapMetadata m;
+    m.name = c.Str();
+    Cursor kv = c.Sub32();
+    while (!kv.bad() && !kv.done()) {
+      std::string k(kv.Str());
+      std::string v(kv.Str());
+      if (!kv.bad()) m.entries.emplace_back(std::move(k), std::move(v));
+    }
+    if (c.bad() || kv.bad()) return Err(at, "Metadata record shorter than its fields");
+    out->metadata.push_back(std::move(m));
+    return Status::Ok();
+  };
+  std::vector<uint8_t> buf;
+  // The summary's indexes, when its statistics say they are all there.
+  if (footer_at && summary_start != 0) {
+    const uint64_t n = *footer_at - summary_start;
+    if (n > opt_.max_record_bytes) {
+      return Err(summary_start, fmt::format("summary section of {} bytes exceeds "
+                                            "max_record_bytes {}", n, opt_.max_record_bytes));
+    }
+    HEED_RETURN_IF_ERROR(ReadAt(summary_start, n, &buf));
+    std::optional<std::pair<uint32_t, uint32_t>> counts;  // attachments, metadata
+    std::vector<std::pair<uint8_t, std::pair<uint64_t, uint64_t>>> index;  // op, offset, length
+    for (uint64_t pos = 0; pos + mf::kRecordHeaderBytes <= n;) {
+      const uint8_t op = buf[pos];
+      const uint64_t len = mf::LoadU64(buf.data() + pos + 1);
+      if (len > n - pos - mf::kRecordHeaderBytes) break;
+      Cursor c(buf.data() + pos + mf::kRecordHeaderBytes, len);
+      if (op == mf::kStatistics) {
+        c.U64();
+        c.U16();
+        c.U32();
+        const uint32_t attachments = c.U32();
+        const uint32_t meta = c.U32();
+        if (!c.bad()) counts = std::make_pair(attachments, meta);
+      } else if (op == mf::kAttachmentIndex || op == mf::kMetadataIndex) {
+        const uint64_t offset = c.U64();
+        const uint64_t length = c.U64();
+        if (!c.bad()) index.push_back({op, {offset, length}});
+      }
+      pos += mf::kRecordHeaderBytes + len;
+    }
+    if (counts) {
+      uint32_t na = 0, nm = 0;
+      for (const auto& e : index) (e.first == mf::kAttachmentIndex ? na : nm)++;
+      if (na == counts->first && nm == counts->second) {
+        for (const auto& [op, where] : index) {
+          const auto [offset, length] = where;
+          if (length < mf::kRecordHeaderBytes || length > opt_.max_record_bytes) {
+            return Err(offset, "attachment or metadata index points at a record of a bad size");
+          }
+          HEED_RETURN_IF_ERROR(ReadAt(offset, length, &buf));
+          const uint8_t want = op == mf::kAttachmentIndex ? mf::kAttachment : mf::kMetadata;
+          if (buf[0] != want || mf::LoadU64(buf.data() + 1) != length - mf::kRecordHeaderBytes) {
+            return Err(offset, fmt::format("the summary's index points at a {} record, not {}",
+                                           OpName(buf[0]), OpName(want)));
+          }
+          const uint8_t* p = buf.data() + mf::kRecordHeaderBytes;
+          HEED_RETURN_IF_ERROR(want == mf::kAttachment
+                                   ? attachment(p, length - mf::kRecordHeaderBytes, offset)
+                                   : metadata(p, length - mf::kRecordHeaderBytes, offset));
+        }
+        return Status::Ok();
+      }
+    }
+  }
+  // A scan of the data section's records (chunks skipped).
+  const uint64_t end = footer_at ? (summary_start != 0 ? summary_start : *footer_at) : size_;
+  uint8_t hdr[mf::kRecordHeaderBytes];
+  for (uint64_t pos = sizeof(mf::kMagic); end - pos >= mf::kRecordHeaderBytes;) {
+    HEED_RETURN_IF_ERROR(ReadAt(pos, mf::kRecordHeaderBytes, &buf));
+    std::memcpy(hdr, buf.data(), sizeof(hdr));
+    const uint8_t op = hdr[0];
+    const uint64_t len = mf::LoadU64(hdr + 1);
+    if (op == mf::kDataEnd || op == mf::kFooter) break;
+    if (len > end - pos - mf::kRecordHeaderBytes) break;  // cut short: what came before
+    if (op == mf::kAttachment || op == mf::kMetadata) {
+      if (len > opt_.max_record_bytes) {
+        return Err(pos, fmt::format("{} record's length {} exceeds max_record_bytes {}",
+                                    OpName(op), len, opt_.max_record_bytes));
+      }
+      HEED_RETURN_IF_ERROR(ReadAt(pos + mf::kRecordHeaderBytes, len, &buf));
+      HEED_RETURN_IF_ERROR(op == mf::kAttachment ? attachment(buf.data(), len, pos)
+                                                 : metadata(buf.data(), len, pos));
+    }
+    pos += mf::kRecordHeaderBytes + len;
+  }
+  return Status::Ok();
+}
+
 // ---------------------------------------------------------------------------------------------
 
 bool IsServiceEvent(const std::string& topic, const std::string& type) {
@@ -767,8 +1018,30 @@ class McapRecording : public Recording {
     };
     std::vector<Entry> entries;
     size_t next = 0;
+    uint64_t accounted = 0;  // bytes counted in g_held_chunk_bytes
+    Loaded() = default;
+    Loaded(const Loaded&) = delete;
+    Loaded& operator=(const Loaded&) = delete;
+    ~Loaded() { g_held_chunk_bytes.fetch_sub(accounted, std::memory_order_relaxed); }
+    void Account() {
+      const uint64_t now = raw.capacity() + out.capacity() + entries.capacity() * sizeof(Entry);
+      g_held_chunk_bytes.fetch_add(now - accounted, std::memory_order_relaxed);  // mod 2^64
+      accounted = now;
+    }
+    void FreeIfLarge() {
+      if (raw.capacity() + out.capacity() + entries.capacity() * sizeof(Entry) > (8u << 20)) {
+        std::vector<uint8_t>().swap(raw);
+        std::vector<uint8_t>().swap(out);
+        std::vector<Entry>().swap(entries);
+        Account();
+      }
+    }
   };
   Status Fill(Loaded* l, const std::vector<int32_t>& want_of_file);
+  // The channel -> topic map of every file restricted to `topics` (others -2).
+  std::vector<std::vector<int32_t>> Want(const std::vector<bool>& topics) const;
+  // The decoders of json and protobuf channels (TopicInfo::undecodable set when they fail).
+  void MakeTranscoders(const std::vector<std::pair<uint32_t, const SchemaRec*>>& pending);
 
   std::string path_;
   McapReaderOptions opt_;
@@ -778,16 +1051,38 @@ class McapRecording : public Recording {
   std::vector<std::vector<int32_t>> topic_of_;  // per file: channel id -> topic, -1 unknown,
                                                 // -2 skipped (service event)
   std::vector<Block> blocks_;  // in (first log time, file order)
+  std::vector<std::unique_ptr<internal::MessageTranscoder>> transcoders_;  // per topic, or null
+  std::vector<uint8_t> transcoded_;  // the message rewritten as CDR
 };
+
+// "topic /x: message encoding 'a' (schema encoding 'c') is not supported (...)", or "" when
+// heed reads the pair.
+std::string Unsupported(const std::string& topic, const std::string& msg, const SchemaRec* s) {
+  const std::string schema = s ? s->encoding : "";
+  if ((msg == "cdr" && schema == "ros2msg") || (msg == "ros1" && schema == "ros1msg") ||
+      (msg == "json" && (schema == "jsonschema" || schema.empty())) ||
+      (msg == "protobuf" && schema == "protobuf")) {
+    return "";
+  }
+  const bool known = msg == "cdr" || msg == "ros1" || msg == "json" || msg == "protobuf";
+  return fmt::format("topic {}: message encoding '{}' ({}) is not supported ({})", topic, msg,
+                     s ? fmt::format("schema encoding '{}'", schema) : "no schema",
+                     known ? "cdr is read with ros2msg schemas, ros1 with ros1msg, json with "
+                             "jsonschema or none, protobuf with protobuf"
+                           : "ros1, cdr, json, protobuf are");
+}
 
 Status McapRecording::AddFiles(const std::vector<std::string>& paths) {
   std::map<std::tuple<std::string, std::string, std::string>, uint32_t> topic_index;
   std::set<std::string> skipped;
+  std::vector<std::pair<uint32_t, const SchemaRec*>> pending;  // json / protobuf topics
   for (const std::string& p : paths) {
     const uint32_t fi = static_cast<uint32_t>(files_.size());
     files_.push_back(std::make_unique<File>(p, opt_));
     File& f = *files_.back();
-    HEED_RETURN_IF_ERROR(f.Open(fi, &blocks_));
+    const Status opened = f.Open(fi, &blocks_);
+    f.FreeScanBuffers();
+    HEED_RETURN_IF_ERROR(opened);
     for (const std::string& w : f.warnings()) {
       warnings_.push_back(p == path_ ? w : fs::path(p).filename().string() + ": " + w);
     }
@@ -815,9 +1110,14 @@ Status McapRecording::AddFiles(const std::vector<std::string>& paths) {
         TopicInfo t;
         t.name = ch.topic;
         t.type = type;
-        t.format = WireFormat::kCdr;
+        t.format = ch.message_encoding == "ros1" ? WireFormat::kRos1 : WireFormat::kCdr;
         t.encoding = encoding;
         if (s) t.definition = s->data;
+        t.undecodable = Unsupported(ch.topic, ch.message_encoding, s);
+        if (t.undecodable.empty() &&
+            (ch.message_encoding == "json" || ch.message_encoding == "protobuf")) {
+          pending.emplace_back(static_cast<uint32_t>(topics_.size()), s);
+        }
         topics_.push_back(std::move(t));
       }
       topic_of[id] = static_cast<int32_t>(it->second);
@@ -850,7 +1150,69 @@ Status McapRecording::AddFiles(const std::vector<std::string>& paths) {
   for (size_t i = 0; i < blocks_.size(); ++i) blocks_[i].seq = static_cast<uint32_t>(i);
   std::stable_sort(blocks_.begin(), blocks_.end(),
                    [](const Block& a, const Block& b) { return a.start_ns < b.start_ns; });
+  transcoders_.resize(topics_.size());
+  if (!opt_.raw_messages) MakeTranscoders(pending);
   return Status::Ok();
+}
+
+std::vector<std::vector<int32_t>> McapRecording::Want(const std::vector<bool>& topics) const {
+  std::vector<std::vector<int32_t>> want(files_.size());
+  for (size_t fi = 0; fi < files_.size(); ++fi) {
+    want[fi] = topic_of_[fi];
+    for (int32_t& t : want[fi]) {
+      if (t >= 0 && !topics[static_cast<size_t>(t)]) t = -2;
+    }
+  }
+  return want;
+}
+
+void McapRecording::MakeTranscoders(
+    const std::vector<std::pair<uint32_t, const SchemaRec*>>& pending) {
+  for (const auto& [topic, s] : pending) {
+    TopicInfo& t = topics_[topic];
+    const std::string msg = t.encoding.substr(0, t.encoding.find('/'));
+    Result<std::unique_ptr<internal::MessageTranscoder>> made = InvalidInput("");
+    if (msg == "protobuf") {
+      made = internal::MakeProtobufTranscoder(s->name, s->data);
+    } else if (s != nullptr && s->encoding == "jsonschema") {
+      made = internal::MakeJsonTranscoder(t.name, s->name, s->encoding, s->data, {});
+    } else {
+      // Schemaless: the shapes of the topic's messages in the first block holding any (at
+      // most 1000 of them).
+      std::vector<bool> only(topics_.size(), false);
+      only[topic] = true;
+      const auto want = Want(only);
+      Loaded l;
+      std::vector<std::span<const uint8_t>> samples;
+      Status st = Status::Ok();
+      for (const Block& b : blocks_) {
+        bool has = !b.channels_known;
+        for (uint16_t ch : b.channels) has = has || want[b.file][ch] >= 0;
+        if (!has) continue;
+        l.block = &b;
+        st = Fill(&l, want[b.file]);
+        if (!st.ok() || !l.entries.empty()) break;
+      }
+      if (st.ok()) {
+        for (size_t i = 0; i < l.entries.size() && i < 1000; ++i) {
+          samples.emplace_back(l.records + l.entries[i].off, l.entries[i].len);
+        }
+        made = internal::MakeJsonTranscoder(t.name, s ? s->name : "", "", "", samples);
+      } else {
+        made = st;
+      }
+    }
+    if (!made.ok()) {
+      t.undecodable = fmt::format("topic {}: {} schema{}: {}", t.name, msg,
+                                  t.type.empty() ? "" : " '" + t.type + "'",
+                                  made.status().message());
+      continue;
+    }
+    t.type = (*made)->type();
+    t.definition = (*made)->definition();
+    t.format = WireFormat::kCdr;
+    transcoders_[topic] = std::move(*made);
+  }
 }
 
 void McapRecording::CrossCheck(const std::map<std::string, uint64_t>& counts,
@@ -875,7 +1237,15 @@ Status McapRecording::Fill(Loaded* l, const std::vector<int32_t>& want) {
   const Block& b = *l->block;
   File& f = *files_[b.file];
   uint64_t n = 0;
-  HEED_RETURN_IF_ERROR(f.Load(b, &l->raw, &l->out, &l->records, &n));
+  // The budget left for this block, the others held counted.
+  const uint64_t budget = opt_.max_held_chunk_bytes;
+  const uint64_t others = g_held_chunk_bytes.load(std::memory_order_relaxed) - l->accounted;
+  const uint64_t raw_bytes = std::max<uint64_t>(l->raw.capacity(), b.length);
+  if (others > budget || raw_bytes > budget - others) {
+    return f.Err(b.offset, BudgetError(budget, others));
+  }
+  HEED_RETURN_IF_ERROR(
+      f.Load(b, &l->raw, &l->out, &l->records, &n, budget - others - raw_bytes));
   const uint8_t* p = l->records;
   const uint64_t base = b.chunk ? 0 : b.offset;
   const std::string where = b.chunk ? fmt::format("chunk at byte {}", b.offset) : "";
@@ -917,6 +1287,9 @@ Status McapRecording::Fill(Loaded* l, const std::vector<int32_t>& want) {
     std::stable_sort(l->entries.begin(), l->entries.end(),
                      [](const Loaded::Entry& a, const Loaded::Entry& b) { return a.t < b.t; });
   }
+  l->Account();
+  const uint64_t held = g_held_chunk_bytes.load(std::memory_order_relaxed);
+  if (held > budget) return f.Err(b.offset, BudgetError(budget, held - l->accounted));
   return Status::Ok();
 }
 
@@ -928,25 +1301,15 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
   }
   std::vector<bool> take(topics_.size());
   for (size_t i = 0; i < topics_.size(); ++i) {
-    const bool decodable = topics_[i].encoding == "cdr/ros2msg";
+    const bool decodable = opt_.raw_messages || topics_[i].undecodable.empty();
     if (!selected.empty() && selected[i] && !decodable) {
-      return InvalidInput(fmt::format(
-          "{}: topic {} has message encoding '{}' with schema encoding '{}' ({}): only ROS 2 "
-          "messages (cdr with ros2msg schemas) can be read",
-          path_, topics_[i].name, topics_[i].encoding.substr(0, topics_[i].encoding.find('/')),
-          topics_[i].encoding.substr(topics_[i].encoding.find('/') + 1),
-          topics_[i].type.empty() ? "no schema" : topics_[i].type));
+      return InvalidInput(fmt::format("{}: {}", path_, topics_[i].undecodable));
     }
     take[i] = decodable && (selected.empty() || selected[i]);
   }
   // Per file: channel -> topic to deliver, -2 known but not wanted, -1 unknown.
-  std::vector<std::vector<int32_t>> want(files_.size());
-  for (size_t fi = 0; fi < files_.size(); ++fi) {
-    want[fi] = topic_of_[fi];
-    for (int32_t& t : want[fi]) {
-      if (t >= 0 && !take[static_cast<size_t>(t)]) t = -2;
-    }
-  }
+  const std::vector<std::vector<int32_t>> want = Want(take);
+  std::vector<uint64_t> index(topics_.size(), 0);
   auto relevant = [&](const Block& b) {
     if (!b.channels_known) return true;
     for (uint16_t ch : b.channels) {
@@ -994,7 +1357,19 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
     RawMessage m;
     m.topic = e.topic;
     m.log_time_ns = e.t;
-    m.data = std::span<const uint8_t>(top->records + e.off, e.len);
+    const uint8_t* data = top->records + e.off;
+    m.data = std::span<const uint8_t>(data, e.len);
+    m.sequence = mf::LoadU32(data - 20);
+    m.publish_time_ns = static_cast<int64_t>(mf::LoadU64(data - 8));
+    if (internal::MessageTranscoder* tc = transcoders_[e.topic].get()) {
+      const Status st = tc->Transcode(m.data, &transcoded_);
+      if (!st.ok()) {
+        return InvalidInput(fmt::format("{}: topic {} message {}: {}", path_,
+                                        topics_[e.topic].name, index[e.topic], st.message()));
+      }
+      m.data = transcoded_;
+    }
+    ++index[e.topic];
     HEED_RETURN_IF_ERROR(sink(m));
     ++summary.messages;
     if (top->next < top->entries.size()) {
@@ -1002,7 +1377,10 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
     } else {
       auto it = std::find_if(live.begin(), live.end(),
                              [&](const std::unique_ptr<Loaded>& x) { return x.get() == top; });
-      if (pool.size() < 2) pool.push_back(std::move(*it));
+      if (pool.size() < 2) {
+        (*it)->FreeIfLarge();
+        pool.push_back(std::move(*it));
+      }
       live.erase(it);
     }
   }
@@ -1096,6 +1474,21 @@ Result<std::unique_ptr<Recording>> OpenMcap(const std::string& path,
   if (!fs::exists(p, ec)) return IoError(path + ": no such file or folder");
   HEED_RETURN_IF_ERROR(rec->AddFiles({path}));
   return std::unique_ptr<Recording>(std::move(rec));
+}
+
+Result<McapExtras> ReadMcapExtras(const std::string& file, const McapReaderOptions& options,
+                                  bool with_data) {
+  if (std::string e = options.Validate(); !e.empty()) {
+    return InvalidInput("McapReaderOptions: " + e);
+  }
+  File f(file, options);
+  std::optional<uint64_t> footer_at;
+  uint64_t summary_start = 0;
+  uint32_t summary_crc = 0;
+  HEED_RETURN_IF_ERROR(f.OpenFd(&footer_at, &summary_start, &summary_crc));
+  McapExtras out;
+  HEED_RETURN_IF_ERROR(f.ReadExtras(footer_at, summary_start, with_data, &out));
+  return out;
 }
 
 }  // namespace heed::recording

@@ -201,6 +201,7 @@ Result<std::unique_ptr<Source>> Converter::Open(const std::string& role, const s
                                     rec_.path(), topic, role, list.empty() ? "none" : list));
   }
   const TopicInfo& info = rec_.topics()[static_cast<size_t>(idx)];
+  if (!info.undecodable.empty()) return InvalidInput(rec_.path() + ": " + info.undecodable);
   auto s = std::make_unique<Source>();
   s->role = role;
   s->topic = idx;

@@ -29,10 +29,15 @@ struct TopicInfo {
   uint64_t message_count = 0;     // from the index / summary, or counted by a scan at open
   int64_t first_log_time_ns = 0;  // 0/0 when the topic has no messages
   int64_t last_log_time_ns = 0;
-  // MCAP only: "<message_encoding>/<schema_encoding>"; "cdr/ros2msg" is the one readable as
-  // ROS 2 messages (others, e.g. "json/jsonschema" or "protobuf/protobuf", are listed, and
-  // selecting them in Read() is an error naming the topic). Empty for ROS 1.
+  // MCAP only: "<message_encoding>/<schema_encoding>" as the file gives them ("cdr/ros2msg",
+  // "json/jsonschema", "json/" schemaless, "protobuf/protobuf"). Empty for ROS 1. json and
+  // protobuf channels are read as CDR under a ros2msg `definition` heed synthesizes from
+  // their schema (mcap.h), so `format` is kCdr for them.
   std::string encoding;
+  // Why the messages cannot be decoded ("" = they can), one line starting "topic /x: ",
+  // e.g. "topic /x: message encoding 'a' (schema encoding 'c') is not supported (ros1, cdr,
+  // json, protobuf are)". Selecting such a topic in Read() returns this error (path first).
+  std::string undecodable;
 };
 
 // One message as stored. `data` is valid only during the sink call (it points into a
@@ -41,6 +46,8 @@ struct RawMessage {
   uint32_t topic = 0;       // index into Recording::topics()
   int64_t log_time_ns = 0;  // ROS 1 record time / MCAP log_time
   std::span<const uint8_t> data;
+  uint32_t sequence = 0;         // MCAP only (0 for ROS 1): the Message record's sequence
+  int64_t publish_time_ns = 0;   // MCAP only (0 for ROS 1): its publish_time
 };
 
 struct ReadSummary {
