@@ -158,6 +158,25 @@ async function reencode(input, output) {
         const [pkg, msg] = split(rec.name);
         const type = root.lookupType(`${pkg}.${msg}`);
         const set = root.toDescriptor("proto3");
+        // protobufjs writes one file per package without imports; add them, as protoc would.
+        const files = set.file.map((f) => [f.package ?? "", f.name]);
+        for (const f of set.file) {
+          const deps = new Set(f.dependency ?? []);
+          const visit = (m) => {
+            for (const fld of m.field ?? []) {
+              if (!fld.typeName) continue;
+              const name = fld.typeName.replace(/^\./, "");
+              let best = null;
+              for (const [pkg, file] of files) {
+                if (name.startsWith(pkg + ".") && (!best || pkg.length > best[0].length)) best = [pkg, file];
+              }
+              if (best && best[1] !== f.name) deps.add(best[1]);
+            }
+            for (const n of m.nestedType ?? []) visit(n);
+          };
+          for (const m of f.messageType ?? []) visit(m);
+          f.dependency = [...deps];
+        }
         s.encode = (v) => type.encode(type.fromObject(plain(v, "bytes"))).finish();
         s.outId = await writer.registerSchema({
           name: `${pkg}.${msg}`,
