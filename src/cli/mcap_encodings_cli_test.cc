@@ -109,10 +109,11 @@ TEST_F(McapEncodingsTest, IngestGivesTheFoldersOfTheRos2Recording) {
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
   for (const char* f : {"head.csv", "ego.csv", "objects.csv"}) {
-    const std::string want = ReadFile(dir_->Sub(std::string("ingest_ros2/drive_C/") + f));
+    // One recording: the output folder is its drive folder.
+    const std::string want = ReadFile(dir_->Sub(std::string("ingest_ros2/") + f));
     ASSERT_FALSE(want.empty()) << f;
     for (const char* mode : {"jsonschema", "protobuf"}) {
-      EXPECT_EQ(ReadFile(dir_->Sub(fmt::format("ingest_{}/drive_C/{}", mode, f))), want)
+      EXPECT_EQ(ReadFile(dir_->Sub(fmt::format("ingest_{}/{}", mode, f))), want)
           << mode << " " << f;
     }
   }

@@ -1344,6 +1344,7 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
       l->block = &b;
       HEED_RETURN_IF_ERROR(Fill(l.get(), want[b.file]));
       if (l->entries.empty()) {
+        l->FreeIfLarge();
         pool.push_back(std::move(l));
         continue;
       }
