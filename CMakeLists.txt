@@ -224,6 +224,7 @@ if(HEED_BUILD_TESTS)
     src/perception/yolo_test.cc
     src/headpose/blazeface_test.cc
     src/headpose/estimator_test.cc
+    src/headpose/landmarks_test.cc
     src/headpose/pose_test.cc
     src/cli/cli_test.cc
     src/monitor/monitor_test.cc
@@ -330,6 +331,10 @@ if(HEED_BUILD_BENCH)
   # MCAP read throughput (docs/benchmarks.md, "MCAP").
   target_sources(heed_bench PRIVATE bench/mcap_bench.cc)
   target_link_libraries(heed_bench PRIVATE heed_recording)
+  # The minimal dlib + solvePnP pipeline that bench/headpose_bench.sh compares heed with.
+  add_executable(heed_headpose_minimal bench/headpose_minimal.cc)
+  target_link_libraries(heed_headpose_minimal PRIVATE ${OpenCV_LIBS} dlib::dlib)
+  target_include_directories(heed_headpose_minimal SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 endif()
 
 if(HEED_FUZZ)

@@ -25,6 +25,9 @@ struct CommonArgs {
   bool clahe = false, quiet = false;
   int threads = 0;
   double focal_factor = 0.0;
+  std::string refine = "3";
+  double refine_min_shift = HeadPoseOptions{}.crop_refine_min_shift;
+  int coarse_levels = HeadPoseOptions{}.crop_coarse_levels;
 };
 
 void AddCommon(CLI::App* sub, CommonArgs* a) {
@@ -42,6 +45,19 @@ void AddCommon(CLI::App* sub, CommonArgs* a) {
   sub->add_option("--focal-factor", a->focal_factor,
                   "Without --calib: focal length = factor x the image's larger side (default 1 in "
                   "detect mode, 4 in crop mode)");
+  sub->add_option("--refine", a->refine,
+                  "Crop mode: landmark passes after the first, each in a box re-placed from the "
+                  "previous landmarks: auto (up to 3, only while the box moves by --refine-min-shift) "
+                  "or 0..9 (3: the most accurate on AFLW2000 crops)")
+      ->capture_default_str();
+  sub->add_option("--refine-min-shift", a->refine_min_shift,
+                  "Crop mode, --refine auto: refine again when the box would move by at least "
+                  "this fraction of its width")
+      ->capture_default_str();
+  sub->add_option("--coarse-levels", a->coarse_levels,
+                  "Crop mode: cascade levels of the passes that only place the next box (0: all "
+                  "of them)")
+      ->capture_default_str();
   sub->add_flag("--clahe", a->clahe, "Contrast-limited histogram equalisation (IR images)");
   sub->add_option("--threads", a->threads, "Worker threads (default: all cores)");
   sub->add_flag("-q,--quiet", a->quiet, "No progress or summary");
@@ -60,6 +76,9 @@ Result<HeadPoseOptions> ParseCommon(const CommonArgs& a) {
   o.detector = *det;
   o.blazeface.model_path = a.blazeface;
   o.clahe = a.clahe;
+  if (Status st = ParseRefine(a.refine, &o); !st.ok()) return st;
+  o.crop_refine_min_shift = a.refine_min_shift;
+  o.crop_coarse_levels = a.coarse_levels;
   if (a.focal_factor > 0) o.detect_focal_factor = o.crop_focal_factor = a.focal_factor;
   if (std::string e = o.Validate(); !e.empty()) return InvalidInput(e);
   return o;

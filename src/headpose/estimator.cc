@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 namespace heed::headpose {
@@ -24,7 +25,34 @@ std::string HeadPoseOptions::Validate() const {
   if (reuse_box_frames < 0) return "reuse_box_frames must be >= 0";
   if (hog_max_side_px < 64) return "hog_max_side_px must be >= 64";
   if (crop_refine_passes < 0 || crop_refine_passes > 10) return "crop_refine_passes must be 0..10";
+  if (!(crop_refine_min_shift >= 0) || !std::isfinite(crop_refine_min_shift)) {
+    return "crop_refine_min_shift must be >= 0";
+  }
+  if (crop_coarse_levels < 0 || crop_coarse_levels > 1000) return "crop_coarse_levels must be >= 0";
   return {};
+}
+
+double BoxShift(const FaceBox& a, const FaceBox& b) {
+  if (!(a.w > 0)) return std::numeric_limits<double>::infinity();
+  return std::max({std::abs(b.cx - a.cx), std::abs(b.cy - a.cy), std::abs(b.w - a.w)}) / a.w;
+}
+
+bool NeedsRefinement(const FaceBox& fitted_in, const FaceBox& proposed, double min_shift) {
+  return !(BoxShift(fitted_in, proposed) < min_shift);
+}
+
+Status ParseRefine(const std::string& text, HeadPoseOptions* o, int max_auto) {
+  if (text == "auto") {
+    o->crop_refine_auto = true;
+    o->crop_refine_passes = max_auto;
+    return {};
+  }
+  if (text.size() == 1 && text[0] >= '0' && text[0] <= '9') {
+    o->crop_refine_auto = false;
+    o->crop_refine_passes = text[0] - '0';
+    return {};
+  }
+  return InvalidInput("--refine: expected auto or a number of passes 0..9, got '" + text + "'");
 }
 
 struct HeadPoseEstimator::Impl {
@@ -176,13 +204,38 @@ FrameResult HeadPoseEstimator::Locate(const cv::Mat& image) {
       return r;
     }
   }
-  r.landmarks = s.landmarks->Fit(gray, r.box);
   if (s.options.mode == HeadMode::kCrop && s.face.crop_refine_mapping.valid) {
-    // Further passes, each in a box placed from the previous pass's landmarks.
-    for (int pass = 0; pass < s.options.crop_refine_passes; ++pass) {
-      r.box = s.face.crop_refine_mapping.Apply(WithLandmarkKeypoints(r.box, r.landmarks));
-      r.landmarks = s.landmarks->Fit(gray, r.box);
+    // Passes, each in a box placed from the previous pass's landmarks: a fixed number, or
+    // (auto) until the landmarks agree with the box they were fitted in. Passes that only place
+    // the next box may stop the cascade early; the final landmarks use all of it.
+    const HeadPoseOptions& o = s.options;
+    const int full = s.landmarks->cascade_levels();
+    const int coarse = o.crop_coarse_levels > 0 ? std::min(o.crop_coarse_levels, full) : full;
+    for (;;) {
+      const bool final_known = !o.crop_refine_auto && r.refinements == o.crop_refine_passes;
+      const int levels = final_known ? full : coarse;
+      r.landmarks = s.landmarks->Fit(gray, r.box, levels);
+      ++r.landmark_fits;
+      if (final_known) break;
+      bool stop = r.refinements == o.crop_refine_passes;
+      FaceBox next;
+      if (!stop) {
+        next = s.face.crop_refine_mapping.Apply(WithLandmarkKeypoints(r.box, r.landmarks));
+        stop = o.crop_refine_auto && !NeedsRefinement(r.box, next, o.crop_refine_min_shift);
+      }
+      if (stop) {
+        if (levels < full) {
+          r.landmarks = s.landmarks->Fit(gray, r.box, full);
+          ++r.landmark_fits;
+        }
+        break;
+      }
+      r.box = next;
+      ++r.refinements;
     }
+  } else {
+    r.landmarks = s.landmarks->Fit(gray, r.box);
+    r.landmark_fits = 1;
   }
   r.has_landmarks = true;
   r.detector_score = score;

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "heed/headpose/eval.h"
@@ -247,6 +248,93 @@ TEST_F(RealFaces, SequenceBadInput) {
       << dup.status().message();
   o.times_path = dir.Write("times1.csv", "t\n1.0\n");
   EXPECT_FALSE(ProcessSequence(dir.Sub("seq"), o, Landmarks68(), DefaultFaceModel()).ok());
+}
+
+
+// The refinement decision of crop mode on known boxes: another pass only when the box proposed
+// from the landmarks is at least min_shift (of the fitted box's width) away in x, y or size.
+TEST(CropRefinement, DecisionOnKnownBoxes) {
+  const FaceBox fitted{60, 60, 100, 100, 1.0, {}};
+  FaceBox p = fitted;
+  EXPECT_DOUBLE_EQ(BoxShift(fitted, p), 0.0);
+  EXPECT_FALSE(NeedsRefinement(fitted, p, 0.03));
+  p.cx = 62;  // 2 % of the width: settled
+  EXPECT_NEAR(BoxShift(fitted, p), 0.02, 1e-12);
+  EXPECT_FALSE(NeedsRefinement(fitted, p, 0.03));
+  p.cx = 65;  // 5 %: off
+  EXPECT_TRUE(NeedsRefinement(fitted, p, 0.03));
+  p = fitted;
+  p.cy = 56.5;  // 3.5 % up
+  EXPECT_TRUE(NeedsRefinement(fitted, p, 0.03));
+  EXPECT_FALSE(NeedsRefinement(fitted, p, 0.04));
+  p = fitted;
+  p.w = p.h = 104;  // 4 % larger
+  EXPECT_NEAR(BoxShift(fitted, p), 0.04, 1e-12);
+  EXPECT_TRUE(NeedsRefinement(fitted, p, 0.03));
+  p.w = p.h = 98;  // 2 % smaller
+  EXPECT_FALSE(NeedsRefinement(fitted, p, 0.03));
+  EXPECT_TRUE(NeedsRefinement(fitted, p, 0.0));  // threshold 0: always refine
+  FaceBox empty = fitted;
+  empty.w = 0;
+  EXPECT_TRUE(NeedsRefinement(empty, p, 0.03));  // a degenerate box is never settled
+}
+
+TEST(CropRefinement, ParseRefine) {
+  HeadPoseOptions o;
+  ASSERT_TRUE(ParseRefine("2", &o).ok());
+  EXPECT_FALSE(o.crop_refine_auto);
+  EXPECT_EQ(o.crop_refine_passes, 2);
+  ASSERT_TRUE(ParseRefine("auto", &o).ok());
+  EXPECT_TRUE(o.crop_refine_auto);
+  EXPECT_EQ(o.crop_refine_passes, 3);
+  EXPECT_FALSE(ParseRefine("12", &o).ok());
+  EXPECT_FALSE(ParseRefine("-1", &o).ok());
+  EXPECT_FALSE(ParseRefine("", &o).ok());
+}
+
+// On real crops: auto refines while the box moves, stops when it settles, and its landmarks are
+// those of the fixed number of passes it ended up using.
+TEST_F(RealFaces, AutoRefinementOnCrops) {
+  HeadPoseOptions autoo;
+  autoo.mode = HeadMode::kCrop;
+  autoo.crop_refine_auto = true;
+  autoo.crop_refine_min_shift = 0.05;
+  auto est = HeadPoseEstimator::Create(autoo, Landmarks68(), DefaultFaceModel());
+  ASSERT_TRUE(est.ok()) << est.status().message();
+  int fewer = 0;
+  for (const char* name : {"image00020", "image00057", "image00067", "image00074"}) {
+    const std::string file = kData + "/crops/" + name + ".jpg";
+    const cv::Mat crop = cv::imread(file);
+    if (crop.empty()) continue;
+    const FrameResult a = (*est)->Locate(crop);
+    ASSERT_TRUE(a.has_landmarks) << file;
+    EXPECT_LE(a.refinements, 3);
+    EXPECT_EQ(a.landmark_fits, a.refinements + 1);
+    fewer += a.refinements < 3;
+    HeadPoseOptions fixed = autoo;
+    fixed.crop_refine_auto = false;
+    fixed.crop_refine_passes = a.refinements;
+    auto f = HeadPoseEstimator::Create(fixed, Landmarks68(), DefaultFaceModel());
+    ASSERT_TRUE(f.ok());
+    const FrameResult b = (*f)->Locate(crop);
+    EXPECT_EQ(b.refinements, a.refinements);
+    for (int k = 0; k < kNumLandmarks; ++k) {
+      EXPECT_EQ(a.landmarks[k].x, b.landmarks[k].x) << file << " point " << k;
+      EXPECT_EQ(a.landmarks[k].y, b.landmarks[k].y) << file << " point " << k;
+    }
+    // Threshold 0: every proposed box counts as off (all 3 passes); 1 (a whole box width):
+    // none does.
+    for (const auto& [shift, want] : {std::pair{0.0, 3}, std::pair{1.0, 0}}) {
+      HeadPoseOptions o = autoo;
+      o.crop_refine_min_shift = shift;
+      auto e = HeadPoseEstimator::Create(o, Landmarks68(), DefaultFaceModel());
+      ASSERT_TRUE(e.ok());
+      const FrameResult c = (*e)->Locate(crop);
+      EXPECT_EQ(c.refinements, want) << file << " min shift " << shift;
+      EXPECT_EQ(c.landmark_fits, want + 1);
+    }
+  }
+  EXPECT_GT(fewer, 0);  // auto saved passes on at least one of the centred crops
 }
 
 }  // namespace

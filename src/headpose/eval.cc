@@ -173,6 +173,7 @@ std::vector<LandmarkSample> ComputeLandmarks(const std::vector<PoseLabel>& label
         s.ok = true;
         s.sample.landmarks = r.landmarks;
         s.score = r.detector_score;
+        s.landmark_fits = r.landmark_fits;
       },
       progress);
   if (!st.ok()) {
@@ -203,6 +204,15 @@ Result<HeadPoseEvalSummary> EvaluateHeadPose(const std::vector<PoseLabel>& label
   std::vector<LandmarkSample> lm = ComputeLandmarks(labels, images_dir, options.headpose, landmarks,
                                                     model, options.threads, progress);
   HeadPoseEvalSummary sum;
+  {
+    size_t fits = 0, with = 0;
+    for (const LandmarkSample& s : lm) {
+      if (!s.ok) continue;
+      fits += s.landmark_fits;
+      ++with;
+    }
+    sum.mean_landmark_fits = with > 0 ? static_cast<double>(fits) / with : 0.0;
+  }
   sum.folds = options.folds;
   sum.mode = options.headpose.mode == HeadMode::kCrop ? "crop" : "detect";
   sum.solver = PoseSolverName(options.headpose.solver);
@@ -284,6 +294,7 @@ nlohmann::json EvalToJson(const HeadPoseEvalSummary& s) {
   j["folds"] = s.folds;
   j["model"] = s.model_source;
   j["seconds"] = s.seconds;
+  j["mean_landmark_fits"] = s.mean_landmark_fits;
   j["abs_yaw_le_45"] = GroupJson(s.abs_yaw_le_45);
   j["all"] = GroupJson(s.all);
   j["bins"] = nlohmann::json::array();
@@ -329,6 +340,7 @@ std::string FormatEvalTable(const HeadPoseEvalSummary& s) {
   }
   row("|yaw| <= 45", s.abs_yaw_le_45);
   row("all", s.all);
+  out += fmt::format("landmark fits per face: {:.2f}\n", s.mean_landmark_fits);
   return out;
 }
 

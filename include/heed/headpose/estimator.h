@@ -35,11 +35,28 @@ struct HeadPoseOptions {
   int reuse_box_frames = 5;   // video: reuse the last box this many frames without a face
   int hog_max_side_px = 640;  // HOG: downscale larger images first
   // Crop mode: landmark passes after the first, each in a box placed from the previous pass's
-  // landmarks (3 was best on aflw2000_dev crops: 10.8, 9.4, 8.8 deg yaw MAE for 1-3 passes,
-  // worse beyond).
+  // landmarks (crop_refine_mapping). Fixed (crop_refine_auto false): exactly
+  // crop_refine_passes of them (3 was best on aflw2000_dev crops: 10.8, 9.4, 8.8 deg yaw MAE
+  // for 1-3 passes, worse beyond). Auto: up to crop_refine_passes, each only while the box the
+  // landmarks propose differs from the one they were fitted in by at least
+  // crop_refine_min_shift (BoxShift).
   int crop_refine_passes = 3;
+  bool crop_refine_auto = false;
+  double crop_refine_min_shift = 0.03;
+  // Cascade levels (of the predictor's 15) of the passes that only place the next box; the
+  // final landmarks always come from the whole cascade. 0 = the whole cascade everywhere.
+  int crop_coarse_levels = 0;
   std::string Validate() const;
 };
+
+// The refinement decision of crop mode: how far the box proposed from a pass's landmarks is from
+// the box they were fitted in (largest of the centre's x and y offsets and the size change,
+// relative to the fitted box's width), and whether that calls for another pass.
+double BoxShift(const FaceBox& fitted_in, const FaceBox& proposed);
+bool NeedsRefinement(const FaceBox& fitted_in, const FaceBox& proposed, double min_shift);
+
+// `--refine auto|N`: auto (at most `max_auto` passes) or exactly N (0..10).
+Status ParseRefine(const std::string& text, HeadPoseOptions* options, int max_auto = 3);
 
 struct FrameResult {
   bool ok = false;
@@ -52,6 +69,8 @@ struct FrameResult {
   bool has_landmarks = false;  // landmarks were fitted (even if the pose then failed)
   Landmarks landmarks{};
   double detector_score = 0.0;
+  int landmark_fits = 0;  // predictor runs for this frame (coarse ones included)
+  int refinements = 0;    // crop mode: boxes re-placed from landmarks
 };
 
 // One per thread: holds the detector network. The landmark model and face model are shared.

@@ -69,6 +69,7 @@ struct HeadPoseEvalSummary {
   int folds = 0;
   std::string mode, solver, detector, model_source;
   double seconds = 0.0;
+  double mean_landmark_fits = 0.0;  // predictor runs per image with landmarks
 };
 
 // Unreadable images count as samples without a face (their failure says why).
@@ -106,6 +107,7 @@ struct LandmarkSample {
   std::string failure;
   LabelledLandmarks sample;
   double score = 0.0;
+  int landmark_fits = 0;  // predictor runs (FrameResult::landmark_fits)
 };
 std::vector<LandmarkSample> ComputeLandmarks(const std::vector<PoseLabel>& labels,
                                              const std::string& images_dir,

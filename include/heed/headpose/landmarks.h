@@ -64,8 +64,11 @@ class LandmarkModel {
   // Loads the predictor (about 1 s for the 100 MB file).
   static Result<std::shared_ptr<const LandmarkModel>> Load(const std::string& path);
   ~LandmarkModel();
-  // 68 landmarks inside `box` (dlib convention) of an 8-bit grayscale image. Thread-safe.
-  Landmarks Fit(const cv::Mat& gray, const FaceBox& box) const;
+  // 68 landmarks inside `box` (dlib convention) of an 8-bit grayscale image, the same as
+  // dlib::shape_predictor's (bit for bit). `max_levels` >= 0 stops the cascade after that many
+  // of its levels (a coarser, cheaper fit). Thread-safe.
+  Landmarks Fit(const cv::Mat& gray, const FaceBox& box, int max_levels = -1) const;
+  int cascade_levels() const;  // 15 for dlib's 68-point model
 
  private:
   struct Impl;
