@@ -64,7 +64,8 @@ cv::Rect2d BlazeFaceBox(cv::dnn::Net& net, const std::vector<std::string>& outs,
   if (best < 0) return {};
   const float* r =
       best < 512 ? o[2].ptr<float>() + best * 16 : o[3].ptr<float>() + (best - 512) * 16;
-  const double cx = (anchors[best].x + r[0] / 128) * side, cy = (anchors[best].y + r[1] / 128) * side;
+  const double cx = (anchors[best].x + r[0] / 128) * side,
+               cy = (anchors[best].y + r[1] / 128) * side;
   const double w = r[2] / 128 * side, h = r[3] / 128 * side;
   return {cx - w / 2, cy - h / 2, w, h};
 }
@@ -91,9 +92,8 @@ int main(int argc, char** argv) {
   dlib::shape_predictor predictor;
   dlib::deserialize("/usr/share/dlib/shape_predictor_68_face_landmarks.dat") >> predictor;
   // A generic face (the usual six-point model, millimetres, y up, z toward the camera).
-  const std::vector<cv::Point3d> model = {{0, 0, 0},           {0, -330, -65},
-                                          {-225, 170, -135},   {225, 170, -135},
-                                          {-150, -150, -125},  {150, -150, -125}};
+  const std::vector<cv::Point3d> model = {{0, 0, 0},        {0, -330, -65},     {-225, 170, -135},
+                                          {225, 170, -135}, {-150, -150, -125}, {150, -150, -125}};
   const int idx[6] = {30, 8, 36, 45, 48, 54};
   const std::vector<cv::Point2f> anchors = Anchors();
   std::vector<Row> rows(files.size());
@@ -112,10 +112,10 @@ int main(int argc, char** argv) {
         if (box.width <= 0) continue;
       }
       dlib::cv_image<unsigned char> img(gray);
-      const dlib::full_object_detection shape = predictor(
-          img, dlib::rectangle(std::lround(box.x), std::lround(box.y),
-                               std::lround(box.x + box.width - 1),
-                               std::lround(box.y + box.height - 1)));
+      const dlib::full_object_detection shape =
+          predictor(img, dlib::rectangle(std::lround(box.x), std::lround(box.y),
+                                         std::lround(box.x + box.width - 1),
+                                         std::lround(box.y + box.height - 1)));
       std::vector<cv::Point2d> pts;
       for (int k : idx) pts.emplace_back(shape.part(k).x(), shape.part(k).y());
       const double f = gray.cols;

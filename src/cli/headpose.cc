@@ -45,10 +45,11 @@ void AddCommon(CLI::App* sub, CommonArgs* a) {
   sub->add_option("--focal-factor", a->focal_factor,
                   "Without --calib: focal length = factor x the image's larger side (default 1 in "
                   "detect mode, 4 in crop mode)");
-  sub->add_option("--refine", a->refine,
-                  "Crop mode: landmark passes after the first, each in a box re-placed from the "
-                  "previous landmarks: auto (up to 3, only while the box moves by --refine-min-shift) "
-                  "or 0..9 (3: the most accurate on AFLW2000 crops)")
+  sub->add_option(
+         "--refine", a->refine,
+         "Crop mode: landmark passes after the first, each in a box re-placed from the "
+         "previous landmarks: auto (up to 3, only while the box moves by --refine-min-shift) "
+         "or 0..9 (3: the most accurate on AFLW2000 crops)")
       ->capture_default_str();
   sub->add_option("--refine-min-shift", a->refine_min_shift,
                   "Crop mode, --refine auto: refine again when the box would move by at least "

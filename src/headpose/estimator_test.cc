@@ -250,7 +250,6 @@ TEST_F(RealFaces, SequenceBadInput) {
   EXPECT_FALSE(ProcessSequence(dir.Sub("seq"), o, Landmarks68(), DefaultFaceModel()).ok());
 }
 
-
 // The refinement decision of crop mode on known boxes: another pass only when the box proposed
 // from the landmarks is at least min_shift (of the fitted box's width) away in x, y or size.
 TEST(CropRefinement, DecisionOnKnownBoxes) {

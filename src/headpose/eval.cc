@@ -161,7 +161,7 @@ std::vector<LandmarkSample> ComputeLandmarks(const std::vector<PoseLabel>& label
           s.failure = file + ": unreadable image";
           return;
         }
-        est.Reset();  // independent photos: no box reuse
+        est.Reset();                            // independent photos: no box reuse
         const FrameResult r = est.Locate(img);  // the pose is solved by the caller's model
         s.sample.image_width = img.cols;
         s.sample.image_height = img.rows;

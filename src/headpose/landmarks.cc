@@ -7,8 +7,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
@@ -216,8 +216,7 @@ void LandmarkModel::Impl::Read(std::istream& in) {
 }
 
 dlib::matrix<float, 0, 1> LandmarkModel::Impl::Run(const dlib::cv_image<unsigned char>& img,
-                                                   const dlib::rectangle& r,
-                                                   int max_levels) const {
+                                                   const dlib::rectangle& r, int max_levels) const {
   dlib::matrix<float, 0, 1> current = initial_shape;
   std::vector<float> features;
   std::vector<uint32_t> leaf;

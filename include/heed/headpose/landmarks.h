@@ -52,7 +52,6 @@ KeypointBoxMapping FitKeypointBoxMapping(const std::vector<FaceBox>& source,
 struct FaceBox;
 FaceBox WithLandmarkKeypoints(const FaceBox& box, const std::array<Point2, 68>& landmarks);
 
-
 // Median offset and scale that map `source` boxes onto `target` (dlib HOG) boxes of the same
 // faces. Needs at least one pair.
 BoxMapping FitBoxMapping(const std::vector<FaceBox>& source, const std::vector<FaceBox>& target);
