@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <vector>
 
 #include "heed/recording/message.h"
 
@@ -24,6 +25,8 @@ bool IsRos2TimeMessage(const MessageDef& def);
 // hold before anything is allocated.
 uint64_t MinWireSize(const MessageSchema& schema, const FieldDef& field);
 uint64_t MinWireSize(const MessageSchema& schema, int32_t type_index);
+// MinWireSize of every type of `schema` (index as schema.types), in one pass over the schema.
+std::vector<uint64_t> MinWireSizes(const MessageSchema& schema);
 
 // Reads a primitive at `p` in the given byte order.
 template <typename T>

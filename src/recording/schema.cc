@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "heed/recording/message.h"
@@ -102,26 +103,66 @@ uint64_t SatMul(uint64_t a, uint64_t b) {
 }
 }  // namespace
 
-uint64_t MinWireSize(const MessageSchema& schema, const FieldDef& f) {
+namespace {
+uint64_t FieldMin(const FieldDef& f, const std::vector<uint64_t>& type_min) {
   if (f.array == ArrayKind::kDynamic || f.array == ArrayKind::kBounded) return 4;
   uint64_t one = 0;
   if (f.type == FieldType::kString || f.type == FieldType::kWString) {
     one = 4;
   } else if (f.type == FieldType::kMessage) {
-    one = MinWireSize(schema, f.message);
+    one = type_min[static_cast<size_t>(f.message)];
   } else {
     one = static_cast<uint64_t>(FieldTypeSize(f.type));
   }
   return f.array == ArrayKind::kFixed ? SatMul(one, f.array_size) : one;
 }
+}  // namespace
+
+// Each type once, children before parents (iteratively: a type shared by many fields, level
+// after level, would otherwise be visited 2^depth times).
+std::vector<uint64_t> MinWireSizes(const MessageSchema& schema) {
+  const size_t n = schema.types.size();
+  std::vector<uint64_t> min(n, 0);
+  std::vector<uint8_t> state(n, 0);  // 0 new, 1 open, 2 done
+  std::vector<std::pair<size_t, size_t>> stack;
+  for (size_t root = 0; root < n; ++root) {
+    if (state[root] != 0) continue;
+    stack.push_back({root, 0});
+    state[root] = 1;
+    while (!stack.empty()) {
+      auto& [t, next] = stack.back();
+      const MessageDef& def = schema.types[t];
+      if (next < def.fields.size()) {
+        const FieldDef& f = def.fields[next++];
+        if (f.type != FieldType::kMessage || f.message < 0) continue;
+        const size_t m = static_cast<size_t>(f.message);
+        if (m < n && state[m] == 0) {
+          state[m] = 1;
+          stack.push_back({m, 0});
+        }
+        continue;
+      }
+      // An empty ROS 2 message carries one dummy byte (structure_needs_at_least_one_member).
+      uint64_t total = def.fields.empty() && schema.format == WireFormat::kCdr ? 1 : 0;
+      for (const FieldDef& f : def.fields) total = std::min(kHuge, total + FieldMin(f, min));
+      min[t] = total;  // a cycle (rejected by ParseSchema) reads an open type as 0
+      state[t] = 2;
+      stack.pop_back();
+    }
+  }
+  return min;
+}
+
+uint64_t MinWireSize(const MessageSchema& schema, const FieldDef& f) {
+  if (f.type != FieldType::kMessage || f.array == ArrayKind::kDynamic ||
+      f.array == ArrayKind::kBounded) {
+    return FieldMin(f, {});
+  }
+  return FieldMin(f, MinWireSizes(schema));
+}
 
 uint64_t MinWireSize(const MessageSchema& schema, int32_t type_index) {
-  const MessageDef& def = schema.types[static_cast<size_t>(type_index)];
-  // An empty ROS 2 message carries one dummy byte (structure_needs_at_least_one_member).
-  if (def.fields.empty()) return schema.format == WireFormat::kCdr ? 1 : 0;
-  uint64_t total = 0;
-  for (const FieldDef& f : def.fields) total = std::min(kHuge, total + MinWireSize(schema, f));
-  return total;
+  return MinWireSizes(schema)[static_cast<size_t>(type_index)];
 }
 
 }  // namespace internal
@@ -263,8 +304,19 @@ class Parser {
   }
 
  private:
+  // Records section `i` under its full and short names; false when the full name is taken.
+  // (Hash look-ups: a definition of 10^5 sections must not cost 10^10 string comparisons.)
+  bool Index(const std::string& name, size_t i) {
+    if (!by_name_.emplace(name, i).second) return false;
+    const size_t slash = name.rfind('/');
+    const std::string shortname = slash == std::string::npos ? name : name.substr(slash + 1);
+    ++by_short_.emplace(shortname, std::pair<size_t, int>{i, 0}).first->second.second;
+    return true;
+  }
+
   void Split(std::string_view text) {
     sections_.push_back({NormalizeTypeName(root_type_), root_type_, 1, {}});
+    Index(sections_[0].name, 0);
     int number = 0;
     while (!text.empty() || number == 0) {
       ++number;
@@ -276,9 +328,8 @@ class Parser {
       if (t.substr(0, 4) == "MSG:") {
         const std::string given(Trim(t.substr(4)));
         Section s{NormalizeTypeName(given), given, number, {}};
-        bool seen = false;
-        for (const Section& o : sections_) seen = seen || o.name == s.name;
         // rosbag2 repeats a section once per use; the copies are identical, the first wins.
+        const bool seen = !Index(s.name, sections_.size());
         sections_.push_back(std::move(s));
         if (seen) sections_.back().name = "\x01dup";
         continue;
@@ -292,9 +343,8 @@ class Parser {
     // ROS 2 writers sometimes leave out the builtin time types: they have a fixed layout.
     if (format_ == WireFormat::kCdr) {
       for (const char* builtin : {"builtin_interfaces/Time", "builtin_interfaces/Duration"}) {
-        bool seen = false;
-        for (const Section& o : sections_) seen = seen || o.name == builtin;
-        if (!seen) {
+        if (by_name_.count(builtin) == 0) {  // found by full name only: not in by_short_
+          by_name_.emplace(builtin, sections_.size());
           sections_.push_back(
               {builtin, builtin, 0, {{0, "int32 sec"}, {0, "uint32 nanosec"}}, true});
         }
@@ -311,10 +361,9 @@ class Parser {
   std::optional<size_t> Resolve(const std::string& type_name, const std::string& from) const {
     const std::string norm = NormalizeTypeName(type_name);
     auto find = [&](const std::string& n) -> std::optional<size_t> {
-      for (size_t i = 0; i < sections_.size(); ++i) {
-        if (sections_[i].name == n) return i;
-      }
-      return std::nullopt;
+      const auto it = by_name_.find(n);
+      if (it == by_name_.end()) return std::nullopt;
+      return it->second;
     };
     if (norm.find('/') != std::string::npos) {
       if (auto s = find(norm)) return s;
@@ -327,21 +376,8 @@ class Parser {
         if (auto s = find(std::string(pkg) + "/" + norm)) return s;
       }
       // A short name that only one section has (definitions written without packages).
-      std::optional<size_t> unique;
-      int matches = 0;
-      for (size_t i = 0; i < sections_.size(); ++i) {
-        const std::string& n = sections_[i].name;
-        if (sections_[i].synthesized) continue;
-        const size_t slash = n.rfind('/');
-        const std::string_view shortname = slash == std::string::npos
-                                               ? std::string_view(n)
-                                               : std::string_view(n).substr(slash + 1);
-        if (shortname == norm) {
-          ++matches;
-          unique = i;
-        }
-      }
-      if (matches == 1) return unique;
+      const auto it = by_short_.find(norm);
+      if (it != by_short_.end() && it->second.second == 1) return it->second.first;
     }
     return std::nullopt;
   }
@@ -488,6 +524,9 @@ class Parser {
   std::string root_type_;
   WireFormat format_;
   std::vector<Section> sections_;
+  std::unordered_map<std::string, size_t> by_name_;  // normalized name -> first section
+  // short name -> (a section, how many distinct full names have it); builtins left out
+  std::unordered_map<std::string, std::pair<size_t, int>> by_short_;
   std::string service_error_;
 };
 

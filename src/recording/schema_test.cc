@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "heed/recording/message.h"
+#include "src/testing/bounded.h"
 
 namespace heed::recording {
 namespace {
@@ -211,6 +213,50 @@ TEST(ParseSchema, Errors_badarg) {
   }
   deep += "===\nMSG: pkg/T150\nint32 x\n";
   ExpectError(deep, WireFormat::kRos1, "types nested more than 100 deep");
+}
+
+// Issue #22: a definition of 300 000 `MSG:` sections (4.8 MB) took two minutes (each section
+// compared with every earlier one, each type looked up by a scan), a 100 000-deep chain 40 s
+// before it was rejected. Both in a child bounded to 10 s of CPU and 1 GB.
+TEST(ParseSchema, HundredsOfThousandsOfSectionsParseInLinearTime) {
+  const auto r = heed::testing::RunBounded(
+      [] {
+        std::string def;
+        for (int i = 0; i < 1000; ++i) def += "p/T" + std::to_string(i) + " f" + std::to_string(i) + "\n";
+        def += "int32 x\n";
+        for (int i = 0; i < 300000; ++i) {
+          def += "================================================================================\n";
+          def += "MSG: p/T" + std::to_string(i) + "\n";
+          if (i < 1000) def += "int32 v\n";
+        }
+        def += "MSG: p/T7\nfloat64 ignored_duplicate\n";  // a repeated section: the first wins
+        auto s = ParseSchema("p/Root", def, WireFormat::kRos1);
+        if (!s.ok() || s->types.size() != 1001 || s->root().fields.size() != 1001) return 1;
+        const MessageDef& t7 = s->types[static_cast<size_t>(s->root().fields[7].message)];
+        if (t7.fields.size() != 1 || t7.fields[0].type != FieldType::kInt32) return 2;
+        // Short names resolve through the same index: "T5" in package p is p/T5.
+        auto short_names = ParseSchema("p/Root", "T5 a\nMSG: p/T5\nint8 b\n", WireFormat::kRos1);
+        if (!short_names.ok() || short_names->types.size() != 2) return 3;
+        return 0;
+      },
+      10);
+  EXPECT_TRUE(r.finished && r.exit_code == 0) << r.Describe();
+}
+
+TEST(ParseSchema, HundredThousandDeepChainIsRejectedQuickly) {
+  const auto r = heed::testing::RunBounded(
+      [] {
+        std::string def = "p/T1 next\n";
+        for (int i = 1; i < 100000; ++i) {
+          def += "MSG: p/T" + std::to_string(i) + "\np/T" + std::to_string(i + 1) + " next\n";
+        }
+        def += "MSG: p/T100000\nint32 end\n";
+        auto s = ParseSchema("p/T0", def, WireFormat::kRos1);
+        if (s.ok()) return 1;
+        return s.status().message().find("nested more than 100 deep") != std::string::npos ? 0 : 2;
+      },
+      10);
+  EXPECT_TRUE(r.finished && r.exit_code == 0) << r.Describe();
 }
 
 }  // namespace
