@@ -56,11 +56,14 @@ struct PathElem {
 
 class Decoder {
  public:
-  Decoder(const MessageSchema& schema, std::span<const uint8_t> data)
+  Decoder(const MessageSchema& schema, std::span<const uint8_t> data,
+          const DecodeOptions& options)
       : schema_(schema),
         data_(data.data()),
         size_(data.size()),
-        cdr_(schema.format == WireFormat::kCdr) {}
+        cdr_(schema.format == WireFormat::kCdr),
+        max_elements_(options.max_elements),
+        budget_(options.max_elements) {}
 
   Result<Value> Run() {
     if (cdr_) {
@@ -71,6 +74,7 @@ class Decoder {
       pos_ = origin_ = 4;
     }
     Value root;
+    HEED_RETURN_IF_ERROR(Charge(1));
     HEED_RETURN_IF_ERROR(DecodeMessage(0, &root));
     return root;
   }
@@ -93,6 +97,19 @@ class Decoder {
     pos_ += (origin_ - pos_) & (a - 1);
   }
   size_t Left() const { return pos_ <= size_ ? size_ - pos_ : 0; }
+  // Takes `n` values from the message's budget before they are allocated.
+  Status Charge(uint64_t n) {
+    if (n <= budget_) {
+      budget_ -= n;
+      return Status::Ok();
+    }
+    return Fail("the message decodes into more than " + std::to_string(max_elements_) +
+                " elements (DecodeOptions::max_elements)");
+  }
+  uint64_t TypeMin(int32_t type) {
+    if (type_min_.empty()) type_min_ = internal::MinWireSizes(schema_);
+    return type_min_[static_cast<size_t>(type)];
+  }
   Status Need(uint64_t n, const char* what) const {
     if (pos_ <= size_ && n <= size_ - pos_) return Status::Ok();
     return Fail("needs " + std::to_string(n) + " bytes for " + what + ", " +
@@ -241,7 +258,7 @@ class Decoder {
                          f.type != FieldType::kWString && f.type != FieldType::kTime &&
                          f.type != FieldType::kDuration;
     const uint64_t elem_min = f.type == FieldType::kMessage
-                                  ? internal::MinWireSize(schema_, f.message)
+                                  ? TypeMin(f.message)
                               : numeric ? static_cast<uint64_t>(FieldTypeSize(f.type))
                               : f.type == FieldType::kString || f.type == FieldType::kWString ? 4
                                                                                               : 8;
@@ -261,6 +278,7 @@ class Decoder {
     }
     out->kind = Value::Kind::kArray;
     out->elem = f.type;
+    HEED_RETURN_IF_ERROR(Charge(count));
     out->items.resize(static_cast<size_t>(count));
     for (uint64_t i = 0; i < count; ++i) {
       path_.push_back({nullptr, static_cast<int64_t>(i)});
@@ -283,6 +301,7 @@ class Decoder {
       }
       return Status::Ok();
     }
+    HEED_RETURN_IF_ERROR(Charge(def.fields.size()));
     out->items.resize(def.fields.size());
     for (size_t i = 0; i < def.fields.size(); ++i) {
       path_.push_back({&def.fields[i].name, -1});
@@ -303,14 +322,25 @@ class Decoder {
   uint32_t max_align_ = 8;
   size_t pos_ = 0;
   size_t origin_ = 0;
+  uint64_t max_elements_;
+  uint64_t budget_;
+  std::vector<uint64_t> type_min_;  // MinWireSizes, computed at the first array of messages
   std::vector<PathElem> path_;
 };
 
 }  // namespace
 
-Result<Value> Decode(const MessageSchema& schema, std::span<const uint8_t> data) {
+std::string DecodeOptions::Validate() const {
+  if (max_elements == 0) return "max_elements must be > 0";
+  if (max_plan_parts == 0) return "max_plan_parts must be > 0";
+  return {};
+}
+
+Result<Value> Decode(const MessageSchema& schema, std::span<const uint8_t> data,
+                     const DecodeOptions& options) {
   if (schema.types.empty()) return InvalidInput("decode with an empty schema");
-  return Decoder(schema, data).Run();
+  if (const std::string e = options.Validate(); !e.empty()) return InvalidInput("decode: " + e);
+  return Decoder(schema, data, options).Run();
 }
 
 const Value* Value::Field(std::string_view name) const {

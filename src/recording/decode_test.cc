@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "heed/recording/message.h"
+#include "src/testing/bounded.h"
 #include "wire_writer_test_util.h"
 
 namespace heed::recording {
@@ -354,6 +355,79 @@ TEST(AppendJson, Ros2TimesAndWString) {
               "{\"stamp\":{\"sec\":-7,\"nanosec\":9},\"w\":\"a\xc3\xa9\xf0\x9f\x98\x80\","
               "\"x\":1e+300}");
   }
+}
+
+// Issue #22: `E1[1000000] pad` with E1 = E2[1000000] and E2 empty is 10^12 elements in no
+// bytes; the cap on empty elements was per array (2^20), so Decode allocated until memory ran
+// out (3.8 GB). The per-message budget refuses it, in a child bounded to 10 s of CPU and 1 GB.
+constexpr char kFanOut[] =
+    "E1[1000000] pad\n"
+    "int32 after\n"
+    "================================================================================\n"
+    "MSG: p/E1\n"
+    "E2[1000000] x\n"
+    "================================================================================\n"
+    "MSG: p/E2\n";
+
+TEST(Decode, EmptyTypeFanOutIsRefusedByTheElementBudget_badarg) {
+  const auto r = heed::testing::RunBounded(
+      [] {
+        const MessageSchema s = MustParse("p/Root", kFanOut, WireFormat::kRos1);
+        WireWriter w(WireFormat::kRos1);
+        w.Put<int32_t>(7);
+        auto v = Decode(s, w.bytes);
+        if (v.ok()) return 1;
+        if (v.status().message().find("more than 4194304 elements") == std::string::npos) return 2;
+        return 0;
+      },
+      10);
+  EXPECT_TRUE(r.finished && r.exit_code == 0) << r.Describe();
+}
+
+TEST(Decode, ElementBudgetIsAnOption) {
+  // A message of 1000 strings: 1 + 1 + 1000 values.
+  const MessageSchema s = MustParse("p/M", "string[] names\n", WireFormat::kCdr);
+  WireWriter w(WireFormat::kCdr);
+  w.U32(1000);
+  for (int i = 0; i < 1000; ++i) w.Str("n");
+  DecodeOptions o;
+  o.max_elements = 1002;
+  EXPECT_TRUE(Decode(s, w.bytes, o).ok());
+  o.max_elements = 1001;
+  auto v = Decode(s, w.bytes, o);
+  ASSERT_FALSE(v.ok());
+  EXPECT_NE(v.status().message().find("field 'names'"), std::string::npos) << v.status().message();
+  EXPECT_NE(v.status().message().find("more than 1001 elements (DecodeOptions::max_elements)"),
+            std::string::npos)
+      << v.status().message();
+  o.max_elements = 0;
+  EXPECT_FALSE(Decode(s, w.bytes, o).ok());
+}
+
+// Types shared level after level (T0 = {T1 a, T1 b}, T1 = {T2 a, T2 b}, ...) down to an empty
+// type: 2^60 empty messages in no bytes. The least wire size of each type is computed once
+// (not 2^60 times), and the tree is refused by the budget.
+std::string SharedLevels(int depth) {
+  std::string def = "p/T1[] arr\np/T1 one\nint32 after\n";
+  for (int i = 1; i < depth; ++i) {
+    const std::string next = "p/T" + std::to_string(i + 1);
+    def += "MSG: p/T" + std::to_string(i) + "\n" + next + " a\n" + next + " b\n";
+  }
+  def += "MSG: p/T" + std::to_string(depth) + "\n";
+  return def;
+}
+
+TEST(Decode, SharedNestedTypesAreNotExpandedExponentially_badarg) {
+  const auto r = heed::testing::RunBounded(
+      [] {
+        const MessageSchema s = MustParse("p/T0", SharedLevels(60), WireFormat::kRos1);
+        WireWriter w(WireFormat::kRos1);
+        w.U32(0).Put<int32_t>(5);  // arr: no elements; one: no bytes; after
+        auto v = Decode(s, w.bytes);
+        return !v.ok() && v.status().message().find("elements") != std::string::npos ? 0 : 1;
+      },
+      10);
+  EXPECT_TRUE(r.finished && r.exit_code == 0) << r.Describe();
 }
 
 }  // namespace

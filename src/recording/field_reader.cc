@@ -96,6 +96,7 @@ struct Plan {
   size_t n_element_paths = 0;
   bool has_elements = false;
   uint32_t variants = 1;
+  uint64_t max_elements = 0;  // DecodeOptions::max_elements
 
   struct Cursor {
     const uint8_t* data = nullptr;
@@ -106,8 +107,9 @@ struct Plan {
     bool cdr = false;
     uint32_t max_align = 8;
     uint32_t variant_base = 0;  // 0 (XCDR1) or 8 (XCDR2)
+    uint64_t budget = 0;        // elements this message may still walk (max_elements)
     // The first failure: what, and two numbers for its message (built only then).
-    enum class Why : uint8_t { kNeed, kBound, kCount, kString, kStringBound };
+    enum class Why : uint8_t { kNeed, kBound, kCount, kString, kStringBound, kBudget };
     const Op* failed = nullptr;
     Why why = Why::kNeed;
     uint64_t a = 0, b = 0;
@@ -142,8 +144,19 @@ struct Plan {
         return "string of " + a + " bytes longer than the " + b + " bytes left";
       case Cursor::Why::kStringBound:
         return "string over its bound " + a;
+      case Cursor::Why::kBudget:
+        return "the message has more than " + a +
+               " elements in arrays of strings and messages (DecodeOptions::max_elements)";
     }
     return "?";
+  }
+  // Takes `n` elements from the message's budget before walking them one by one.
+  bool Charge(Cursor& c, const Op& op, uint64_t n) const {
+    if (__builtin_expect(n <= c.budget, 1)) {
+      c.budget -= n;
+      return true;
+    }
+    return Fail(c, op, Cursor::Why::kBudget, max_elements, 0);
   }
   static bool Need(Cursor& c, const Op& op, uint64_t n) {
     if (__builtin_expect(c.pos <= c.size && n <= c.size - c.pos, 1)) return true;
@@ -257,7 +270,7 @@ struct Plan {
         }
         case OpKind::kStringSeq: {
           uint64_t n = 0;
-          if (!Count<kCdr, kBig>(c, op, &n)) return false;
+          if (!Count<kCdr, kBig>(c, op, &n) || !Charge(c, op, n)) return false;
           std::string_view s;
           for (uint64_t k = 0; k < n; ++k) {
             if (!String<kCdr, kBig>(c, op, &s)) return false;
@@ -274,6 +287,8 @@ struct Plan {
             c.pos += bytes;
             break;
           }
+          if (!Charge(c, op, n)) return false;
+          if (elem.ops.empty()) break;  // a ROS 1 empty type: nothing to walk
           for (uint64_t k = 0; k < n; ++k) {
             if (!Run<kCdr, kBig>(elem, c, nullptr, nullptr, nullptr)) return false;
           }
@@ -281,7 +296,7 @@ struct Plan {
         }
         case OpKind::kElements: {
           uint64_t n = 0;
-          if (!Count<kCdr, kBig>(c, op, &n)) return false;
+          if (!Count<kCdr, kBig>(c, op, &n) || !Charge(c, op, n)) return false;
           const Program& elem = programs[static_cast<size_t>(op.program)];
           const size_t m = n_element_paths;
           out->elements = static_cast<size_t>(n);
@@ -338,8 +353,13 @@ class Compiler {
  public:
   using Copies = std::vector<std::pair<int32_t, int32_t>>;
 
-  Compiler(const MessageSchema& schema, Plan* impl)
-      : schema_(schema), impl_(impl), cdr_(schema.format == WireFormat::kCdr) {
+  Compiler(const MessageSchema& schema, Plan* impl, uint64_t max_parts)
+      : schema_(schema),
+        impl_(impl),
+        cdr_(schema.format == WireFormat::kCdr),
+        type_min_(internal::MinWireSizes(schema)),
+        parts_left_(max_parts),
+        max_parts_(max_parts) {
     impl_->format = schema.format;
     impl_->variants = cdr_ ? 16 : 1;
   }
@@ -427,15 +447,30 @@ class Compiler {
   }
 
   uint64_t ElemMin(const FieldDef& f) const {
+    if (f.type == FieldType::kMessage) return type_min_[static_cast<size_t>(f.message)];
     FieldDef one = f;
     one.array = ArrayKind::kScalar;
     return internal::MinWireSize(schema_, one);
+  }
+
+  // Counts `n` parts of the plan (fields visited, atoms copied): nested types shared level
+  // after level (T0 = {T1 a, T1 b}, T1 = {T2 a, T2 b}, ...) expand to 2^depth parts.
+  Status Spend(uint64_t n) {
+    if (n <= parts_left_) {
+      parts_left_ -= n;
+      return Status::Ok();
+    }
+    return InvalidInput("type '" + schema_.root().name + "' expands to more than " +
+                        std::to_string(max_parts_) +
+                        " fields when its nested types are laid out (DecodeOptions::"
+                        "max_plan_parts)");
   }
 
   Status Flatten(int32_t type, const std::vector<Request*>& reqs, size_t depth,
                  const std::string& prefix, std::vector<Op>* ops, std::vector<Atom>* atoms,
                  Copies* copies) {
     const MessageDef& def = schema_.types[static_cast<size_t>(type)];
+    HEED_RETURN_IF_ERROR(Spend(1 + def.fields.size()));
     if (def.fields.empty() && cdr_) atoms->push_back({1, 1, {}, prefix});  // placeholder byte
     std::vector<bool> matched(reqs.size(), false);
     for (const FieldDef& f : def.fields) {
@@ -635,6 +670,7 @@ class Compiler {
       Copies no_copies;
       HEED_RETURN_IF_ERROR(Flatten(f.message, {}, 0, name, &none, &one, &no_copies));
       if (none.empty()) {
+        HEED_RETURN_IF_ERROR(Spend(uint64_t{f.array_size} * one.size()));
         for (uint32_t k = 0; k < f.array_size; ++k) {
           atoms->insert(atoms->end(), one.begin(), one.end());
         }
@@ -655,6 +691,9 @@ class Compiler {
   const MessageSchema& schema_;
   Plan* impl_;
   bool cdr_;
+  std::vector<uint64_t> type_min_;  // MinWireSizes(schema_)
+  uint64_t parts_left_;
+  uint64_t max_parts_;
   std::map<int32_t, int32_t> skip_;
 };
 
@@ -662,10 +701,15 @@ class Compiler {
 
 struct FieldReader::Impl : Plan {};
 
-Result<FieldReader> FieldReader::Compile(const MessageSchema& schema, const Spec& spec) {
+Result<FieldReader> FieldReader::Compile(const MessageSchema& schema, const Spec& spec,
+                                         const DecodeOptions& options) {
   if (schema.types.empty()) return InvalidInput("field reader for an empty schema");
+  if (const std::string e = options.Validate(); !e.empty()) {
+    return InvalidInput("field reader: " + e);
+  }
   auto impl = std::make_shared<Impl>();
-  Compiler compiler(schema, impl.get());
+  impl->max_elements = options.max_elements;
+  Compiler compiler(schema, impl.get(), options.max_plan_parts);
   std::vector<Request> root(spec.paths.size());
   for (size_t k = 0; k < spec.paths.size(); ++k) {
     auto comps = ParsePath(spec.paths[k]);
@@ -721,6 +765,7 @@ Status FieldReader::Read(std::span<const uint8_t> data, Output* out) const {
     c.variant_base = h.max_align == 8 ? 0 : 8;
     c.pos = c.origin = 4;
   }
+  c.budget = impl.max_elements;
   // Every value slot is written by a successful read; string slots of numeric fields stay
   // empty, so the vectors are only reset when their size changes.
   if (out->values.size() != impl.n_paths) {

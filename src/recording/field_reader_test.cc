@@ -9,6 +9,7 @@
 
 #include "golden_test_util.h"
 #include "heed/recording/message.h"
+#include "src/testing/bounded.h"
 #include "wire_writer_test_util.h"
 
 namespace heed::recording {
@@ -414,6 +415,70 @@ TEST(FieldReaderGolden, AgreesWithDecodeRos2) {
   }
   EXPECT_GT(checked, 300u);
   EXPECT_GT(elements, 50u);
+}
+
+// Issue #22: reading a field after `E1[1000000] pad` (E1 = E2[1000000], E2 empty) walked 10^12
+// empty elements. The per-message budget stops it (bounded child: 10 s of CPU, 1 GB).
+TEST(FieldReader, EmptyTypeFanOutIsRefusedByTheElementBudget_badarg) {
+  const auto r = heed::testing::RunBounded(
+      [] {
+        const MessageSchema s = MustParse("p/Root",
+                                          "E1[1000000] pad\nint32 after\n"
+                                          "MSG: p/E1\nE2[1000000] x\nMSG: p/E2\n",
+                                          WireFormat::kRos1);
+        auto reader = FieldReader::Compile(s, {{"after"}, "", {}});
+        if (!reader.ok()) return 1;
+        WireWriter w(WireFormat::kRos1);
+        w.Put<int32_t>(7);
+        FieldReader::Output out;
+        const Status st = reader->Read(w.bytes, &out);
+        if (st.ok()) return 2;
+        return st.message().find("(DecodeOptions::max_elements)") != std::string::npos ? 0 : 3;
+      },
+      10);
+  EXPECT_TRUE(r.finished && r.exit_code == 0) << r.Describe();
+}
+
+TEST(FieldReader, ElementBudgetCountsStringAndMessageArrays) {
+  const MessageSchema s =
+      MustParse("p/M", "string[] names\nint32 after\n", WireFormat::kRos1);
+  WireWriter w(WireFormat::kRos1);
+  w.U32(100);
+  for (int i = 0; i < 100; ++i) w.Str("n");
+  w.Put<int32_t>(9);
+  DecodeOptions o;
+  o.max_elements = 100;
+  auto ok = FieldReader::Compile(s, {{"after"}, "", {}}, o);
+  ASSERT_TRUE(ok.ok()) << ok.status().message();
+  FieldReader::Output out;
+  ASSERT_TRUE(ok->Read(w.bytes, &out).ok());
+  EXPECT_EQ(out.values[0], 9.0);
+  o.max_elements = 99;
+  auto tight = FieldReader::Compile(s, {{"after"}, "", {}}, o);
+  ASSERT_TRUE(tight.ok());
+  const Status st = tight->Read(w.bytes, &out);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("field 'names'"), std::string::npos) << st.message();
+}
+
+// Nested types shared level after level expand to 2^depth parts when laid out: the plan's
+// budget refuses them at Compile (bounded child: 10 s of CPU, 1 GB).
+TEST(FieldReader, SharedNestedTypesExceedThePlanBudget_badarg) {
+  const auto r = heed::testing::RunBounded(
+      [] {
+        std::string def = "p/T1 one\nint32 after\n";
+        for (int i = 1; i < 60; ++i) {
+          const std::string next = "p/T" + std::to_string(i + 1);
+          def += "MSG: p/T" + std::to_string(i) + "\n" + next + " a\n" + next + " b\n";
+        }
+        def += "MSG: p/T60\nfloat64 leaf\n";
+        const MessageSchema s = MustParse("p/T0", def, WireFormat::kRos1);
+        auto reader = FieldReader::Compile(s, {{"after"}, "", {}});
+        if (reader.ok()) return 1;
+        return reader.status().message().find("max_plan_parts") != std::string::npos ? 0 : 2;
+      },
+      10);
+  EXPECT_TRUE(r.finished && r.exit_code == 0) << r.Describe();
 }
 
 }  // namespace

@@ -108,9 +108,23 @@ struct Value {
   double ArrayElement(size_t i) const;
 };
 
+// Budgets of one message against hostile definitions: `E1[1000000] pad` with E1 = E2[1000000]
+// and E2 empty takes no bytes on the wire but is 10^12 elements.
+struct DecodeOptions {
+  // Decoded elements per message, empty messages included. Decode(): every value of the tree
+  // (each field, each array element; ~100 bytes each, so the default caps a tree near 0.4 GB).
+  // FieldReader: the elements of arrays of strings and messages it walks one by one.
+  uint64_t max_elements = uint64_t{1} << 22;
+  // FieldReader::Compile: parts of the compiled plan (fields of nested types expanded).
+  uint64_t max_plan_parts = uint64_t{1} << 20;
+  std::string Validate() const;
+};
+
 // Decodes one message. Errors (a buffer too short, a string or array longer than the buffer,
-// a bounded sequence over its bound) say which field and the byte offset.
-Result<Value> Decode(const MessageSchema& schema, std::span<const uint8_t> data);
+// a bounded sequence over its bound, more elements than options.max_elements) say which
+// field and the byte offset.
+Result<Value> Decode(const MessageSchema& schema, std::span<const uint8_t> data,
+                     const DecodeOptions& options = {});
 
 // Writes a decoded value as JSON (METHOD.md M10 `heed inspect --jsonl`): fields named as in
 // the definition, arrays as arrays, times as {"sec","nsec"} (ROS 1) or the message's own
@@ -136,7 +150,8 @@ class FieldReader {
     std::vector<std::string> element_paths;  // relative to each element of array_path
   };
   // Errors name the path that does not resolve or is not a scalar field.
-  static Result<FieldReader> Compile(const MessageSchema& schema, const Spec& spec);
+  static Result<FieldReader> Compile(const MessageSchema& schema, const Spec& spec,
+                                     const DecodeOptions& options = {});
 
   struct Output {
     std::vector<double> values;       // one per Spec::paths (NaN when a string is not a number)
