@@ -44,6 +44,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # The core library: no ROS, no CLI.
 add_library(heed_lib
+  src/core/config_file.cc
   src/core/csv.cc
   src/core/memory.cc
   src/core/drive.cc
@@ -143,7 +144,8 @@ add_library(heed_monitor
   src/monitor/replay.cc
   src/monitor/dashboard.cc
 )
-# Debian's cpp-httplib is a compiled library (the dashboard of `heed monitor --serve`).
+# Debian's cpp-httplib is a compiled library (the HTTP client of the dashboard tests; the
+# dashboard serves with a polling server of its own since issue #22).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 target_link_libraries(heed_monitor PUBLIC heed_lib PRIVATE PkgConfig::HTTPLIB)
 
@@ -199,6 +201,7 @@ if(HEED_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_executable(heed_tests
     src/core/angles_test.cc
+    src/core/config_file_test.cc
     src/core/csv_test.cc
     src/core/memory_test.cc
     src/core/geometry_test.cc
@@ -261,6 +264,7 @@ if(HEED_BUILD_TESTS)
   add_dependencies(heed_recording_tests heed)
   gtest_discover_tests(heed_recording_tests DISCOVERY_TIMEOUT 60)
   target_sources(heed_recording_tests PRIVATE src/recording/live_roles_test.cc)
+  target_sources(heed_recording_tests PRIVATE src/cli/hostile_input_test.cc)
 
   # The parallel paths under ThreadSanitizer (preset `tsan`): the CSV reader, the drive-folder
   # readers that parse in parts on several threads, and `heed analyze`/`track` end to end (the

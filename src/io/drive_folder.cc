@@ -18,6 +18,7 @@
 #include <system_error>
 #include <thread>
 
+#include "heed/core/config_file.h"
 #include "heed/core/csv.h"
 #include "heed/core/memory.h"
 
@@ -563,11 +564,11 @@ Result<double> YamlFinite(const std::string& path, const YAML::Node& node, const
 Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name) {
   DriveMeta meta;
   meta.drive = folder_name;
+  auto text = ReadConfigFile(path, "drive.yaml", ConfigSyntax::kYaml);  // size-capped
+  if (!text) return text.status();
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    return IoError(fmt::format("{}: cannot open", path));
+    root = YAML::Load(*text);
   } catch (const YAML::DeepRecursion& e) {  // yaml-cpp's own guard; its message says "bad file"
     return InvalidInput(fmt::format("{}:{}: malformed YAML: nested too deeply ({} levels)", path,
                                     e.mark.line + 1, e.depth()));
@@ -1029,16 +1030,15 @@ Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::
 
 Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path, const SitesOptions& options) {
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) {  // a pipe, say: read as a stream
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return IoError(fmt::format("{}: cannot open", path));
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ParseSitesGeoJson(ss.str(), path, options);
+  if (!fs::is_regular_file(path, ec)) {  // a pipe, say: read as a stream (size-capped)
+    auto text = ReadConfigFile(path, "sites GeoJSON", ConfigSyntax::kJson);
+    if (!text) return text.status();
+    return ParseSitesGeoJson(*text, path, options);
   }
   const uintmax_t size = fs::file_size(path, ec);
   std::ifstream in(path, std::ios::binary);
   if (!in || ec) return IoError(fmt::format("{}: cannot open", path));
+  HEED_RETURN_IF_ERROR(CheckConfigSize(path, "sites GeoJSON", size, ConfigSyntax::kJson));
   std::string text;
   try {
     text.resize(static_cast<size_t>(size));  // read in place: no second copy of the file

@@ -7,6 +7,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "heed/core/config_file.h"
+
 namespace heed::io {
 namespace {
 
@@ -180,11 +182,9 @@ Result<attention::CascadeModel> ModelFromJson(const std::string& text, const std
 }
 
 Result<attention::CascadeModel> ReadModelJson(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return IoError(fmt::format("{}: cannot open", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ModelFromJson(ss.str(), path);
+  auto text = ReadConfigFile(path, "model", ConfigSyntax::kJson);  // size-capped
+  if (!text) return text.status();
+  return ModelFromJson(*text, path);
 }
 
 }  // namespace heed::io

@@ -372,7 +372,10 @@ class MapParser {
 
 }  // namespace
 
-Result<TopicMap> ParseTopicMap(const std::string& yaml_text, const std::string& path) {
+Result<TopicMap> ParseTopicMap(const std::string& yaml_text, const std::string& path,
+                               const ConfigFileOptions& options) {
+  HEED_RETURN_IF_ERROR(
+      CheckConfigSize(path, "topic map", yaml_text.size(), ConfigSyntax::kYaml, options));
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -406,12 +409,10 @@ Result<TopicMap> ParseTopicMap(const std::string& yaml_text, const std::string& 
   return m;
 }
 
-Result<TopicMap> ReadTopicMap(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return IoError(fmt::format("{}: cannot open the topic map", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ParseTopicMap(ss.str(), path);
+Result<TopicMap> ReadTopicMap(const std::string& path, const ConfigFileOptions& options) {
+  auto text = ReadConfigFile(path, "topic map", ConfigSyntax::kYaml, options);
+  if (!text) return text.status();
+  return ParseTopicMap(*text, path, options);
 }
 
 }  // namespace heed::recording

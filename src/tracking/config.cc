@@ -49,11 +49,14 @@ TrackerConfig TrackerConfig::Defaults() {
   return c;
 }
 
-Result<TrackerConfig> LoadTrackerConfig(const std::string& path) {
+Result<TrackerConfig> LoadTrackerConfig(const std::string& path,
+                                        const ConfigFileOptions& options) {
   if (!std::filesystem::is_regular_file(path)) return IoError(path + ": no such file");
+  auto text = ReadConfigFile(path, "tracker config", ConfigSyntax::kYaml, options);
+  if (!text) return text.status();
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(*text);
   } catch (const YAML::DeepRecursion& e) {  // yaml-cpp's own guard; its message says "bad file"
     return InvalidInput(path + ":" + std::to_string(e.mark.line + 1) +
                         ": malformed YAML: nested too deeply (" + std::to_string(e.depth()) +

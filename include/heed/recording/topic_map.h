@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "heed/core/config_file.h"
 #include "heed/core/drive.h"
 #include "heed/core/geometry.h"
 #include "heed/core/status.h"
@@ -102,7 +103,9 @@ struct TopicMap {
 };
 
 // Errors name the file and the key ("topics.yaml: key 'objects.fields.x': ...").
-Result<TopicMap> ParseTopicMap(const std::string& yaml_text, const std::string& path);
-Result<TopicMap> ReadTopicMap(const std::string& path);
+// Files over options.max_yaml_bytes (default 4 MiB) are refused before parsing.
+Result<TopicMap> ParseTopicMap(const std::string& yaml_text, const std::string& path,
+                               const ConfigFileOptions& options = {});
+Result<TopicMap> ReadTopicMap(const std::string& path, const ConfigFileOptions& options = {});
 
 }  // namespace heed::recording

@@ -10,6 +10,7 @@
 #include <array>
 #include <string>
 
+#include "heed/core/config_file.h"
 #include "heed/core/status.h"
 #include "heed/tracking/gmphd.h"
 
@@ -39,6 +40,8 @@ struct TrackerConfig {
   static TrackerConfig Defaults();
 };
 
-Result<TrackerConfig> LoadTrackerConfig(const std::string& path);
+// A file over options.max_yaml_bytes (default 4 MiB) is refused before parsing.
+Result<TrackerConfig> LoadTrackerConfig(const std::string& path,
+                                        const ConfigFileOptions& options = {});
 
 }  // namespace heed::tracking

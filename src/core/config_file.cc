@@ -1,0 +1,67 @@
+#include "heed/core/config_file.h"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+namespace heed {
+
+std::string ConfigFileOptions::Validate() const {
+  if (max_yaml_bytes == 0) return "max_yaml_bytes must be > 0";
+  if (max_json_bytes == 0) return "max_json_bytes must be > 0";
+  return {};
+}
+
+Status CheckConfigSize(const std::string& path, const std::string& what, uint64_t bytes,
+                       ConfigSyntax syntax, const ConfigFileOptions& options) {
+  const uint64_t cap = options.max_bytes(syntax);
+  if (bytes <= cap) return Status::Ok();
+  const bool yaml = syntax == ConfigSyntax::kYaml;
+  return InvalidInput(fmt::format(
+      "{}: {} of {} bytes is over the {}-byte ({} MiB) cap on {} configuration files "
+      "(ConfigFileOptions::{})",
+      path, what, bytes, cap, cap >> 20, yaml ? "YAML" : "JSON",
+      yaml ? "max_yaml_bytes" : "max_json_bytes"));
+}
+
+Result<std::string> ReadConfigFile(const std::string& path, const std::string& what,
+                                   ConfigSyntax syntax, const ConfigFileOptions& options) {
+  if (const std::string e = options.Validate(); !e.empty()) {
+    return InvalidInput(fmt::format("{}: {}", path, e));
+  }
+  std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) {
+    return IoError(fmt::format("{}: cannot open the {}: {}", path, what, std::strerror(errno)));
+  }
+  // Read in blocks up to one byte past the cap, so a pipe or a file growing meanwhile is
+  // bounded as well as a regular file (whose size is known before anything is read).
+  std::string text;
+  char block[64 * 1024];
+  for (;;) {
+    const size_t n = std::fread(block, 1, sizeof block, f.get());
+    if (n > 0) {
+      if (text.size() + n > options.max_bytes(syntax)) {
+        uint64_t total = text.size() + n;
+        // The whole size for the message when the file says it, else "more than".
+        if (std::fseek(f.get(), 0, SEEK_END) == 0) {
+          const long end = std::ftell(f.get());
+          if (end > 0) total = static_cast<uint64_t>(end);
+        }
+        return CheckConfigSize(path, what, total, syntax, options);
+      }
+      text.append(block, n);
+    }
+    if (n < sizeof block) {
+      if (std::ferror(f.get())) {
+        return IoError(fmt::format("{}: cannot read the {}", path, what));
+      }
+      break;
+    }
+  }
+  return text;
+}
+
+}  // namespace heed
