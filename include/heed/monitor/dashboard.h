@@ -12,11 +12,24 @@
 
 namespace heed::monitor {
 
+// The server is one thread polling every socket (no thread per client): a client that sends
+// nothing, or reads nothing, holds no thread, and stopping takes one wake-up.
 struct DashboardOptions {
   std::string host = "127.0.0.1";
   int port = 0;                      // 0: a free port, see Dashboard::port()
   double publish_interval_s = 0.04;  // state snapshots at most this often (25 Hz)
   size_t max_events_kept = 500;      // the event log a new page starts with
+  // Limits against hostile or stuck clients. Over them a client gets "503 Service
+  // Unavailable" (and the connection is closed).
+  size_t max_connections = 1024;  // open connections, streams included
+  size_t max_streams = 32;        // open /events streams
+  double request_timeout_s = 5.0;  // a request line and headers must arrive within this
+  double write_timeout_s = 10.0;   // a client that takes no byte for this long is dropped
+  size_t max_stream_backlog_bytes = size_t{4} << 20;  // unsent bytes of a stream, then dropped
+  // Host headers accepted besides IP literals, `host` itself and, on a loopback address,
+  // "localhost": any other name is refused with "421 Misdirected Request" (a DNS-rebinding
+  // page in a browser reaches the dashboard under its own name).
+  std::vector<std::string> allowed_hosts;
   std::string Validate() const;
 };
 
