@@ -1,6 +1,7 @@
 #include "heed/core/config_file.h"
 
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -55,7 +56,9 @@ TEST(ConfigFile, APipeIsCutAtTheCap_badarg) {
   ScratchDir dir;
   const std::string fifo = dir.Sub("pipe.yaml");
   ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
-  // An endless writer: the reader must stop at the cap, not at the end of the stream.
+  // An endless writer: the reader must stop at the cap, not at the end of the stream. (The
+  // writer sees EPIPE once the reader has given up: SIGPIPE ignored for that.)
+  signal(SIGPIPE, SIG_IGN);
   std::thread writer([&] {
     FILE* f = std::fopen(fifo.c_str(), "wb");
     if (f == nullptr) return;
