@@ -44,13 +44,17 @@ Result<std::string> ReadConfigFile(const std::string& path, const std::string& w
     const size_t n = std::fread(block, 1, sizeof block, f.get());
     if (n > 0) {
       if (text.size() + n > options.max_bytes(syntax)) {
-        uint64_t total = text.size() + n;
-        // The whole size for the message when the file says it, else "more than".
+        // The whole size for the message when the file says it (a pipe does not).
         if (std::fseek(f.get(), 0, SEEK_END) == 0) {
           const long end = std::ftell(f.get());
-          if (end > 0) total = static_cast<uint64_t>(end);
+          if (end > 0) return CheckConfigSize(path, what, static_cast<uint64_t>(end), syntax, options);
         }
-        return CheckConfigSize(path, what, total, syntax, options);
+        const uint64_t cap = options.max_bytes(syntax);
+        return InvalidInput(fmt::format(
+            "{}: {} of more than {} bytes is over the cap on {} configuration files "
+            "(ConfigFileOptions::{})",
+            path, what, cap, syntax == ConfigSyntax::kYaml ? "YAML" : "JSON",
+            syntax == ConfigSyntax::kYaml ? "max_yaml_bytes" : "max_json_bytes"));
       }
       text.append(block, n);
     }

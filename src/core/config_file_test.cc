@@ -73,7 +73,9 @@ TEST(ConfigFile, APipeIsCutAtTheCap_badarg) {
   auto t = ReadConfigFile(fifo, "topic map", ConfigSyntax::kYaml, o);
   writer.join();
   ASSERT_FALSE(t.ok());
-  EXPECT_NE(t.status().message().find("10000-byte"), std::string::npos) << t.status().message();
+  EXPECT_NE(t.status().message().find("of more than 10000 bytes is over the cap"),
+            std::string::npos)
+      << t.status().message();
 }
 
 // Every configuration reader goes through the cap (default 4 MiB for YAML, 64 MiB for JSON):
