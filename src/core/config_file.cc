@@ -8,10 +8,21 @@
 #include <memory>
 
 namespace heed {
+namespace {
+const char* SyntaxName(ConfigSyntax s) {
+  return s == ConfigSyntax::kYaml ? "YAML" : s == ConfigSyntax::kJson ? "JSON" : "GeoJSON";
+}
+const char* OptionName(ConfigSyntax s) {
+  return s == ConfigSyntax::kYaml   ? "max_yaml_bytes"
+         : s == ConfigSyntax::kJson ? "max_json_bytes"
+                                    : "max_geojson_bytes";
+}
+}  // namespace
 
 std::string ConfigFileOptions::Validate() const {
   if (max_yaml_bytes == 0) return "max_yaml_bytes must be > 0";
   if (max_json_bytes == 0) return "max_json_bytes must be > 0";
+  if (max_geojson_bytes == 0) return "max_geojson_bytes must be > 0";
   return {};
 }
 
@@ -19,12 +30,10 @@ Status CheckConfigSize(const std::string& path, const std::string& what, uint64_
                        ConfigSyntax syntax, const ConfigFileOptions& options) {
   const uint64_t cap = options.max_bytes(syntax);
   if (bytes <= cap) return Status::Ok();
-  const bool yaml = syntax == ConfigSyntax::kYaml;
   return InvalidInput(fmt::format(
       "{}: {} of {} bytes is over the {}-byte ({} MiB) cap on {} configuration files "
       "(ConfigFileOptions::{})",
-      path, what, bytes, cap, cap >> 20, yaml ? "YAML" : "JSON",
-      yaml ? "max_yaml_bytes" : "max_json_bytes"));
+      path, what, bytes, cap, cap >> 20, SyntaxName(syntax), OptionName(syntax)));
 }
 
 Result<std::string> ReadConfigFile(const std::string& path, const std::string& what,
@@ -53,8 +62,7 @@ Result<std::string> ReadConfigFile(const std::string& path, const std::string& w
         return InvalidInput(fmt::format(
             "{}: {} of more than {} bytes is over the cap on {} configuration files "
             "(ConfigFileOptions::{})",
-            path, what, cap, syntax == ConfigSyntax::kYaml ? "YAML" : "JSON",
-            syntax == ConfigSyntax::kYaml ? "max_yaml_bytes" : "max_json_bytes"));
+            path, what, cap, SyntaxName(syntax), OptionName(syntax)));
       }
       text.append(block, n);
     }

@@ -102,10 +102,10 @@ TEST(ConfigFile, EveryYamlReaderIsCapped_badarg) {
 
 TEST(ConfigFile, JsonReadersAreCapped_badarg) {
   ScratchDir dir;
-  // Sparse files of 65 MiB: over the JSON cap without writing 65 MiB.
-  for (const char* name : {"model.json", "sites.geojson"}) {
+  // Sparse files over the caps (65 MiB, 257 MiB) without writing them.
+  for (const auto& [name, mib] : {std::pair{"model.json", 65}, std::pair{"sites.geojson", 257}}) {
     const std::string p = dir.Write(name, "{");
-    ASSERT_EQ(truncate(p.c_str(), (off_t{65} << 20)), 0);
+    ASSERT_EQ(truncate(p.c_str(), off_t{mib} << 20), 0);
   }
   auto m = io::ReadModelJson(dir.Sub("model.json"));
   ASSERT_FALSE(m.ok());
@@ -113,7 +113,7 @@ TEST(ConfigFile, JsonReadersAreCapped_badarg) {
       << m.status().message();
   auto s = io::ReadSitesGeoJson(dir.Sub("sites.geojson"));
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.status().message().find("max_json_bytes"), std::string::npos)
+  EXPECT_NE(s.status().message().find("max_geojson_bytes"), std::string::npos)
       << s.status().message();
 }
 

@@ -1031,14 +1031,14 @@ Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::
 Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path, const SitesOptions& options) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) {  // a pipe, say: read as a stream (size-capped)
-    auto text = ReadConfigFile(path, "sites GeoJSON", ConfigSyntax::kJson);
+    auto text = ReadConfigFile(path, "sites GeoJSON", ConfigSyntax::kGeoJson);
     if (!text) return text.status();
     return ParseSitesGeoJson(*text, path, options);
   }
   const uintmax_t size = fs::file_size(path, ec);
   std::ifstream in(path, std::ios::binary);
   if (!in || ec) return IoError(fmt::format("{}: cannot open", path));
-  HEED_RETURN_IF_ERROR(CheckConfigSize(path, "sites GeoJSON", size, ConfigSyntax::kJson));
+  HEED_RETURN_IF_ERROR(CheckConfigSize(path, "sites GeoJSON", size, ConfigSyntax::kGeoJson));
   std::string text;
   try {
     text.resize(static_cast<size_t>(size));  // read in place: no second copy of the file

@@ -10,17 +10,22 @@
 
 namespace heed {
 
-enum class ConfigSyntax { kYaml, kJson };
+enum class ConfigSyntax { kYaml, kJson, kGeoJson };
 
 struct ConfigFileOptions {
   // Largest YAML file read (topics.yaml and its class_map, tracker config, drive.yaml):
   // yaml-cpp holds ~80 bytes per byte of text, so 4 MiB parse in well under 1 GB.
   uint64_t max_yaml_bytes = uint64_t{4} << 20;
-  // Largest JSON file read (sites GeoJSON, model.json): site polygons can be large, and
-  // nlohmann::json holds a few bytes per byte of text.
+  // Largest model.json: nlohmann::json holds a few bytes per byte of text.
   uint64_t max_json_bytes = uint64_t{64} << 20;
+  // Largest sites GeoJSON: its polygons are parsed into compact tokens (bounded by
+  // io::SitesOptions::max_vertices, 4 000 000), so the file itself is the main cost; 256 MiB
+  // hold the vertex cap's worth of coordinates.
+  uint64_t max_geojson_bytes = uint64_t{256} << 20;
   uint64_t max_bytes(ConfigSyntax s) const {
-    return s == ConfigSyntax::kYaml ? max_yaml_bytes : max_json_bytes;
+    return s == ConfigSyntax::kYaml   ? max_yaml_bytes
+           : s == ConfigSyntax::kJson ? max_json_bytes
+                                      : max_geojson_bytes;
   }
   std::string Validate() const;
 };
