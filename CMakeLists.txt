@@ -214,6 +214,7 @@ if(HEED_BUILD_TESTS)
     src/io/drive_folder_test.cc
     src/io/boxes_test.cc
     src/io/model_json_test.cc
+    src/io/output_dir_test.cc
     src/sim/study_test.cc
     src/sim/worlds_test.cc
     src/tracking/config_test.cc
@@ -230,6 +231,7 @@ if(HEED_BUILD_TESTS)
     fuzz/regressions_test.cc
     src/cli/recording_cli_test.cc
     src/cli/monitor_serve_test.cc
+    src/cli/outputs_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

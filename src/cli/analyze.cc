@@ -34,6 +34,29 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   };
   if (req.drive_dirs.empty()) return InvalidInput("analyze: no drive folder given");
   if (req.out_dir.empty()) return InvalidInput("analyze: --out is required");
+  // OUT_DIR staged beside it and swapped in at the end; a previous analysis there (any of
+  // these files) is replaced in one step. No input may be among what it replaces.
+  io::StagedDir out(req.out_dir, {"cases.csv", "drivers.csv", "model.json", "detections.csv",
+                                  "cases_evidence.csv", "objects_attention.csv", "analysis.json"});
+  {
+    io::InputFiles inputs;
+    for (const auto& d : req.drive_dirs) {
+      if (recording::IsRecordingPath(d)) {
+        inputs.Add(d, true);
+      } else {
+        inputs.AddFiles(d, {"head.csv", "objects.csv", "ego.csv", "drive.yaml"});
+      }
+    }
+    for (const std::string& in : {req.topics_path, req.sites_path, req.model_path}) {
+      inputs.Add(in);
+    }
+    out.Protect(std::move(inputs));
+    HEED_RETURN_IF_ERROR(out.CheckInputs());
+  }
+  if (!out.symlink_target().empty()) {
+    log(fmt::format("heed analyze: --out {} is a symlink: writing to {}", req.out_dir,
+                    out.symlink_target()));
+  }
   attention::AnalysisOptions options = req.options;
   options.kmeans.seed = req.seed;
   options.keep_detections = req.write_detections;
@@ -124,9 +147,6 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   stage("classified");
   size_t eligible = 0;
   for (const auto& l : report.classification.labels) eligible += l.eligible ? 1 : 0;
-  // A previous analysis in OUT_DIR is swapped for this one in one step (any of these files).
-  io::StagedDir out(req.out_dir, {"cases.csv", "drivers.csv", "model.json", "detections.csv",
-                                  "cases_evidence.csv", "objects_attention.csv", "analysis.json"});
   HEED_RETURN_IF_ERROR(
       out.Add("cases.csv", report::CasesCsv(report.cases, report.classification.labels)));
   HEED_RETURN_IF_ERROR(out.Add("drivers.csv", report::DriversCsv(report.drivers)));

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <climits>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <new>
@@ -68,6 +69,9 @@ Status LoadImageHeadPlugin() {
 }
 
 int RunCli(int argc, char** argv) {
+  // A reader that closes a pipe early (`heed inspect R --jsonl - | head -1`) makes a write fail
+  // with EPIPE, which ends the command quietly with exit 0, instead of SIGPIPE killing it.
+  std::signal(SIGPIPE, SIG_IGN);
   CLI::App app{
       "heed: is the safety driver paying attention to the road users around the car?\n"
       "Fuses the driver's head pose with the vehicle's perception (METHOD.md)."};
@@ -129,15 +133,17 @@ int RunCli(int argc, char** argv) {
       return run.second();
     } catch (const std::bad_alloc&) {
       // Over `ulimit -v` or out of memory: one line, not an abort (outputs are written to
-      // temporaries that unwinding removes, so nothing half-written stays).
+      // temporaries that unwinding removes, so nothing half-written stays), exit 5.
       fmt::print(stderr, "heed: error: out of memory (the input needs more memory than this "
                          "process may use)\n");
-      return 1;
+      return static_cast<int>(ErrorCode::kResourceExhausted);
     } catch (const std::system_error& e) {
+      // A summary printed to a pipe its reader closed: a quiet stop, as for the data.
+      if (e.code() == std::errc::broken_pipe) return 0;
       // No thread could be started (the same limits): one line, not an abort.
       fmt::print(stderr, "heed: error: cannot start a thread ({}): the process may use too little "
                          "memory\n", e.what());
-      return 1;
+      return static_cast<int>(ErrorCode::kResourceExhausted);
     }
   }
   return 1;

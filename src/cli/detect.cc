@@ -106,7 +106,7 @@ void RegisterDetect(CLI::App& app, CommandContext& ctx) {
                   "Folder of images; frame = the file name's number (KITTI: 000042.png), else the "
                   "sorted order")
       ->required();
-  sub->add_option("--out", args->out, "BOXES.csv to write")->required();
+  sub->add_option("--out", args->out, "BOXES.csv to write (- : stdout)")->required();
   sub->add_option("--yolo-cfg", args->yolo.cfg_path, "Darknet .cfg (with --yolo-weights)");
   sub->add_option("--yolo-weights", args->yolo.weights_path, "Darknet .weights");
   sub->add_option("--yolo-onnx", args->yolo.onnx_path, "An ONNX export instead");
@@ -137,6 +137,13 @@ void RegisterDetect(CLI::App& app, CommandContext& ctx) {
     if (!names) return ReportError(names.status());
     auto images = ListImages(args->images);
     if (!images) return ReportError(images.status());
+    io::InputFiles inputs;
+    for (const std::string* in : {&args->names, &args->yolo.cfg_path, &args->yolo.weights_path,
+                                  &args->yolo.onnx_path}) {
+      inputs.Add(*in);
+    }
+    for (const Image& im : *images) inputs.Add(im.path);
+    if (const Status st = inputs.CheckOutput(args->out, "--out"); !st.ok()) return ReportError(st);
     auto progress = ProgressPrinter(args->quiet, "detect", "images");
     std::string out = "t,frame,class,x1,y1,x2,y2,score\n";
     size_t boxes = 0, skipped = 0;
@@ -162,11 +169,14 @@ void RegisterDetect(CLI::App& app, CommandContext& ctx) {
       }
       if (progress) progress(i + 1, images->size());
     }
-    if (const Status st = io::WriteFileAtomically(args->out, out); !st.ok()) return ReportError(st);
+    if (const Status st = io::WriteOutput(args->out, out); !st.ok()) return ReportError(st);
     if (!args->quiet) {
-      fmt::print("{} images -> {} boxes in {}", images->size(), boxes, args->out);
-      if (skipped > 0) fmt::print(" ({} of classes heed does not track skipped)", skipped);
-      fmt::print("\n");
+      std::FILE* const summary = SummaryStream({args->out});
+      fmt::print(summary, "{} images -> {} boxes in {}", images->size(), boxes, args->out);
+      if (skipped > 0) {
+        fmt::print(summary, " ({} of classes heed does not track skipped)", skipped);
+      }
+      fmt::print(summary, "\n");
     }
     return 0;
   });

@@ -12,11 +12,22 @@
 
 namespace heed::cli {
 
-int ExitCode(const Status& s) { return static_cast<int>(s.code()); }
+int ExitCode(const Status& s) {
+  // A reader that closed its pipe early (`| head -1`) stopped heed: that is no failure.
+  if (s.code() == ErrorCode::kOutputClosed) return 0;
+  return static_cast<int>(s.code());
+}
 
 int ReportError(const Status& s) {
-  fmt::print(stderr, "heed: error: {}\n", s.message());
+  if (s.code() != ErrorCode::kOutputClosed) fmt::print(stderr, "heed: error: {}\n", s.message());
   return ExitCode(s);
+}
+
+std::FILE* SummaryStream(std::initializer_list<std::string_view> outputs) {
+  for (const std::string_view o : outputs) {
+    if (o == "-") return stderr;
+  }
+  return stdout;
 }
 
 int CommandLineError(const std::string& what) {

@@ -95,7 +95,7 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
       "faces.");
   sub->require_subcommand(0, 1);
   sub->add_option("input", args->input, "Image folder (sorted by name), video file or one image");
-  sub->add_option("--out", args->out, "head.csv to write");
+  sub->add_option("--out", args->out, "head.csv to write (- : stdout)");
   AddCommon(sub, &args->common);
   sub->add_option("--calib", args->calib, "OpenCV camera calibration YAML (camera_matrix, ...)");
   sub->add_option("--fps", args->fps,
@@ -134,6 +134,17 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
   auto run = [args, eval, fit]() {
     const CommonArgs& c = args->common;
     const bool is_eval = eval->parsed(), is_fit = fit->parsed();
+    {
+      io::InputFiles inputs;
+      for (const std::string& in : {args->input, args->calib, args->times, args->ego,
+                                    args->labels, c.face_model}) {
+        inputs.Add(in);
+      }
+      const std::string& out = is_eval ? args->json : args->out;
+      if (const Status st = inputs.CheckOutput(out, is_eval ? "--json" : "--out"); !st.ok()) {
+        return ReportError(st);
+      }
+    }
     if (is_fit) {
       auto labels = LoadPoseLabels(args->labels);
       if (!labels.ok()) return ReportError(labels.status());
@@ -211,11 +222,11 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
     auto sum = ProcessSequence(args->input, so, *lm, *model,
                                ProgressPrinter(c.quiet, "headpose", "frames"));
     if (!sum.ok()) return ReportError(sum.status());
-    const Status st = io::WriteFileAtomically(args->out, FormatHeadCsv(*sum));
+    const Status st = io::WriteOutput(args->out, FormatHeadCsv(*sum));
     if (!st.ok()) return ReportError(st);
     if (!c.quiet) {
       fmt::print(
-          "{} frames, face in {} ({} unreadable); neutral yaw {:.2f} deg{}; {:.1f} frames/s; "
+          SummaryStream({args->out}), "{} frames, face in {} ({} unreadable); neutral yaw {:.2f} deg{}; {:.1f} frames/s; "
           "wrote {}\n",
           sum->frames, sum->with_face, sum->unreadable, sum->neutral_yaw_deg,
           sum->neutral_calibrated ? " (calibrated while driving straight)" : "",

@@ -36,7 +36,7 @@ void RegisterLocalise(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--clouds", args->clouds,
                   "Folder of KITTI velodyne scans, FRAME as six digits: 000042.bin")
       ->required();
-  sub->add_option("--out", args->out, "detections CSV to write")->required();
+  sub->add_option("--out", args->out, "detections CSV to write (- : stdout)")->required();
   sub->add_option("--ground-z", args->ground_z_m,
                   "Ground height in the vehicle frame, m (KITTI: camera 0 is 1.65 m up)")
       ->capture_default_str();
@@ -47,6 +47,9 @@ void RegisterLocalise(CLI::App& app, CommandContext& ctx) {
     if (!std::isfinite(args->min_score)) {
       return ReportError(InvalidInput("--min-score must be a finite number"));
     }
+    io::InputFiles inputs;
+    for (const std::string* in : {&args->boxes, &args->calib, &args->clouds}) inputs.Add(*in);
+    if (const Status st = inputs.CheckOutput(args->out, "--out"); !st.ok()) return ReportError(st);
     auto boxes = io::ReadBoxesCsv(args->boxes, args->min_score);
     if (!boxes) return ReportError(boxes.status());
     auto calib = io::ReadKittiCalib(args->calib);
@@ -90,15 +93,19 @@ void RegisterLocalise(CLI::App& app, CommandContext& ctx) {
       }
       if (progress) progress(f + 1, n_frames);
     }
-    if (const Status st = io::WriteFileAtomically(args->out, out); !st.ok()) return ReportError(st);
+    if (const Status st = io::WriteOutput(args->out, out); !st.ok()) return ReportError(st);
     if (!args->quiet) {
-      fmt::print("{} frames, {} boxes -> {} detections in {}", n_frames, n_boxes, n_out, args->out);
+      std::FILE* const summary = SummaryStream({args->out});
+      fmt::print(summary, "{} frames, {} boxes -> {} detections in {}", n_frames, n_boxes, n_out,
+                 args->out);
       if (boxes->unknown_class + boxes->below_score > 0) {
-        fmt::print(" ({} rows of unknown class, {} below --min-score ignored)",
+        fmt::print(summary, " ({} rows of unknown class, {} below --min-score ignored)",
                    boxes->unknown_class, boxes->below_score);
       }
-      fmt::print("\n");
-      for (const auto& [why, n] : failures) fmt::print("  not localised: {} x {}\n", n, why);
+      fmt::print(summary, "\n");
+      for (const auto& [why, n] : failures) {
+        fmt::print(summary, "  not localised: {} x {}\n", n, why);
+      }
     }
     return 0;
   });

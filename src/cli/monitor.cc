@@ -28,48 +28,6 @@ namespace heed::cli {
 namespace {
 namespace fs = std::filesystem;
 
-// events.csv streamed to a hidden temporary file beside it and renamed into place at the end;
-// removed when the replay fails, so nothing is half-written.
-class StreamedFile {
- public:
-  explicit StreamedFile(std::string path) : path_(std::move(path)) {
-    const fs::path p(path_);
-    tmp_ = (p.parent_path() / fmt::format(".{}.tmp.{}", p.filename().string(), getpid())).string();
-  }
-  ~StreamedFile() {
-    if (f_ != nullptr) std::fclose(f_);
-    if (!committed_) std::remove(tmp_.c_str());
-  }
-  Status Open() {
-    f_ = std::fopen(tmp_.c_str(), "wb");
-    if (f_ == nullptr) {
-      return IoError(fmt::format("{}: cannot write ({})", path_, std::strerror(errno)));
-    }
-    return Status::Ok();
-  }
-  Status Write(const std::string& s) {
-    if (std::fwrite(s.data(), 1, s.size(), f_) != s.size()) {
-      return IoError(fmt::format("{}: write failed ({})", path_, std::strerror(errno)));
-    }
-    return Status::Ok();
-  }
-  Status Commit() {
-    const bool ok = std::fflush(f_) == 0 && fsync(fileno(f_)) == 0;
-    std::fclose(f_);
-    f_ = nullptr;
-    if (!ok || std::rename(tmp_.c_str(), path_.c_str()) != 0) {
-      return IoError(fmt::format("{}: write failed ({})", path_, std::strerror(errno)));
-    }
-    committed_ = true;
-    return Status::Ok();
-  }
-
- private:
-  std::string path_, tmp_;
-  std::FILE* f_ = nullptr;
-  bool committed_ = false;
-};
-
 struct MonitorArgs {
   std::string source;
   std::string events;
@@ -94,7 +52,8 @@ void OnSignal(int) { g_interrupted = true; }
 // `--ros`: the live node until SIGINT/SIGTERM, then the events and stats are written.
 int RunLive(const MonitorArgs& a, const recording::TopicMap& map,
             const monitor::MonitorOptions& options, const std::vector<Site>& sites,
-            const monitor::EventSink& sink, const monitor::StateHook& hook, StreamedFile& events) {
+            const monitor::EventSink& sink, const monitor::StateHook& hook,
+            io::OutputStream& events) {
   ros_node::MonitorNodeOptions node;
   node.master_uri = a.master;
   node.reorder_window_s = a.reorder_s;
@@ -120,7 +79,7 @@ int RunLive(const MonitorArgs& a, const recording::TopicMap& map,
                        {"p99", summary->latency.Quantile(0.99) * 1e3}};
     j["transport_latency_ms"] = {{"p50", summary->latency_transport.Quantile(0.5) * 1e3},
                                  {"p99", summary->latency_transport.Quantile(0.99) * 1e3}};
-    if (const Status st = io::WriteFileAtomically(a.stats, j.dump(2) + "\n"); !st.ok()) {
+    if (const Status st = io::WriteOutput(a.stats, j.dump(2) + "\n"); !st.ok()) {
       return ReportError(st);
     }
   }
@@ -135,6 +94,22 @@ int RunLive(const MonitorArgs& a, const recording::TopicMap& map,
 }
 
 int RunMonitor(const MonitorArgs& a) {
+  if (a.events == "-" && a.stats == "-") {
+    return ReportError(InvalidInput("--events - and --stats -: only one output can be stdout"));
+  }
+  {
+    io::InputFiles inputs;
+    if (recording::IsRecordingPath(a.source)) {
+      inputs.Add(a.source, true);
+    } else {
+      inputs.AddFiles(a.source, {"head.csv", "objects.csv", "ego.csv", "drive.yaml"});
+    }
+    inputs.Add(a.topics);
+    inputs.Add(a.sites);
+    for (const auto& [opt, path] : {std::pair{"--events", a.events}, {"--stats", a.stats}}) {
+      if (const Status st = inputs.CheckOutput(path, opt); !st.ok()) return ReportError(st);
+    }
+  }
   monitor::MonitorOptions options;
   if (!monitor::ParsePolicy(a.policy, &options.policy)) {
     return ReportError(InvalidInput(
@@ -178,8 +153,11 @@ int RunMonitor(const MonitorArgs& a) {
     if (!s) return ReportError(s.status());
     sites = std::move(*s);
   }
-  StreamedFile events(a.events);
-  if (const Status st = events.Open(); !st.ok()) return ReportError(st);
+  // events.csv streamed to a temporary beside it and renamed into place at the end (nothing
+  // half-written when the replay fails); "-", a FIFO or a device: streamed in place.
+  auto events_out = io::OutputStream::Open(a.events);
+  if (!events_out) return ReportError(events_out.status());
+  io::OutputStream& events = **events_out;
   if (const Status st = events.Write(std::string(monitor::kEventsHeader) + "\n"); !st.ok()) {
     return ReportError(st);
   }
@@ -207,7 +185,8 @@ int RunMonitor(const MonitorArgs& a) {
     std::fflush(stderr);
     if (a.serve_wait_s > 0) dashboard->WaitForClient(a.serve_wait_s);
   }
-  const bool echo = !a.quiet && (a.realtime || a.ros);
+  // Not when the events already go to stdout (--events -).
+  const bool echo = !a.quiet && (a.realtime || a.ros) && a.events != "-";
   std::vector<monitor::MonitorEvent> for_dashboard;  // events of the current message
   auto sink = [&](const std::vector<monitor::MonitorEvent>& batch) -> Status {
     std::string text;
@@ -248,7 +227,7 @@ int RunMonitor(const MonitorArgs& a) {
     j["wall_s"] = summary->wall_s;
     j["latency_ms"] = {{"p50", summary->latency.Quantile(0.5) * 1e3},
                        {"p99", summary->latency.Quantile(0.99) * 1e3}};
-    if (const Status st = io::WriteFileAtomically(a.stats, j.dump(2) + "\n"); !st.ok()) {
+    if (const Status st = io::WriteOutput(a.stats, j.dump(2) + "\n"); !st.ok()) {
       return ReportError(st);
     }
   }
@@ -284,10 +263,11 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
                   "Drive folder (head.csv, objects.csv, ego.csv), or a recording (.bag, .mcap,\n"
                   "rosbag2 folder) with --topics; none with --ros");
   sub->add_option("--topics", args->topics, "Topic map YAML of a recording (METHOD.md M10)");
-  sub->add_option("--events", args->events, "Output events.csv (t,level,kind,detail)")
+  sub->add_option("--events", args->events, "Output events.csv (t,level,kind,detail; - : stdout)")
       ->required();
   sub->add_option("--stats", args->stats,
-                  "Output JSON: messages, latency_ms {p50, p99} from receipt to decision");
+                  "Output JSON: messages, latency_ms {p50, p99} from receipt to decision (- : "
+                  "stdout)");
   sub->add_option("--sites", args->sites, "Sites GeoJSON (map frame); default: everywhere");
   sub->add_option("--policy", args->policy,
                   "object-aware (M11) or head-only (openpilot-style: no road users)")

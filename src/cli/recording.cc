@@ -65,46 +65,6 @@ std::string TopicTable(const Recording& rec) {
   return out;
 }
 
-// A file written through a hidden temporary beside it, renamed into place by Commit().
-class AtomicFile {
- public:
-  static Result<AtomicFile> Create(const std::string& path) {
-    AtomicFile f;
-    const fs::path p(path);
-    f.path_ = path;
-    f.tmp_ = (p.parent_path() / fmt::format(".{}.tmp-{}", p.filename().string(), getpid()))
-                 .string();
-    f.file_ = std::fopen(f.tmp_.c_str(), "wb");
-    if (f.file_ == nullptr) return IoError(fmt::format("{}: cannot create", path));
-    return f;
-  }
-  AtomicFile(AtomicFile&& o) noexcept : path_(o.path_), tmp_(o.tmp_), file_(o.file_) {
-    o.file_ = nullptr;
-    o.tmp_.clear();
-  }
-  ~AtomicFile() {
-    if (file_ != nullptr) std::fclose(file_);
-    if (!tmp_.empty()) std::remove(tmp_.c_str());
-  }
-  void Write(const std::string& s) { ok_ = std::fwrite(s.data(), 1, s.size(), file_) == s.size() && ok_; }
-  Status Commit() {
-    ok_ = std::fclose(file_) == 0 && ok_;
-    file_ = nullptr;
-    if (!ok_) return IoError(fmt::format("{}: write failed", path_));
-    std::error_code ec;
-    fs::rename(tmp_, path_, ec);
-    if (ec) return IoError(fmt::format("{}: cannot rename into place ({})", path_, ec.message()));
-    tmp_.clear();
-    return Status::Ok();
-  }
-
- private:
-  AtomicFile() = default;
-  std::string path_, tmp_;
-  std::FILE* file_ = nullptr;
-  bool ok_ = true;
-};
-
 void AppendJsonString(std::string_view s, std::string* out) {
   out->push_back('"');
   for (const char c : s) {
@@ -147,7 +107,8 @@ Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
     }
     schemas[i] = std::move(*s);
   }
-  auto file = AtomicFile::Create(path);
+  // A file, renamed into place at the end; "-", a FIFO or a device: streamed (io::OutputStream).
+  auto file = io::OutputStream::Open(path);
   if (!file) return file.status();
   auto progress = ProgressPrinter(quiet, "inspect", "messages");
   std::vector<uint64_t> index(rec.topics().size(), 0);
@@ -170,12 +131,12 @@ Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
     line += fmt::format(",\"log_time_ns\":{},\"t\":{},\"msg\":", ns, t);
     recording::AppendJson(*v, schema.format, &line);
     line += "}\n";
-    file->Write(line);
+    HEED_RETURN_IF_ERROR((*file)->Write(line));
     if (progress) progress(++done, total);
     return Status::Ok();
   });
   if (!read) return read.status();
-  HEED_RETURN_IF_ERROR(file->Commit());
+  HEED_RETURN_IF_ERROR((*file)->Commit());
   return read->messages;
 }
 
@@ -218,9 +179,14 @@ void RegisterInspect(CLI::App& app, CommandContext& ctx) {
   sub->add_option("recording", args->recording, "The recording")->required();
   sub->add_option("--topic", args->topic, "Only this topic (with --jsonl)");
   sub->add_option("--jsonl", args->jsonl,
-                  "Write the messages as JSON lines {topic, log_time_ns, t, msg}");
+                  "Write the messages as JSON lines {topic, log_time_ns, t, msg} (- : stdout)");
   sub->add_flag("-q,--quiet", args->quiet, "No progress");
   ctx.runs.emplace_back(sub, [args]() {
+    io::InputFiles inputs;
+    inputs.Add(args->recording, true);
+    if (const Status st = inputs.CheckOutput(args->jsonl, "--jsonl"); !st.ok()) {
+      return ReportError(st);
+    }
     auto rec = recording::OpenRecording(args->recording);
     if (!rec) return ReportError(rec.status());
     if (!args->topic.empty() && args->jsonl.empty() && (*rec)->FindTopic(args->topic) < 0) {
@@ -233,7 +199,9 @@ void RegisterInspect(CLI::App& app, CommandContext& ctx) {
     }
     auto n = WriteJsonl(**rec, args->topic, args->jsonl, args->quiet);
     if (!n) return ReportError(n.status());
-    if (!args->quiet) fmt::print("wrote {} message(s) to {}\n", *n, args->jsonl);
+    if (!args->quiet) {
+      fmt::print(SummaryStream({args->jsonl}), "wrote {} message(s) to {}\n", *n, args->jsonl);
+    }
     return 0;
   });
 }
@@ -276,6 +244,14 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
     // together. Beside files of its own in OUT (other drives, the recordings), each drive
     // folder is swapped in one step. One recording: OUT is its drive folder.
     io::StagedDir out(args->out);
+    io::InputFiles inputs;
+    for (const std::string& r : args->recordings) inputs.Add(r, true);
+    inputs.Add(args->topics);
+    out.Protect(std::move(inputs));
+    if (!out.symlink_target().empty() && !args->quiet) {
+      fmt::print(stderr, "heed ingest: --out {} is a symlink: writing to {}\n", args->out,
+                 out.symlink_target());
+    }
     for (const auto& d : drives) {
       const std::string sub = drives.size() == 1 ? "" : d.drive.meta.drive + "/";
       for (const auto& [name, content] : recording::DriveFolderFiles(d)) {

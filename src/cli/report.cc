@@ -1,4 +1,5 @@
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -102,6 +103,26 @@ void RegisterReport(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("-q,--quiet", args->quiet, "No summary");
   ctx.runs.emplace_back(sub, [args]() {
     const auto t0 = std::chrono::steady_clock::now();
+    {
+      // The page is renamed over --out with its figures folder beside it: a device, FIFO or
+      // socket there is refused (never replaced), and so is an input.
+      io::InputFiles inputs;
+      inputs.AddFiles(args->analysis, {"analysis.json", "cases.csv", "drivers.csv", "model.json"});
+      for (const auto& d : args->drives) {
+        inputs.Add(d, recording::IsRecordingPath(d));
+        inputs.AddFiles(d, {"head.csv", "objects.csv", "ego.csv", "drive.yaml"});
+      }
+      if (const Status st = inputs.CheckOutput(args->out, "--out"); !st.ok()) {
+        return ReportError(st);
+      }
+      struct stat st {};
+      if (::stat(args->out.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+        return ReportError(InvalidInput(fmt::format(
+            "--out {}: is not a regular file (a report is an HTML file with a figures folder "
+            "beside it; give a file path)",
+            args->out)));
+      }
+    }
     TempDir tmp;
     auto drives = DriveFolders(args->analysis, args->drives, args->quiet, &tmp);
     if (!drives) return ReportError(drives.status());

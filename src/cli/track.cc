@@ -81,11 +81,14 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
       "write METHOD.md objects.csv with track ids. With --ego the filters run in the map frame.");
   sub->add_option("detections", args->detections, "Detections CSV")->required();
   sub->add_option("--ego", args->ego, "ego.csv of the drive (map-frame poses)");
-  sub->add_option("--out", args->out, "objects.csv to write")->required();
+  sub->add_option("--out", args->out, "objects.csv to write (- : stdout)")->required();
   sub->add_option("--config", args->config,
                   "YAML with class-specific filter parameters (vehicle, pedestrian, cyclist)");
   sub->add_flag("-q,--quiet", args->quiet, "No summary");
   ctx.runs.emplace_back(sub, [args]() {
+    io::InputFiles inputs;
+    for (const std::string* in : {&args->detections, &args->ego, &args->config}) inputs.Add(*in);
+    if (const Status st = inputs.CheckOutput(args->out, "--out"); !st.ok()) return ReportError(st);
     size_t unknown = 0;
     auto rows = ReadDetections(args->detections, &unknown);
     if (!rows) return ReportError(rows.status());
@@ -121,10 +124,10 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
                          d.y_m);
     }
     const size_t n_states = tracked.states.size(), scans = tracked.scans;
-    if (const Status st = io::WriteFileAtomically(args->out, out); !st.ok()) return ReportError(st);
+    if (const Status st = io::WriteOutput(args->out, out); !st.ok()) return ReportError(st);
     if (!args->quiet) {
       fmt::print(
-          "{} scans, {} detections ({} of unknown class ignored) -> {} tracked states, {} "
+          SummaryStream({args->out}), "{} scans, {} detections ({} of unknown class ignored) -> {} tracked states, {} "
           "track ids in {}\n",
           scans, rows->size(), unknown, n_states, tracked.track_ids, args->out);
     }

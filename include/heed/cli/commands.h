@@ -2,7 +2,10 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <functional>
+#include <initializer_list>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -32,6 +35,10 @@ int ReportError(const Status& s);
 // A command-line mistake (CLI11 parse error): "heed: error: WHAT (see heed --help)" on one line,
 // exit code 2 (bad input).
 int CommandLineError(const std::string& what);
+
+// Where a command's summary goes: stderr when one of its outputs is "-" (standard output
+// carries the data), else stdout.
+std::FILE* SummaryStream(std::initializer_list<std::string_view> outputs);
 
 // Progress of `command` on stderr, "heed COMMAND: WHAT done/total": on a terminal one line that
 // updates itself, in a log a line every 10 %. Null when quiet.

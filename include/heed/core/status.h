@@ -13,6 +13,9 @@ enum class ErrorCode {
   kInvalidInput = 2,   // bad data or arguments: file, line and problem in the message
   kCannotFit = 3,      // a classifier cannot split the data (METHOD.md M8)
   kIo = 4,             // a file could not be read or written
+  kResourceExhausted = 5,  // out of memory (std::bad_alloc) or no thread could be started
+  kOutputClosed = 6,   // the reader of a pipe, FIFO or socket closed it (EPIPE): the CLI stops
+                       // quietly with exit 0, as `heed inspect R --jsonl - | head -1` wants
 };
 
 class Status {
@@ -38,6 +41,9 @@ inline Status InvalidInput(std::string message) {
   return {ErrorCode::kInvalidInput, std::move(message)};
 }
 inline Status IoError(std::string message) { return {ErrorCode::kIo, std::move(message)}; }
+inline Status OutputClosed(std::string message) {
+  return {ErrorCode::kOutputClosed, std::move(message)};
+}
 inline Status CannotFit(std::string message) {
   return {ErrorCode::kCannotFit, std::move(message)};
 }
