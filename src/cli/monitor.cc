@@ -199,7 +199,9 @@ int RunMonitor(const MonitorArgs& a) {
       std::fflush(stdout);  // a live operator (or a pipe) sees each event at once
     }
     if (dashboard) for_dashboard = batch;
-    return events.Write(text);
+    HEED_RETURN_IF_ERROR(events.Write(text));
+    // A stream (stdout, a FIFO): each event reaches its reader at once.
+    return events.atomic() ? Status::Ok() : events.Flush();
   };
   monitor::StateHook hook;
   if (dashboard) {

@@ -152,7 +152,7 @@ TEST_F(OutputsTest, HeadClosingThePipeIsAQuietExit) {
   ScratchDir d;
   const std::string first = d.Sub("first"), err = d.Sub("err");
   const RunResult r = RunShell(fmt::format(
-      "bash -c 'set -o pipefail; {} inspect {} --jsonl - 2>{} | head -1 >{}; echo \"status "
+      "bash -c 'set -o pipefail; {} inspect -q {} --jsonl - 2>{} | head -1 >{}; echo \"status "
       "${{PIPESTATUS[0]}}\"'",
       HEED_BINARY, Bag(), err, first));
   EXPECT_EQ(r.output, "status 0\n");  // heed's own exit status

@@ -95,12 +95,12 @@ class OutputStream {
   OutputStream& operator=(const OutputStream&) = delete;
 
   Status Write(std::string_view data);  // buffered (64 KiB)
-  Status Commit();                      // flushed, renamed into place (a regular file)
+  Status Flush();   // what is buffered, written now (a live reader of a stream sees it)
+  Status Commit();  // flushed, renamed into place (a regular file)
   bool atomic() const { return !tmp_.empty(); }
 
  private:
   OutputStream() = default;
-  Status Flush();
   Status WriteAll(const char* data, size_t size);
   std::string path_, target_, tmp_;
   std::string buffer_;
