@@ -224,6 +224,17 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--out", args->out, "Drive folder to write (or parent folder)")->required();
   sub->add_flag("-q,--quiet", args->quiet, "No progress or summary");
   ctx.runs.emplace_back(sub, [args]() {
+    // No input among what OUT replaces: checked before the reading and again at the swap.
+    io::StagedDir out(args->out);
+    io::InputFiles inputs;
+    for (const std::string& r : args->recordings) inputs.Add(r, true);
+    inputs.Add(args->topics);
+    out.Protect(std::move(inputs));
+    if (const Status st = out.CheckInputs(); !st.ok()) return ReportError(st);
+    if (!out.symlink_target().empty() && !args->quiet) {
+      fmt::print(stderr, "heed ingest: --out {} is a symlink: writing to {}\n", args->out,
+                 out.symlink_target());
+    }
     auto map = recording::ReadTopicMap(args->topics);
     if (!map) return ReportError(map.status());
     if (const Status st = InstallImageHeadIfNeeded(*map); !st.ok()) return ReportError(st);
@@ -242,16 +253,7 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
     // OUT staged as a whole, then moved into place in one step (io::StagedDir): nothing
     // half-written on failure or kill, the drives appear (or replace a previous ingest's) all
     // together. Beside files of its own in OUT (other drives, the recordings), each drive
-    // folder is swapped in one step. One recording: OUT is its drive folder.
-    io::StagedDir out(args->out);
-    io::InputFiles inputs;
-    for (const std::string& r : args->recordings) inputs.Add(r, true);
-    inputs.Add(args->topics);
-    out.Protect(std::move(inputs));
-    if (!out.symlink_target().empty() && !args->quiet) {
-      fmt::print(stderr, "heed ingest: --out {} is a symlink: writing to {}\n", args->out,
-                 out.symlink_target());
-    }
+    // folder is swapped in one step. One recording: OUT is its drive folder (`out` above).
     for (const auto& d : drives) {
       const std::string sub = drives.size() == 1 ? "" : d.drive.meta.drive + "/";
       for (const auto& [name, content] : recording::DriveFolderFiles(d)) {

@@ -238,9 +238,10 @@ Status StagedDir::CheckInputs() const {
   }
   for (const std::string& r : replaced) {
     if (const std::string in = inputs_.Find(r); !in.empty()) {
-      return InvalidInput(fmt::format("{}: writing it would replace the input {}: heed writes "
-                                      "no output over its inputs (choose another folder)",
-                                      dir_, in));
+      return InvalidInput(fmt::format("{}: {} {}: heed writes no output over its inputs (choose "
+                                      "another folder)",
+                                      dir_, r == dir_ ? "is the input" : "would replace the input",
+                                      in));
     }
   }
   return Status::Ok();
