@@ -101,7 +101,7 @@ int RunMonitor(const MonitorArgs& a) {
     io::InputFiles inputs;
     if (recording::IsRecordingPath(a.source)) {
       inputs.Add(a.source, true);
-    } else {
+    } else if (!a.source.empty()) {
       inputs.AddFiles(a.source, {"head.csv", "objects.csv", "ego.csv", "drive.yaml"});
     }
     inputs.Add(a.topics);
