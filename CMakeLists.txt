@@ -54,6 +54,7 @@ add_library(heed_lib
   src/attention/cases.cc
   src/attention/conditioning.cc
   src/attention/evidence.cc
+  src/attention/fixations.cc
   src/attention/gaze.cc
   src/attention/kmeans.cc
   src/attention/metrics.cc
@@ -208,6 +209,7 @@ if(HEED_BUILD_TESTS)
     src/attention/cases_test.cc
     src/attention/conditioning_test.cc
     src/attention/evidence_test.cc
+    src/attention/fixations_test.cc
     src/attention/gaze_test.cc
     src/attention/kmeans_test.cc
     src/attention/metrics_test.cc

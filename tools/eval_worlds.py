@@ -1,17 +1,18 @@
 #!/usr/bin/python3
 """Agreement of `heed analyze --method heed` and of the paper's cascade with the truth, per world
-family, with leave-one-family-out tuning of the decision's pass marks.
+family; and, leave-one-family-out, an absolute mark on heed's content score instead of its
+relative split.
 
     /usr/bin/python3 tools/eval_worlds.py --heed build/release/heed --work /tmp/heed-worlds \
-        --families junction,crossroads,roundabout,crossing,harsh,sparse --seeds 1-4 --json OUT.json
+        --families junction,crossroads,roundabout,crossing,harsh,sparse,arterial,fast --seeds 1-4
 
 For each family and seed: `heed simulate --world FAMILY --seed N`, then `heed analyze` with the
 site, once with the paper's method and once with `--method heed`; the driver-by-lap attention is
 compared with truth.csv (which the analysis never reads). Prints:
 1. family x method with the shipped constants (and the worst family);
-2. leave-one-family-out: for each family, the pass marks are chosen by a grid search on the
-   OTHER families only (most laps agreeing; ties: the shipped values), then applied to it;
-3. agreement per truth behaviour.
+2. leave-one-family-out: an absolute mark on attention_score chosen on the OTHER families only
+   (most laps agreeing), applied to it (what a fixed threshold would transfer);
+3. agreement per truth behaviour; 4. the head calibration's error against the drawn gain/lag.
 Deterministic: the studies depend only on family and seed.
 """
 import argparse
@@ -25,12 +26,10 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from eval_study import seeds_of  # noqa: E402  (the same seed ranges as the study evaluation)
 
-# EvidenceOptions' defaults (include/heed/attention/evidence.h) and the grid searched per fold.
-SHIPPED = dict(shift_rate_scale=50.0, still_off_scale=0.4, engaged_hold_scale=1.4,
-               head_down_scale=0.2, both_sides_engaged_scale=0.04, saccade_scale=0.8)
-GRID = dict(shift_rate_scale=[40, 50, 60, 70, 80, 90], still_off_scale=[0.2, 0.3, 0.4, 0.6],
-            engaged_hold_scale=[0.6, 0.8, 1.0, 1.2, 1.4, 1.6], head_down_scale=[0.2],
-            both_sides_engaged_scale=[0.02, 0.04, 0.08], saccade_scale=[0.8])
+# The content decision (evidence.cc ContentScore, analysis.cc): the study's cases split by two
+# means of attention_score. Leave-one-family-out compares it with an absolute mark on the same
+# score chosen on the other families (THRESHOLDS).
+THRESHOLDS = [round(0.02 * k, 2) for k in range(1, 40)]
 
 
 def labels_of(out):
@@ -42,17 +41,12 @@ def labels_of(out):
     return got
 
 
-def score(ev, c):
-    """The decision of `--method heed` (evidence.cc) recomputed from cases_evidence.csv."""
-    parts = [float(ev["shift_rate_per_min"]) / c["shift_rate_scale"],
-             1 - float(ev["still_off_share"]) / c["still_off_scale"],
-             1 - float(ev["forward_hold_share"]) / c["engaged_hold_scale"],
-             1 - float(ev["head_down_share"]) / c["head_down_scale"],
-             float(ev["saccade_share"]) / c["saccade_scale"]]
-    if ev["both_sides_demanded"] == "1":
-        parts.append(min(float(ev["engaged_left_share"]), float(ev["engaged_right_share"]))
-                     / c["both_sides_engaged_scale"])
-    return min(parts)
+def world_of(study):
+    w = {}
+    for line in open(os.path.join(study, "world.txt")):
+        k, _, v = line.partition(":")
+        w[k.strip()] = v.strip()
+    return w
 
 
 def run_study(heed, work, family, seed, sim_args=()):
@@ -74,36 +68,36 @@ def run_study(heed, work, family, seed, sim_args=()):
     for r in csv.DictReader(open(os.path.join(work, f"{family}_{seed}_heed", "cases_evidence.csv"))):
         drive, lap, _ = r["case_id"].split("/")
         ev[(drive[len("drive_"):], int(lap[3:]))] = r
+    world = world_of(study)
     laps = []
     for t in csv.DictReader(open(os.path.join(study, "truth.csv"))):
         key = (t["driver"], int(t["lap"]))
         laps.append(dict(family=family, seed=seed, driver=key[0], lap=key[1],
                          truth=t["attention"], behaviour=t["behaviour"],
                          paper=res["paper"].get(key, ""), heed=res["heed"].get(key, ""),
-                         ev=ev.get(key)))
+                         ev=ev.get(key), head_gain=float(world.get("head_gain", "nan")),
+                         head_lag_s=float(world.get("head_lag_s", "0"))))
     return laps
 
 
-def label_with(lap, c):
+def label_with(lap, thr):
     if lap["ev"] is None or lap["heed"] in ("", "insufficient"):
         return lap["heed"]
-    return "regular" if score(lap["ev"], c) >= 0.5 else "low"
+    return "regular" if float(lap["ev"]["attention_score"]) >= thr else "low"
 
 
-def agree(laps, c=None):
-    if c is None:
+def agree(laps, thr=None):
+    if thr is None:
         return sum(l["heed"] == l["truth"] for l in laps)
-    return sum(label_with(l, c) == l["truth"] for l in laps)
+    return sum(label_with(l, thr) == l["truth"] for l in laps)
 
 
 def tune(laps):
-    keys = list(GRID)
-    best, best_n = dict(SHIPPED), agree(laps, SHIPPED)
-    for vals in itertools.product(*(GRID[k] for k in keys)):
-        c = dict(zip(keys, vals))
-        n = agree(laps, c)
+    best, best_n = None, -1
+    for thr in THRESHOLDS:
+        n = agree(laps, thr)
         if n > best_n:
-            best, best_n = c, n
+            best, best_n = thr, n
     return best
 
 
@@ -115,7 +109,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--heed", required=True)
     ap.add_argument("--work", required=True)
-    ap.add_argument("--families", default="junction,crossroads,roundabout,crossing,harsh,sparse")
+    ap.add_argument("--families",
+                    default="junction,crossroads,roundabout,crossing,harsh,sparse,arterial,fast")
     ap.add_argument("--seeds", default="1-4")
     ap.add_argument("--json", help="write the figures and every lap's result here")
     ap.add_argument("--no-lofo", action="store_true")
@@ -129,8 +124,8 @@ def main():
     for f in fams:
         for s in seeds_of(args.seeds):
             laps[f].extend(run_study(args.heed, args.work, f, s, args.simulate_args.split()))
-    report = dict(seeds=args.seeds, shipped=SHIPPED, families={})
-    print("| family | laps | `--method heed` | paper's cascade | heed, pass marks tuned on the "
+    report = dict(seeds=args.seeds, families={})
+    print("| family | laps | `--method heed` | paper's cascade | heed, absolute mark tuned on the "
           "other families |")
     print("|---|---:|---:|---:|---:|")
     worst = dict(heed=None, paper=None, lofo=None)
@@ -146,7 +141,7 @@ def main():
             c = tune(train)
             lo = agree(ls, c)
             row["lofo"] = lo
-            row["lofo_constants"] = c
+            row["lofo_threshold"] = c
             lofo_s = pct(lo, n)
         report["families"][f] = row
         for k in worst:
@@ -175,7 +170,17 @@ def main():
     if not args.no_lofo:
         print()
         for f in fams:
-            print(f"pass marks tuned without {f}: {report['families'][f].get('lofo_constants')}")
+            print(f"absolute mark tuned without {f}: {report['families'][f].get('lofo_threshold')}")
+    print()
+    print("| family | head gain error (mean abs) | head lag error (mean abs, s) |")
+    print("|---|---:|---:|")
+    for f in fams:
+        ls = [l for l in laps[f] if l["ev"] is not None]
+        if not ls:
+            continue
+        ge = sum(abs(float(l["ev"]["head_gain"]) - l["head_gain"]) for l in ls) / len(ls)
+        le = sum(abs(float(l["ev"]["head_lag_s"]) - l["head_lag_s"]) for l in ls) / len(ls)
+        print(f"| {f} | {ge:.3f} | {le:.3f} |")
     if args.json:
         report["laps"] = [{k: v for k, v in l.items() if k != "ev"} |
                           {"limiting": (l["ev"] or {}).get("limiting", "")} for l in allv]

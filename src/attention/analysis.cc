@@ -58,9 +58,27 @@ DriveAnalysis AnalyzeDrive(const Drive& drive, const ConditionedHead& head,
 
 void AddEvidence(const std::vector<EgoPose>& ego, const HeadContext& head,
                  const AnalysisOptions& options, std::vector<CaseResult>* cases) {
-  for (CaseResult& r : *cases) {
+  // What the head rests on: fixations of every case, the head's gain and lag from all of them
+  // (one drive, one head), then each fixation explained.
+  const FixationOptions& fo = options.evidence.fixation;
+  std::vector<Scene> scenes;
+  scenes.reserve(cases->size());
+  for (const CaseResult& r : *cases) {
+    scenes.push_back(SceneOf(r.detections, ego, head, r.c.t_start, r.c.t_end, options.evidence));
+  }
+  const HeadCalibration cal = CalibrateHead(scenes, fo);
+  for (size_t c = 0; c < cases->size(); ++c) {
+    CaseResult& r = (*cases)[c];
     r.evidence = ComputeCaseEvidence(r.detections, ego, head, r.c.t_start, r.c.t_end,
                                      options.evidence);
+    Scene& s = scenes[c];
+    ExplainFixations(s.head, s.tracks, cal, fo, &s.fixations);
+    r.evidence->calibration = cal;
+    r.evidence->content = SummariseFixations(s.fixations);
+    if (!options.evidence.legacy_decision) {
+      r.evidence->attention_score = ContentScore(r.evidence->content);
+      r.evidence->limiting = "content";
+    }
     if (!options.keep_detections) {
       r.detections.clear();
       r.detections.shrink_to_fit();
@@ -125,7 +143,6 @@ Result<StudyClassification> ClassifyCases(const std::vector<CaseResult>& cases,
     auto km = KMeans(shares, ko);
     if (!km) return km.status().WithContext("scenario classifier");
     out.model.method = "heed";
-    out.model.evidence_threshold = options.evidence.regular_threshold;
     BinaryClassifier& sc = out.model.scenario;
     sc.name = "scenario";
     sc.features = {"vehicle_share"};
@@ -137,6 +154,7 @@ Result<StudyClassification> ClassifyCases(const std::vector<CaseResult>& cases,
     out.fitted = true;
   }
   out.labels.resize(cases.size());
+  std::vector<double> scores;
   for (size_t i = 0; i < cases.size(); ++i) {
     CaseLabels& l = out.labels[i];
     const CaseFeatures& f = features[i];
@@ -152,6 +170,28 @@ Result<StudyClassification> ClassifyCases(const std::vector<CaseResult>& cases,
       l.attention = "insufficient";
       continue;
     }
+    scores.push_back(ev->attention_score);
+  }
+  if (model == nullptr) {
+    if (!std::isnan(options.evidence.regular_threshold)) {
+      out.model.evidence_threshold = options.evidence.regular_threshold;
+    } else {
+      // Relative to the study, like the paper's cascade: two means of the cases' scores, the
+      // boundary half-way between them.
+      std::vector<std::vector<double>> pts;
+      for (double v : scores) pts.push_back({v});
+      KMeansOptions ko = options.kmeans;
+      ko.k = 2;
+      auto km = KMeans(pts, ko);
+      if (!km) return km.status().WithContext("attention classifier");
+      out.model.evidence_threshold = 0.5 * (km->centroids[0][0] + km->centroids[1][0]);
+    }
+  }
+  for (size_t i = 0; i < cases.size(); ++i) {
+    CaseLabels& l = out.labels[i];
+    if (!l.eligible) continue;
+    const CaseFeatures& f = features[i];
+    const auto& ev = cases[i].evidence;
     auto score = [](double e) { return std::isnan(e) ? 0.0 : 2.0 * e - 1.0; };
     l.s_vehicle = score(ev->evidence_vehicle);
     l.s_pedestrian = score(ev->evidence_pedestrian);

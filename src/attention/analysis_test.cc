@@ -67,5 +67,34 @@ TEST(AnalysisTest, HeedDecidesByHeadTimeCoverage) {
   EXPECT_EQ(r->labels[2].attention, "insufficient");
 }
 
+// The content decision is relative to the study (like the paper's cascade): the boundary lies
+// between the two means of the cases' scores, so the same drivers shifted together keep their
+// labels; an explicit threshold is absolute.
+TEST(AnalysisTest, HeedSplitsWithinTheStudy) {
+  AnalysisOptions o;
+  o.method = Method::kHeed;
+  for (double shift : {0.0, 0.3}) {
+    std::vector<CaseResult> cases;
+    size_t k = 0;
+    for (double s : {0.05, 0.08, 0.1, 0.3, 0.33, 0.36}) {
+      cases.push_back(Case60("x", 80 - 5 * k, 10 + 5 * k, 10, 55.0, s + shift));
+      ++k;
+    }
+    auto r = ClassifyCases(cases, o, nullptr);
+    ASSERT_TRUE(r) << r.status().message();
+    for (size_t i = 0; i < cases.size(); ++i) {
+      EXPECT_EQ(r->labels[i].attention, i < 3 ? "low" : "regular") << shift << " " << i;
+    }
+    EXPECT_NEAR(r->model.evidence_threshold, 0.5 * (0.0767 + 0.33) + shift, 1e-3);
+  }
+  o.evidence.regular_threshold = 0.5;
+  std::vector<CaseResult> cases;
+  for (double s : {0.05, 0.3, 0.6}) cases.push_back(Case60("x", 80, static_cast<size_t>(10 + 40 * s), 10, 55.0, s));
+  auto r = ClassifyCases(cases, o, nullptr);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->labels[1].attention, "low");
+  EXPECT_EQ(r->labels[2].attention, "regular");
+}
+
 }  // namespace
 }  // namespace heed::attention

@@ -121,6 +121,7 @@ struct Sighting {
   bool in_roi;
 };
 struct UserTrack {
+  int64_t id = -1;
   std::vector<Sighting> dets;  // time order
   int side = 0;
   bool moving = false;
@@ -149,6 +150,7 @@ std::vector<UserTrack> UsersOf(const std::vector<DetectionGaze>& detections,
     if (dets.size() < static_cast<size_t>(o.min_track_detections)) continue;
     if (dets.back()->t - dets.front()->t < o.min_track_span_s) continue;
     UserTrack u;
+    u.id = id;
     double mean_y = 0;
     for (const DetectionGaze* d : dets) {
       Sighting s{d->t, d->angles.bearing_rad, d->angles.half_width_rad, d->in_roi};
@@ -440,7 +442,47 @@ void ComputeEngagement(const std::vector<UserTrack>& users, const HeadContext& h
 
 }  // namespace
 
+Scene SceneOf(const std::vector<DetectionGaze>& detections, const std::vector<EgoPose>& ego,
+              const HeadContext& hc, double t0, double t1, const EvidenceOptions& o) {
+  Scene s;
+  const ConditionedHead& head = hc.head();
+  const auto& t = head.t;
+  const size_t b = static_cast<size_t>(std::lower_bound(t.begin(), t.end(), t0) - t.begin());
+  const size_t e = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), t1) - t.begin());
+  for (size_t i = b; i < e; ++i) {
+    s.head.t.push_back(t[i]);
+    s.head.yaw_rad.push_back(head.yaw_rad[i]);
+    s.head.ahead_lo_rad.push_back(hc.ahead_lo()[i]);
+    s.head.ahead_hi_rad.push_back(hc.ahead_hi()[i]);
+    s.head.down.push_back(hc.HeadDownAt(t[i]) ? 1 : 0);
+  }
+  s.head.noise_deg = hc.yaw_noise_deg();
+  for (const UserTrack& u : UsersOf(detections, ego, o)) {
+    SceneTrack tr;
+    tr.id = u.id;
+    tr.moving = u.moving;
+    for (const Sighting& d : u.dets) {
+      tr.t.push_back(d.t);
+      tr.bearing_rad.push_back(d.bearing);
+      tr.half_width_rad.push_back(d.half_width);
+    }
+    s.tracks.push_back(std::move(tr));
+  }
+  s.fixations = SegmentFixations(s.head, o.fixation);
+  return s;
+}
+
+// The log of the share of fixation time on road users (a regular driver's share varies over a
+// wide range, an inattentive one's is near 0: the log spreads the two apart evenly), less twice
+// the share on nothing, unexplained (a drifting head) or down.
+double ContentScore(const ContentEvidence& c) {
+  if (c.fixation_s <= 0) return std::log(0.02);
+  return std::log(c.user_share() + 0.02) -
+         2.0 * (c.nothing_share + c.unexplained_share + c.down_share);
+}
+
 std::string EvidenceOptions::Validate() const {
+  if (auto e = fixation.Validate(); !e.empty()) return "fixation: " + e;
   if (!(min_dwell_s > 0)) return "min_dwell_s must be > 0";
   if (!(pv_weight >= 0 && pv_weight <= 1)) return "pv_weight must be in [0, 1]";
   if (min_track_detections < 1) return "min_track_detections must be >= 1";
@@ -454,7 +496,7 @@ std::string EvidenceOptions::Validate() const {
   if (!(min_head_time_share >= 0 && min_head_time_share <= 1)) {
     return "min_head_time_share must be in [0, 1]";
   }
-  if (!(regular_threshold >= 0 && regular_threshold <= 1)) {
+  if (!std::isnan(regular_threshold) && !(regular_threshold >= 0 && regular_threshold <= 1)) {
     return "regular_threshold must be in [0, 1]";
   }
   if (!(proximity_scale_m > 0)) return "proximity_scale_m must be > 0";

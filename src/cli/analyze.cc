@@ -213,13 +213,15 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
          [req](const std::string& m) {
            req->options.method = m == "heed" ? attention::Method::kHeed : attention::Method::kPaper;
          },
-         "paper (default): METHOD.md exactly; heed: engagement with the scene (gaze shifts, "
-         "holds on nothing or straight ahead, head down, both sides where traffic demands it), "
-         "label-free; adds cases_evidence.csv and objects_attention.csv")
+         "paper (default): METHOD.md exactly; heed: what the head rests on (fixations "
+         "explained by road users' bearing trajectories, the road ahead, nothing, head down; "
+         "the head's gain and lag estimated per drive), label-free, split within the study; "
+         "adds cases_evidence.csv and objects_attention.csv")
       ->check(CLI::IsMember({"paper", "heed"}));
   sub->add_option("--evidence-threshold", req->options.evidence.regular_threshold,
-                  "--method heed: regular when the attention score reaches this")
-      ->capture_default_str();
+                  "--method heed: regular when the content score (share of fixation time on road "
+                  "users) reaches this; default: the boundary between the two means of the "
+                  "study's scores");
   auto& g = req->options.gaze;
   sub->add_option("--fv-half-deg", g.fv_half_deg, "Focus-vision half-width (M5)")
       ->capture_default_str();

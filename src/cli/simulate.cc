@@ -88,6 +88,7 @@ Status SetWorldParams(const std::vector<std::string>& sets, sim::WorldParams* w)
                                                  {"p_detect", &w->p_detect},
                                                  {"clutter_per_scan", &w->clutter_per_scan},
                                                  {"head_gain", &w->head_gain},
+                                                 {"head_lag_s", &w->head_lag_s},
                                                  {"eye_offset_m", &w->eye_offset_m},
                                                  {"position_noise_m", &w->position_noise_m},
                                                  {"perception_hz", &w->perception_hz},
@@ -173,7 +174,7 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
       "--world-set", args->world_set,
       "With --world: NAME=VALUE replaces one drawn parameter (repeatable), to stress a\n"
       "family: head_noise_deg, head_hz, outlier_rate, low_confidence_rate,\n"
-      "gap_rate_per_s, p_detect, clutter_per_scan, head_gain, eye_offset_m,\n"
+      "gap_rate_per_s, p_detect, clutter_per_scan, head_gain, head_lag_s, eye_offset_m,\n"
       "position_noise_m, perception_hz; traffic (changes the road users drawn):\n"
       "parked_density, traffic_headway_s, p_lead, v_max_mps, pedestrians, crossers_max,\n"
       "cyclists_max");

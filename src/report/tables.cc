@@ -73,7 +73,10 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
       "engaged_share,incidental_share,ahead_share,nothing_share,rest_share,available_share,"
       "glance_rate_per_min,users_glanced,users_present,both_sides_demanded,engaged_left_share,"
       "engaged_right_share,roi_engaged_share,shift_rate_per_min,still_off_share,saccade_share,"
-      "present_left_share,present_right_share,head_noise_deg\n";
+      "present_left_share,present_right_share,head_noise_deg,head_gain,head_lag_s,head_bias_deg,"
+      "calibration_support_s,fixation_s,fixations,pursuit_fix_share,still_user_fix_share,"
+      "ahead_fix_share,nothing_fix_share,unexplained_fix_share,down_fix_share,users_looked,"
+      "nothing_looks\n";
   for (const auto& c : cases) {
     if (!c.evidence) continue;
     const auto& e = *c.evidence;
@@ -93,6 +96,14 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
     out.pop_back();
     out += fmt::format(",{},{},{},{}\n", Num(e.saccade_share), Num(e.present_left_share),
                        Num(e.present_right_share), Num(e.head_noise_deg));
+    out.pop_back();  // what the head rests on (issue #20)
+    const auto& k = e.content;
+    out += fmt::format(",{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", Num(e.calibration.gain),
+                       Num(e.calibration.lag_s), Num(e.calibration.bias_deg),
+                       Num(e.calibration.support_s), Num(k.fixation_s), k.fixations,
+                       Num(k.pursuit_share), Num(k.still_user_share), Num(k.ahead_share),
+                       Num(k.nothing_share), Num(k.unexplained_share), Num(k.down_share),
+                       k.users_looked, k.nothing_looks);
   }
   return out;
 }

@@ -216,6 +216,15 @@ struct Driver {
   double saccade_s;
 };
 
+// Where a driver's mirrors and instruments are, deg of yaw (left positive) and pitch, for a car
+// driven on the `keep` side (1: left-hand traffic, the driver sits on the right).
+struct Mirrors {
+  double interior, near_side, far_side, instrument_pitch;
+};
+Mirrors DrawMirrors(Rng& r, double keep) {
+  return {keep * U(r, 18, 32), keep * U(r, 45, 60), -keep * U(r, 30, 42), U(r, -22, -14)};
+}
+
 Driver DrawDriver(Rng& r) {
   Driver d;
   d.p_user = U(r, 0.35, 0.65);
@@ -485,7 +494,7 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
   }
 
   // The driver's gaze (from the true eye) and head.
-  enum Kind { kAhead, kUser, kCheck, kPhone, kStare, kDaydream };
+  enum Kind { kAhead, kUser, kCheck, kPhone, kStare, kDaydream, kInstrument };
   struct Fix {
     Kind kind = kAhead;
     size_t agent = 0;
@@ -498,6 +507,21 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
   const double phone_yaw = DegToRad(Bern(rng, 0.5) ? U(rng, -6, 6) : -L.keep * U(rng, 10, 22));
   const double phone_pitch = U(rng, -50, -32);
   const bool junction_site = w.site != SiteKind::kCrossing;
+  const Mirrors mirrors = DrawMirrors(rng, L.keep);
+  // A shifting driver's own fixed directions (besides the mirrors): 2-3 of them.
+  std::vector<double> fixed_dirs;
+  for (int k = UI(rng, 2, 3); k > 0; --k) {
+    fixed_dirs.push_back(DegToRad(U(rng, 12, 45)) * (Bern(rng, 0.5) ? 1 : -1));
+  }
+  const double long_dwell_s = U(rng, 1.0, 2.2);
+  // The head trails the gaze by head_lag_s: the gaze of each head sample is kept, and the head
+  // moves toward the one head_lag_s before.
+  const size_t lag_n = static_cast<size_t>(std::lround(w.head_lag_s * w.head_hz));
+  struct Goal {
+    double yaw;
+    bool new_fix;
+  };
+  std::vector<Goal> goals;
   std::vector<double> first_seen(agents.size(), -1.0);
   double head = 0.0, head_from = 0.0, sacc_t0 = t0, drift = 0.0;
   double check_side = 1.0;
@@ -535,10 +559,12 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
       case kCheck:
       case kPhone:
       case kStare:
+      case kInstrument:
         return f.yaw;
     }
     return 0.0;
   };
+  bool new_fix = false;
   for (double t = t0; t < t1; t += hdt) {
     const EgoState& e = ego_at(t);
     drift = std::clamp(drift + N(rng, DegToRad(0.15)), DegToRad(-4), DegToRad(4));
@@ -587,8 +613,20 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
             break;
           }
         }
-        const double med = mode == LowMode::kLate ? 0.45 : drv.user_dwell_s;
+        const double med = mode == LowMode::kLate
+                               ? 0.45
+                               : (w.long_looks_and_mirrors ? long_dwell_s : drv.user_dwell_s);
         nf.until = t + std::clamp(med * std::exp(N(rng, 0.45)), 0.2, 3.0);
+      } else if (engaged_mode && w.long_looks_and_mirrors && u < p_user + 1.5 * drv.p_check) {
+        // The mirrors and the instruments, where no tracked road user is.
+        const int which = UI(rng, 0, 3);
+        nf.kind = which == 3 ? kInstrument : kCheck;
+        nf.yaw = DegToRad(which == 0   ? mirrors.interior
+                          : which == 1 ? mirrors.near_side
+                          : which == 2 ? mirrors.far_side
+                                       : N(rng, 2.0));
+        if (ignored_side != 0 && nf.yaw * ignored_side > 0) nf.yaw = DegToRad(mirrors.interior);
+        nf.until = t + U(rng, 0.3, 0.9);
       } else if (engaged_mode && u < p_user + drv.p_check) {
         // Mirrors and scans: brief looks into directions with nothing in particular.
         nf.kind = kCheck;
@@ -630,6 +668,27 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
               nf.until = t + U(rng, 1.0, 3.0);
             }
             break;
+          case LowMode::kShifting: {
+            // As many shifts as a regular driver, to nothing: random directions off the road,
+            // the driver's own fixed directions, the mirrors; and the road ahead between them.
+            const double v = U(rng, 0, 1);
+            if (v < 0.3) {
+              nf.kind = kStare;
+              nf.yaw = DegToRad(U(rng, 10, 50)) * (Bern(rng, 0.5) ? 1 : -1);
+            } else if (v < 0.55) {
+              nf.kind = kStare;
+              nf.yaw = fixed_dirs[static_cast<size_t>(UI(rng, 0, static_cast<int>(fixed_dirs.size()) - 1))] +
+                       DegToRad(N(rng, 1.5));
+            } else if (v < 0.65) {
+              nf.kind = kCheck;
+              nf.yaw = DegToRad(Bern(rng, 0.5) ? mirrors.interior : mirrors.near_side);
+            } else {
+              nf.kind = kAhead;
+              nf.yaw = DegToRad(N(rng, drv.ahead_sd_deg));
+            }
+            nf.until = t + U(rng, 0.35, 1.3);
+            break;
+          }
           case LowMode::kLate:
             nf.kind = kAhead;
             nf.yaw = DegToRad(N(rng, drv.ahead_sd_deg));
@@ -643,12 +702,19 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
         }
       }
       fix = nf;
-      head_from = head;
-      sacc_t0 = t;
+      new_fix = true;
     }
     double gaze = gaze_of(fix, e, t);
     if (fix.kind == kUser && std::abs(gaze) > DegToRad(75)) fix.until = t;  // let go
-    const double goal = w.head_gain * gaze + DegToRad(w.head_bias_deg);
+    goals.push_back({w.head_gain * gaze + DegToRad(w.head_bias_deg), new_fix});
+    new_fix = false;
+    if (goals.size() <= lag_n) continue;  // the head has not moved yet
+    const Goal& lagged = goals[goals.size() - 1 - lag_n];
+    if (lagged.new_fix) {
+      head_from = head;
+      sacc_t0 = t;
+    }
+    const double goal = lagged.yaw;
     if (mode == LowMode::kSlowPursuit) {
       head += AngleDiffRad(goal, head) * std::min(1.0, hdt / slow_tau);
     } else {
@@ -657,7 +723,10 @@ LapOut SimulateWorldLap(const WorldParams& w, const Driver& drv, LowMode mode, d
     }
     // Measurement.
     const auto h =
-        meter.Measure(t, RadToDeg(head), fix.kind == kPhone ? phone_pitch : -4.0, hdt, rng);
+        meter.Measure(t, RadToDeg(head),
+                      fix.kind == kPhone ? phone_pitch
+                                         : (fix.kind == kInstrument ? mirrors.instrument_pitch : -4.0),
+                      hdt, rng);
     if (h) out.head.push_back(*h);
   }
   return out;
@@ -670,7 +739,7 @@ std::string Describe(const WorldParams& w) {
       "pedestrians: {}\ncrossers_max: {}\ncyclists_max: {}\nperception_hz: {:.1f}\n"
       "sensor_range_m: {:.1f}\nsensor_half_fov_deg: {:.1f}\np_detect: {:.3f}\n"
       "position_noise_m: {:.3f}\np_sizes: {:.2f}\nclutter_per_scan: {:.3f}\nid_switch_per_s: {:.3f}\n"
-      "head_hz: {:.1f}\nhead_gain: {:.3f}\nhead_bias_deg: {:.2f}\neye_offset_m: {:.3f}\n"
+      "head_hz: {:.1f}\nhead_gain: {:.3f}\nhead_lag_s: {:.3f}\nhead_bias_deg: {:.2f}\neye_offset_m: {:.3f}\n"
       "head_noise_deg: {:.2f}\noutlier_rate: {:.3f}\nlow_confidence_rate: {:.3f}\n"
       "dropout_beyond_deg: {:.1f}\ngap_rate_per_s: {:.3f}\nhas_pitch: {}\ndrivers: {}\n"
       "laps_per_driver: {}\nlow_share: {:.2f}\nlow_modes:",
@@ -678,7 +747,7 @@ std::string Describe(const WorldParams& w) {
       w.wait_max_s, w.parked_density, w.traffic_headway_s, w.p_lead, w.pedestrians, w.crossers_max,
       w.cyclists_max, w.perception_hz, w.sensor_range_m, w.sensor_half_fov_deg, w.p_detect,
       w.position_noise_m, w.p_sizes, w.clutter_per_scan, w.id_switch_per_s, w.head_hz, w.head_gain,
-      w.head_bias_deg, w.eye_offset_m, w.head_noise_deg, w.outlier_rate, w.low_confidence_rate,
+      w.head_lag_s, w.head_bias_deg, w.eye_offset_m, w.head_noise_deg, w.outlier_rate, w.low_confidence_rate,
       w.dropout_beyond_deg, w.gap_rate_per_s, w.has_pitch, w.drivers, w.laps_per_driver,
       w.low_share);
   for (const auto& [m, p] : w.low_modes) s += fmt::format(" {}={:.2f}", LowModeName(m), p);
@@ -707,12 +776,13 @@ const char* LowModeName(LowMode m) {
     case LowMode::kOneSide: return "one_side";
     case LowMode::kLate: return "late";
     case LowMode::kSlowPursuit: return "slow_pursuit";
+    case LowMode::kShifting: return "shifting";
   }
   return "engaged";
 }
 
 std::vector<std::string> WorldFamilies() {
-  return {"junction", "crossroads", "roundabout", "crossing", "harsh", "sparse", "arterial"};
+  return {"junction", "crossroads", "roundabout", "crossing", "harsh", "sparse", "arterial", "fast"};
 }
 
 Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
@@ -749,7 +819,7 @@ Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
   w.clutter_per_scan = U(r, 0.1, 0.4);
   w.id_switch_per_s = U(r, 0.0, 0.02);
   w.head_hz = Bern(r, 0.5) ? 30 : 25;
-  w.head_gain = U(r, 0.9, 1.0);
+  w.head_gain = U(r, 0.6, 1.0);
   w.head_bias_deg = U(r, -2, 2);
   w.eye_offset_m = U(r, 0, 0.15);
   w.head_noise_deg = U(r, 1.0, 2.5);
@@ -772,7 +842,7 @@ Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
     w.site = SiteKind::kCrossroads;
     w.traffic_headway_s = U(r, 3, 6);
     w.p_lead = U(r, 0.5, 0.8);
-    w.head_gain = U(r, 0.85, 0.95);
+    w.head_gain = U(r, 0.6, 1.0);
     w.low_modes = {{M::kDaydream, 2}, {M::kLate, 1}, {M::kSlowPursuit, 1}, {M::kStare, 1}};
   } else if (family == "roundabout") {
     w.site = SiteKind::kRoundabout;
@@ -780,7 +850,7 @@ Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
     w.cyclists_max = UI(r, 1, 3);
     w.clutter_per_scan = U(r, 0.3, 0.8);
     w.head_noise_deg = U(r, 1.5, 3.0);
-    w.head_gain = U(r, 0.88, 1.0);
+    w.head_gain = U(r, 0.6, 1.0);
     w.low_modes = {{M::kStare, 1}, {M::kOneSide, 1}, {M::kPhone, 1}, {M::kSlowPursuit, 1}};
   } else if (family == "crossing") {
     w.site = SiteKind::kCrossing;
@@ -798,7 +868,7 @@ Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
     w.position_noise_m = U(r, 0.4, 0.6);
     w.clutter_per_scan = U(r, 0.8, 1.5);
     w.id_switch_per_s = U(r, 0.03, 0.08);
-    w.head_gain = U(r, 0.85, 0.9);
+    w.head_gain = U(r, 0.6, 1.0);
     w.head_bias_deg = U(r, -4, 4);
     w.eye_offset_m = U(r, 0.2, 0.4);
     w.has_pitch = Bern(r, 0.5);
@@ -820,7 +890,7 @@ Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
     w.p_lead = U(r, 0.5, 0.9);
     w.pedestrians = UI(r, 2, 8);
     w.crossers_max = UI(r, 0, 3);
-    w.head_gain = U(r, 0.85, 1.0);
+    w.head_gain = U(r, 0.6, 1.0);
     w.eye_offset_m = U(r, 0.05, 0.25);
     w.low_modes = {{M::kDaydream, 2}, {M::kPhone, 1}, {M::kStare, 1}, {M::kOneSide, 1},
                    {M::kLate, 1}, {M::kSlowPursuit, 1}};
@@ -831,7 +901,16 @@ Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed) {
     w.crossers_max = UI(r, 0, 1);
     w.p_lead = U(r, 0.0, 0.2);
     w.low_modes = all;
+  } else if (family == "fast") {
+    // Inattention that is not slow (issue #20): low drivers shift gaze as often as regular ones,
+    // to nothing or to fixed directions; regular drivers hold long looks on road users and
+    // glance at the mirrors and the instruments; any site; head 15-60 Hz.
+    w.head_hz = U(r, 15, 60);
+    w.long_looks_and_mirrors = true;
+    w.low_modes = {{M::kShifting, 3}, {M::kStare, 1}, {M::kPhone, 1}, {M::kOneSide, 1}};
   }
+  // The head turns 0.6-1.0 of the way to the gaze and trails it by up to 0.3 s (every family).
+  w.head_lag_s = U(r, 0.0, 0.3);
   return w;
 }
 

@@ -36,8 +36,10 @@ TEST(WorldsTest, FamiliesDrawDifferentWorldsDeterministically) {
     ASSERT_TRUE(a.ok() && b.ok() && c.ok()) << f;
     EXPECT_EQ(a->head_gain, b->head_gain) << f;
     EXPECT_NE(a->head_gain, c->head_gain) << f;
-    EXPECT_GE(a->head_gain, 0.85) << f;
+    EXPECT_GE(a->head_gain, 0.6) << f;
     EXPECT_LE(a->head_gain, 1.0) << f;
+    EXPECT_GE(a->head_lag_s, 0.0) << f;
+    EXPECT_LE(a->head_lag_s, 0.3) << f;
     EXPECT_FALSE(a->low_modes.empty()) << f;
     sites.insert(SiteKindName(a->site));
   }
@@ -137,6 +139,35 @@ TEST(WorldsTest, HeedLabelsDoNotDependOnTheTruth) {
   fs::remove(s->truth_path);
   fs::remove(dir.Sub("w/world.txt"));
   EXPECT_EQ(label(), before);
+}
+
+// The fast family: low laps shift gaze as often as regular ones (to nothing), regular drivers
+// glance at mirrors and instruments; the head's gain and lag drawn are what --method heed
+// recovers from the drive, without labels.
+TEST(WorldsTest, FastFamilyHeadGainAndLagRecoveredFromTheDrive) {
+  ScratchDir dir;
+  WorldParams w = Small("fast", 2);
+  w.laps_per_driver = 4;
+  w.head_gain = 0.7;
+  w.head_lag_s = 0.2;
+  w.head_hz = 40;
+  w.low_modes = {{LowMode::kShifting, 1}};
+  auto s = WriteWorldStudy(dir.Sub("w"), w, 2);
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  EXPECT_NE(ReadFile(s->truth_path).find(",shifting\n"), std::string::npos);
+  EXPECT_NE(ReadFile(dir.Sub("w/world.txt")).find("head_lag_s: 0.200"), std::string::npos);
+  attention::AnalysisOptions o;
+  o.method = attention::Method::kHeed;
+  auto sites = io::ReadSitesGeoJson(s->sites_path);
+  ASSERT_TRUE(sites.ok());
+  for (const auto& d : s->drive_dirs) {
+    auto a = pipeline::AnalyzeDriveFolder(d, *sites, o);
+    ASSERT_TRUE(a.ok()) << a.status().message();
+    ASSERT_FALSE(a->cases.empty());
+    const auto& cal = a->cases[0].evidence->calibration;
+    EXPECT_NEAR(cal.gain, 0.7, 0.05) << d;
+    EXPECT_NEAR(cal.lag_s, 0.2, 0.05) << d;
+  }
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "heed/attention/conditioning.h"
+#include "heed/attention/fixations.h"
 #include "heed/attention/metrics.h"
 #include "heed/core/drive.h"
 
@@ -53,7 +54,9 @@ struct EvidenceOptions {
   double hold_share_scale = 0.4;
   double head_down_scale = 0.2;
   double both_sides_scale = 0.2;
-  double regular_threshold = 0.5;
+  // --method heed: regular when the content score reaches this; NaN (the default): the boundary
+  // between the two means of the study's scores (relative, like the paper's cascade).
+  double regular_threshold = kNaN;
   // Engagement with the scene (head sample by head sample; see docs/method.md). A head sample
   // is on a road user when its yaw is within on_user_deg + gain_slack * |bearing| of the road
   // user's edge (the head turns less far than the eyes: gains down to ~0.85 are covered).
@@ -107,6 +110,8 @@ struct EvidenceOptions {
   double both_sides_engaged_scale = 0.04;
   double saccade_scale = 0.8;
   bool legacy_decision = false;  // the previous decision (looked/forward/eyes_up/both_ways)
+  // What the head rests on (issue #20): fixations explained by content; this decides.
+  FixationOptions fixation;
   std::string Validate() const;
 };
 
@@ -163,6 +168,9 @@ struct CaseEvidence {
   // Time with a confirmed road user beyond the road ahead on each side (what there was to see).
   double present_left_share = 0.0, present_right_share = 0.0;
   double saccade_share = 1.0;  // share of the head's yaw travel made fast (saccades)
+  // What the head rests on (fixations.h): the drive's head calibration and the case's content.
+  HeadCalibration calibration;
+  ContentEvidence content;
   std::vector<ObjectEvidence> objects;
 };
 
@@ -202,6 +210,14 @@ class HeadContext {
   double window_s_;
   double noise_deg_ = 0.0;
 };
+
+// The fixation scene of one case: its head samples in [t_start, t_end] (with the road ahead and
+// head-down flags) and its confirmed road users' bearing trajectories, fixations segmented.
+Scene SceneOf(const std::vector<DetectionGaze>& detections, const std::vector<EgoPose>& ego,
+              const HeadContext& head, double t_start, double t_end, const EvidenceOptions& options);
+
+// The content decision's score of a case (higher: more attentive).
+double ContentScore(const ContentEvidence& c);
 
 // Evidence of one case from its detections (DetectionGaze with positions) and the ego poses.
 CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,

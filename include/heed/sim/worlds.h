@@ -26,6 +26,7 @@ enum class LowMode {
   kOneSide,      // engaged with one side only; the other side's road users are never checked
   kLate,         // glances only at road users that are close or have been in view for long
   kSlowPursuit,  // drowsy: the head drifts slowly after what it means to look at, never arrives
+  kShifting,     // shifts gaze as often as a regular driver, but to nothing or fixed directions
 };
 const char* LowModeName(LowMode m);
 
@@ -57,6 +58,7 @@ struct WorldParams {
   // Head-pose measurement.
   double head_hz = 30.0;
   double head_gain = 1.0;         // head yaw = gain * gaze bearing (the eyes do the rest)
+  double head_lag_s = 0.0;        // ... of the gaze this long before (the head trails the eyes)
   double head_bias_deg = 0.0;     // neutral offset left in the calibration
   double eye_offset_m = 0.0;      // drive.yaml's eye point is this far off the true one
   double head_noise_deg = 1.5;
@@ -70,10 +72,15 @@ struct WorldParams {
   int laps_per_driver = 5;
   double low_share = 0.4;
   std::vector<std::pair<LowMode, double>> low_modes;  // weights of the failure modes
+  // Regular drivers' style: long looks at road users (dwell medians 1-2.2 s) and glances at the
+  // mirrors and the instruments instead of checks into random directions (family `fast`).
+  bool long_looks_and_mirrors = false;
 };
 
 // The named families: `junction`, `crossroads`, `roundabout`, `crossing`, `harsh`, `sparse`,
-// `arterial`.
+// `arterial`, `fast` (inattention that is not slow: low drivers shift gaze as often as regular
+// ones, to nothing or fixed directions; regular ones hold long looks on road users and glance at
+// mirrors and instruments; head 15-60 Hz).
 std::vector<std::string> WorldFamilies();
 // One study's world, drawn from `family` with `seed`; an unknown family is an error.
 Result<WorldParams> DrawWorld(const std::string& family, uint64_t seed);
