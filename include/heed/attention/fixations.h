@@ -32,7 +32,7 @@ struct FixationOptions {
   // The head's gain and lag, estimated per drive on this grid.
   double gain_min = 0.6, gain_max = 1.0, gain_step = 0.02;
   double lag_max_s = 0.3, lag_step_s = 0.02;
-  double calib_sigma_deg = 2.0;  // kernel on the residual to moving road users' bearings
+  double calib_sigma_deg = 1.0;  // kernel on the residual to moving road users' bearings
   double calib_min_off_deg = 8.0;  // only samples this far off the road ahead
   std::string Validate() const;
 };
