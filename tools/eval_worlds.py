@@ -29,7 +29,7 @@ from eval_study import seeds_of  # noqa: E402  (the same seed ranges as the stud
 # The content decision (evidence.cc ContentScore, analysis.cc): the study's cases split by two
 # means of attention_score. Leave-one-family-out compares it with an absolute mark on the same
 # score chosen on the other families (THRESHOLDS).
-THRESHOLDS = [round(0.02 * k, 2) for k in range(1, 40)]
+THRESHOLDS = [round(-4.0 + 0.05 * k, 2) for k in range(0, 91)]  # the score's range
 
 
 def labels_of(out):

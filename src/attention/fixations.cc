@@ -272,15 +272,10 @@ void ExplainFixations(const SceneHead& h, const std::vector<SceneTrack>& tracks,
     const bool pursuit = on_user && best_sweep >= o.pursuit_sweep_deg;
     if (static_cast<double>(n_down) >= o.down_share * static_cast<double>(m)) {
       f.content = Content::kDown;
-    } else if (pursuit) {
-      // Following a road user whose bearing moves, even across the road ahead (crossing or
-      // oncoming traffic): the head follows it, not the road.
-      f.content = Content::kPursuit;
-      f.track = best_id;
     } else if (off <= o.ahead_deg) {
       f.content = Content::kAhead;
     } else if (on_user) {
-      f.content = Content::kStillUser;
+      f.content = pursuit ? Content::kPursuit : Content::kStillUser;
       f.track = best_id;
     } else if (f.constant_rms_deg <= tol_const) {
       f.content = Content::kNothing;
