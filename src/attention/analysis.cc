@@ -75,10 +75,8 @@ void AddEvidence(const std::vector<EgoPose>& ego, const HeadContext& head,
     ExplainFixations(s.head, s.tracks, cal, fo, &s.fixations);
     r.evidence->calibration = cal;
     r.evidence->content = SummariseFixations(s.fixations);
-    if (!options.evidence.legacy_decision) {
-      r.evidence->attention_score = ContentScore(r.evidence->content);
-      r.evidence->limiting = "content";
-    }
+    r.evidence->attention_score = ContentScore(r.evidence->content);
+    r.evidence->limiting = "content";
     if (!options.keep_detections) {
       r.detections.clear();
       r.detections.shrink_to_fit();

@@ -500,8 +500,7 @@ std::string EvidenceOptions::Validate() const {
     return "regular_threshold must be in [0, 1]";
   }
   if (!(proximity_scale_m > 0)) return "proximity_scale_m must be > 0";
-  if (!(evidence_scale > 0 && hold_share_scale > 0 && head_down_scale > 0 &&
-        both_sides_scale > 0)) {
+  if (!(head_down_scale > 0)) {
     return "the decision scales must be > 0";
   }
   if (!(shift_rate_scale > 0 && still_off_scale > 0 && engaged_hold_scale > 0 &&
@@ -752,23 +751,17 @@ CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
   }
   if (w_all > 0) ev.pursuit_share = w_pursuit / w_all;
   // The decision's components; the smallest sets the score and names the reason.
-  std::vector<std::pair<double, const char*>> parts;
-  if (o.legacy_decision) {
-    parts = {{ev.evidence / o.evidence_scale, "looked"},
-             {1.0 - ev.forward_hold_share / o.hold_share_scale, "forward"},
-             {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"},
-             {std::min(ev.look_left_share, ev.look_right_share) / o.both_sides_scale, "both_ways"}};
-  } else {
-    parts = {{ev.shift_rate_per_min / o.shift_rate_scale, "scanning"},
-             {1.0 - ev.still_off_share / o.still_off_scale, "stares"},
-             {1.0 - ev.forward_hold_share / o.engaged_hold_scale, "forward"},
-             {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"},
-             {ev.saccade_share / o.saccade_scale, "saccades"}};
-    if (ev.both_sides_demanded) {
-      parts.emplace_back(
-          std::min(ev.engaged_left_share, ev.engaged_right_share) / o.both_sides_engaged_scale,
-          "both_ways");
-    }
+  // The engagement components (reported; --method heed decides on the content, analysis.cc).
+  std::vector<std::pair<double, const char*>> parts = {
+      {ev.shift_rate_per_min / o.shift_rate_scale, "scanning"},
+      {1.0 - ev.still_off_share / o.still_off_scale, "stares"},
+      {1.0 - ev.forward_hold_share / o.engaged_hold_scale, "forward"},
+      {1.0 - ev.head_down_share / o.head_down_scale, "eyes_up"},
+      {ev.saccade_share / o.saccade_scale, "saccades"}};
+  if (ev.both_sides_demanded) {
+    parts.emplace_back(
+        std::min(ev.engaged_left_share, ev.engaged_right_share) / o.both_sides_engaged_scale,
+        "both_ways");
   }
   const auto* worst = &parts[0];
   for (const auto& p : parts) {

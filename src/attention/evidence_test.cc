@@ -116,9 +116,7 @@ TEST(EvidenceTest, FacingForwardPastParkedCarsIsNotLooking) {
     s.objects.push_back({100 + k, ObjectClass::kVehicle, [x](double) { return Vec2{x, 3.0}; }});
   }
   s.yaw_deg = [](double) { return 0.3; };  // the head stays on the road ahead
-  EvidenceOptions legacy;
-  legacy.legacy_decision = true;
-  const CaseEvidence ev = s.Evidence(legacy);
+  const CaseEvidence ev = s.Evidence();
   ASSERT_GE(ev.objects.size(), 4u);
   EXPECT_GT(ev.forward_hold_share, 0.9);
   size_t seen_in_zones = 0;
@@ -130,8 +128,6 @@ TEST(EvidenceTest, FacingForwardPastParkedCarsIsNotLooking) {
   }
   EXPECT_GT(seen_in_zones, 0u);  // the paper's metric would count these as observed
   EXPECT_LT(ev.evidence, 0.1);
-  EXPECT_LT(ev.attention_score, 0.5);
-  EXPECT_TRUE(ev.limiting == "forward" || ev.limiting == "looked") << ev.limiting;
 }
 
 TEST(EvidenceTest, PursuitOfACrossingCar) {
@@ -175,13 +171,9 @@ TEST(EvidenceTest, OneSideOnlyFailsBothWays) {
   s.objects.push_back({2, ObjectClass::kPedestrian, [](double) { return Vec2{8.0, -5.0}; }});
   const double left = RadToDeg(std::atan2(5.0, 8.0));
   s.yaw_deg = [left](double t) { return std::fmod(t, 2.0) < 1.0 ? left : 0.0; };
-  EvidenceOptions legacy;
-  legacy.legacy_decision = true;
-  const CaseEvidence ev = s.Evidence(legacy);
+  const CaseEvidence ev = s.Evidence();
   EXPECT_GT(ev.look_left_share, 0.3);
   EXPECT_EQ(ev.look_right_share, 0.0);
-  EXPECT_EQ(ev.limiting, "both_ways");
-  EXPECT_LT(ev.attention_score, 0.5);
   EXPECT_NEAR(ev.evidence_right, 0.0, 1e-9);
   EXPECT_NEAR(ev.evidence_left, 1.0, 1e-9);
 }

@@ -43,17 +43,7 @@ struct EvidenceOptions {
   double near_path_weight = 2.0;  // vulnerable road user within the ego's path corridor
   double near_path_half_width_m = 2.5;
   double proximity_scale_m = 10.0;  // weight * scale / (scale + closest distance)
-  // Decision. Four components, each scaled so that 0.5 is its pass mark:
-  //   looked    = evidence / evidence_scale                  (>= 25 % of road users looked at)
-  //   forward   = 1 - forward_hold_share / hold_share_scale  (<= 20 % of the time in holds)
-  //   eyes_up   = 1 - head_down_share / head_down_scale      (<= 10 % of the time head down)
-  //   both_ways = min(look_left, look_right) / both_sides_scale (>= 10 % of the time each way)
-  // attention_score = the smallest (clipped to [0, 1]); regular when it reaches
-  // regular_threshold. None of this is fitted to labels.
-  double evidence_scale = 0.5;
-  double hold_share_scale = 0.4;
-  double head_down_scale = 0.2;
-  double both_sides_scale = 0.2;
+  double head_down_scale = 0.2;  // eyes_up = 1 - head_down_share / this (reported component)
   // --method heed: regular when the content score reaches this; NaN (the default): the boundary
   // between the two means of the study's scores (relative, like the paper's cascade).
   double regular_threshold = kNaN;
@@ -109,7 +99,6 @@ struct EvidenceOptions {
   double engaged_hold_scale = 1.4;
   double both_sides_engaged_scale = 0.04;
   double saccade_scale = 0.8;
-  bool legacy_decision = false;  // the previous decision (looked/forward/eyes_up/both_ways)
   // What the head rests on (issue #20): fixations explained by content; this decides.
   FixationOptions fixation;
   std::string Validate() const;
