@@ -22,17 +22,9 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from eval_study import seeds_of  # noqa: E402  (the same seed ranges as the other evaluations)
+from eval_worlds import labels_of  # noqa: E402  (drivers.csv read the same way)
 
 METHODS = ("paper", "heed")
-
-
-def labels_of(out):
-    got = {}
-    for r in csv.DictReader(open(os.path.join(out, "drivers.csv"))):
-        for k, v in r.items():
-            if k.startswith("lap_") and v:
-                got[(r["driver"], int(k[4:]))] = v
-    return got
 
 
 def families_of(gen, spec):
