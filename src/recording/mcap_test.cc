@@ -22,6 +22,7 @@
 #include <zstd.h>
 
 #include "heed/recording/mcap_writer.h"
+#include "src/testing/bounded.h"
 
 namespace heed::recording {
 namespace {
@@ -685,6 +686,11 @@ std::string File(const std::vector<std::string>& chunks) {
   return f + kMagic;
 }
 
+// Peak memory is asserted only without sanitizers: ASan's quarantine keeps freed blocks resident
+// and a forked child starts with its parent's pages, so there the behaviour is checked and the
+// bound in the release build (as src/cli/cli_test.cc's RunHeedLimited does).
+constexpr bool kBoundPeak = heed::testing::kCapAddressSpace;
+
 // Runs `body` in a child process; returns its exit code and peak resident set (MiB).
 std::pair<int, long> InChild(const std::function<int()>& body) {
   const pid_t pid = fork();
@@ -716,7 +722,7 @@ TEST(McapHostile, ChunksThatDeclareMoreThanTheyHoldAllocateWhatTheyHold) {
     return named ? 2 : 3;
   });
   EXPECT_EQ(code, 2);
-  EXPECT_LT(peak_mib, 300) << "peak resident set of the reading process (MiB)";
+  if (kBoundPeak) EXPECT_LT(peak_mib, 300) << "peak resident set of the reading process (MiB)";
 }
 
 // Three chunks of 24 MiB each (held once decompressed), covering the same time, so the merge
@@ -768,13 +774,13 @@ TEST(McapHostile, OverlappingChunksStayWithinTheHeldBytesBudget) {
     return read(40ull << 20, &e);
   });
   EXPECT_EQ(refused, 2);
-  EXPECT_LT(refused_mib, 300);
+  if (kBoundPeak) EXPECT_LT(refused_mib, 300);
   const auto [read_all, read_mib] = InChild([&]() {
     std::string e;
     return read(100ull << 20, &e);
   });
   EXPECT_EQ(read_all, 0);
-  EXPECT_LT(read_mib, 400);
+  if (kBoundPeak) EXPECT_LT(read_mib, 400);
   McapReaderOptions bad;
   bad.max_held_chunk_bytes = 1000;
   EXPECT_NE(bad.Validate().find("max_held_chunk_bytes"), std::string::npos);
