@@ -68,13 +68,20 @@ namespace {
 using Json = nlohmann::json;
 using OJson = nlohmann::ordered_json;
 
-// The shape of a JSON value, from a JSON Schema or inferred from messages.
+// The shape of a JSON value, from a JSON Schema or inferred from messages. A property is its
+// own struct, not std::pair<std::string, JNode>: a pair needs JNode complete where JNode is
+// declared (clang with libstdc++ refuses it), a vector of an incomplete type does not.
+struct JProp;
 struct JNode {
   enum Kind : uint8_t { kUnknown, kBool, kInt, kNumber, kString, kBytes, kObject, kArray };
   Kind kind = kUnknown;
-  std::vector<std::pair<std::string, JNode>> props;  // kObject, in order
-  std::vector<JNode> items;                          // kArray: one element
-  std::map<std::string, size_t> index;               // Infer: key -> props index
+  std::vector<JProp> props;             // kObject, in order
+  std::vector<JNode> items;             // kArray: one element
+  std::map<std::string, size_t> index;  // Infer: key -> props index
+};
+struct JProp {
+  std::string first;
+  JNode second;
 };
 
 Status FromSchema(const OJson& s, int depth, JNode* out) {
@@ -112,7 +119,7 @@ Status FromSchema(const OJson& s, int depth, JNode* out) {
       for (auto it = p->begin(); it != p->end(); ++it) {
         JNode child;
         HEED_RETURN_IF_ERROR(FromSchema(it.value(), depth + 1, &child));
-        out->props.emplace_back(it.key(), std::move(child));
+        out->props.push_back(JProp{it.key(), std::move(child)});
       }
     }
   } else if (type == "array") {
@@ -144,7 +151,7 @@ void Infer(const OJson& v, int depth, JNode* n) {
           n->index.erase(at);
           continue;
         }
-        n->props.emplace_back(it.key(), JNode{});
+        n->props.push_back(JProp{it.key(), JNode{}});
       }
       Infer(it.value(), depth + 1, &n->props[at->second].second);
     }
