@@ -722,7 +722,9 @@ TEST(McapHostile, ChunksThatDeclareMoreThanTheyHoldAllocateWhatTheyHold) {
     return named ? 2 : 3;
   });
   EXPECT_EQ(code, 2);
-  if (kBoundPeak) EXPECT_LT(peak_mib, 300) << "peak resident set of the reading process (MiB)";
+  if (kBoundPeak) {
+    EXPECT_LT(peak_mib, 300) << "peak resident set of the reading process (MiB)";
+  }
 }
 
 // Three chunks of 24 MiB each (held once decompressed), covering the same time, so the merge
@@ -774,13 +776,17 @@ TEST(McapHostile, OverlappingChunksStayWithinTheHeldBytesBudget) {
     return read(40ull << 20, &e);
   });
   EXPECT_EQ(refused, 2);
-  if (kBoundPeak) EXPECT_LT(refused_mib, 300);
+  if (kBoundPeak) {
+    EXPECT_LT(refused_mib, 300);
+  }
   const auto [read_all, read_mib] = InChild([&]() {
     std::string e;
     return read(100ull << 20, &e);
   });
   EXPECT_EQ(read_all, 0);
-  if (kBoundPeak) EXPECT_LT(read_mib, 400);
+  if (kBoundPeak) {
+    EXPECT_LT(read_mib, 400);
+  }
   McapReaderOptions bad;
   bad.max_held_chunk_bytes = 1000;
   EXPECT_NE(bad.Validate().find("max_held_chunk_bytes"), std::string::npos);
