@@ -336,6 +336,11 @@ if(HEED_BUILD_TESTS)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/blind_worlds/check_readable.py
             --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/blind_worlds_check)
   set_tests_properties(blind_worlds_readable PROPERTIES TIMEOUT 300)
+  # analyze / ingest / monitor / report byte for byte as data/golden/outputs.sha256 records them
+  # (simulated folders, bags, MCAP and the shared real bags; ~10 s): a refactor keeps them.
+  add_test(NAME golden_outputs_unchanged
+    COMMAND sh -c "${CMAKE_CURRENT_SOURCE_DIR}/tools/golden/outputs.sh $<TARGET_FILE:heed> ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data | diff -u ${CMAKE_CURRENT_SOURCE_DIR}/data/golden/outputs.sha256 -")
+  set_tests_properties(golden_outputs_unchanged PROPERTIES TIMEOUT 300)
 endif()
 
 if(HEED_BUILD_BENCH)
