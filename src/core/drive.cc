@@ -74,6 +74,12 @@ Vec2 VehicleFromMap(const EgoPose& pose, Vec2 map_point) {
   return {c * dx + s * dy, -s * dx + c * dy};
 }
 
+Vec2 MapFromVehicle(const EgoPose& pose, Vec2 vehicle_point) {
+  const double c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
+  return {pose.x_m + c * vehicle_point.x - s * vehicle_point.y,
+          pose.y_m + s * vehicle_point.x + c * vehicle_point.y};
+}
+
 EgoPose InterpolateEgo(const std::vector<EgoPose>& ego, double t) {
   if (ego.empty()) return {};
   if (t <= ego.front().t) return ego.front();

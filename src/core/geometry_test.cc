@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "heed/core/drive.h"
 
 namespace heed {
@@ -59,6 +61,17 @@ TEST(GeometryTest, BoundingBox) {
   EXPECT_EQ(b.max_x, 3);
   EXPECT_EQ(b.min_y, -4);
   EXPECT_EQ(b.max_y, 7);
+}
+
+TEST(MapVehicleTransform, KnownAnswerAndRoundTrip) {
+  const EgoPose pose{.t = 0, .x_m = 10, .y_m = -4, .heading_rad = M_PI / 2};
+  // Heading north: a point 3 m ahead and 1 m left of the car is 1 m west, 3 m north of it.
+  const Vec2 m = MapFromVehicle(pose, {3, 1});
+  EXPECT_NEAR(m.x, 9, 1e-12);
+  EXPECT_NEAR(m.y, -1, 1e-12);
+  const Vec2 back = VehicleFromMap(pose, m);
+  EXPECT_NEAR(back.x, 3, 1e-12);
+  EXPECT_NEAR(back.y, 1, 1e-12);
 }
 
 }  // namespace

@@ -51,6 +51,8 @@ EgoPose InterpolateEgo(const std::vector<EgoPose>& ego, double t);
 
 // A map-frame point in the vehicle frame of `pose` (x ahead, y left).
 Vec2 VehicleFromMap(const EgoPose& pose, Vec2 map_point);
+// A vehicle-frame point of `pose` in the map frame (the inverse of VehicleFromMap).
+Vec2 MapFromVehicle(const EgoPose& pose, Vec2 vehicle_point);
 
 struct LapInterval {
   int lap = 1;
