@@ -337,10 +337,13 @@ if(HEED_BUILD_TESTS)
             --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/blind_worlds_check)
   set_tests_properties(blind_worlds_readable PROPERTIES TIMEOUT 300)
   # analyze / ingest / monitor / report byte for byte as data/golden/outputs.sha256 records them
-  # (simulated folders, bags, MCAP and the shared real bags; ~10 s): a refactor keeps them.
-  add_test(NAME golden_outputs_unchanged
-    COMMAND sh -c "${CMAKE_CURRENT_SOURCE_DIR}/tools/golden/outputs.sh $<TARGET_FILE:heed> ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data | diff -u ${CMAKE_CURRENT_SOURCE_DIR}/data/golden/outputs.sha256 -")
-  set_tests_properties(golden_outputs_unchanged PROPERTIES TIMEOUT 300)
+  # (simulated folders, bags, MCAP and the shared real bags; ~10 s): a refactor keeps them. The
+  # release build only: the sanitizer builds' code generation moves the last digits of K-Means.
+  if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT HEED_SANITIZE)
+    add_test(NAME golden_outputs_unchanged
+      COMMAND sh -c "${CMAKE_CURRENT_SOURCE_DIR}/tools/golden/outputs.sh $<TARGET_FILE:heed> ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data | diff -u ${CMAKE_CURRENT_SOURCE_DIR}/data/golden/outputs.sha256 -")
+    set_tests_properties(golden_outputs_unchanged PROPERTIES TIMEOUT 300)
+  endif()
 endif()
 
 if(HEED_BUILD_BENCH)
