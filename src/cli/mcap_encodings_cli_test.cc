@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <vector>
 
 #include "src/testing/test_util.h"
 
@@ -26,34 +27,42 @@ const char* kDrives[] = {"A", "B", "C", "D", "E", "F", "G"};
 
 class McapEncodingsTest : public ::testing::Test {
  protected:
+  // ctest runs each test in its own process: the suite simulates the study once per process,
+  // and each test re-encodes only the drives it reads (Encode), not all 7 in every encoding.
   static void SetUpTestSuite() {
     dir_ = new ScratchDir();
     const RunResult r =
         RunHeed("simulate --quiet --seed 3 --format mcap --out " + dir_->Sub("ros2"));
     ASSERT_EQ(r.exit_code, 0) << r.output;
-    const std::string tools = std::string(HEED_SOURCE_DIR) + "/tools/mcap";
-    ASSERT_TRUE(fs::exists(tools + "/node_modules/protobufjs"))
-        << "the npm packages of tools/mcap (scripts/setup.sh) are missing";
-    for (const char* mode : {"jsonschema", "json", "protobuf"}) {
-      const std::string out = dir_->Sub(mode);
-      fs::create_directories(out);
-      std::string args;
-      for (const char* d : kDrives) {
-        args += fmt::format(" {}/drive_{}.mcap {}/drive_{}.mcap", dir_->Sub("ros2"), d, out, d);
-        fs::copy_file(fmt::format("{}/drive_{}.yaml", dir_->Sub("ros2"), d),
-                      fmt::format("{}/drive_{}.yaml", out, d));
-      }
-      for (const char* f : {"topics.yaml", "sites.geojson"}) {
-        fs::copy_file(dir_->Sub(std::string("ros2/") + f), out + "/" + f);
-      }
-      const RunResult n = RunShell("cd " + tools + " && node reencode.mjs " + mode + args);
-      ASSERT_EQ(n.exit_code, 0) << n.output;
-    }
   }
   static void TearDownTestSuite() {
     delete dir_;
     dir_ = nullptr;
   }
+  // The drives `drives` of the ros2 recording written as `mode` under dir_/mode.
+  static void Encode(const char* mode, const std::vector<const char*>& drives) {
+    const std::string tools = std::string(HEED_SOURCE_DIR) + "/tools/mcap";
+    ASSERT_TRUE(fs::exists(tools + "/node_modules/protobufjs"))
+        << "the npm packages of tools/mcap (scripts/setup.sh) are missing";
+    const std::string out = dir_->Sub(mode);
+    fs::create_directories(out);
+    std::string args;
+    for (const char* d : drives) {
+      if (fs::exists(fmt::format("{}/drive_{}.mcap", out, d))) continue;
+      args += fmt::format(" {}/drive_{}.mcap {}/drive_{}.mcap", dir_->Sub("ros2"), d, out, d);
+      fs::copy_file(fmt::format("{}/drive_{}.yaml", dir_->Sub("ros2"), d),
+                    fmt::format("{}/drive_{}.yaml", out, d));
+    }
+    for (const char* f : {"topics.yaml", "sites.geojson"}) {
+      if (!fs::exists(out + "/" + f)) {
+        fs::copy_file(dir_->Sub(std::string("ros2/") + f), out + "/" + f);
+      }
+    }
+    if (args.empty()) return;
+    const RunResult n = RunShell("cd " + tools + " && node reencode.mjs " + mode + args);
+    ASSERT_EQ(n.exit_code, 0) << n.output;
+  }
+  static std::vector<const char*> AllDrives() { return {std::begin(kDrives), std::end(kDrives)}; }
   static std::string Recordings(const std::string& sub) {
     std::string s;
     for (const char* d : kDrives) s += fmt::format(" {}/drive_{}.mcap", dir_->Sub(sub), d);
@@ -68,6 +77,9 @@ class McapEncodingsTest : public ::testing::Test {
 ScratchDir* McapEncodingsTest::dir_ = nullptr;
 
 TEST_F(McapEncodingsTest, InspectShowsTheRealEncodings) {
+  for (const char* mode : {"jsonschema", "json", "protobuf"}) {
+    ASSERT_NO_FATAL_FAILURE(Encode(mode, {"A"}));
+  }
   RunResult r = RunHeed("inspect " + dir_->Sub("protobuf/drive_A.mcap"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("geometry_msgs/PoseStamped"), std::string::npos) << r.output;
@@ -90,6 +102,7 @@ TEST_F(McapEncodingsTest, AnalyzeGivesTheCasesOfTheRos2Recording) {
   ASSERT_GT(std::count(cases.begin(), cases.end(), '\n'), 20);
   for (const char* mode : {"jsonschema", "protobuf"}) {
     SCOPED_TRACE(mode);
+    ASSERT_NO_FATAL_FAILURE(Encode(mode, AllDrives()));
     const std::string out = dir_->Sub(std::string("out_") + mode);
     r = Analyze(mode, out);
     ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -102,6 +115,9 @@ TEST_F(McapEncodingsTest, IngestGivesTheFoldersOfTheRos2Recording) {
   // Schemaless json has no type name, so it cannot play head or ego (they check the type).
   for (const char* mode : {"ros2", "jsonschema", "protobuf"}) {
     SCOPED_TRACE(mode);
+    if (std::string(mode) != "ros2") {
+      ASSERT_NO_FATAL_FAILURE(Encode(mode, {"C"}));
+    }
     const RunResult r = RunHeed(fmt::format("ingest -q {}/drive_C.mcap --topics {}/topics.yaml "
                                             "--out {}",
                                             dir_->Sub(mode), dir_->Sub(mode),
@@ -159,6 +175,9 @@ TEST_F(McapEncodingsTest, InspectJsonlGivesTheMessagesOfTheRos2Recording) {
   std::vector<std::string> want;
   for (const char* mode : {"ros2", "jsonschema", "json", "protobuf"}) {
     SCOPED_TRACE(mode);
+    if (std::string(mode) != "ros2") {
+      ASSERT_NO_FATAL_FAILURE(Encode(mode, {"A"}));
+    }
     const std::string out = dir_->Sub(std::string("A_") + mode + ".jsonl");
     const RunResult r = RunHeed(fmt::format("inspect -q {}/drive_A.mcap --jsonl {}",
                                             dir_->Sub(mode), out));
