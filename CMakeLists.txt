@@ -168,6 +168,7 @@ add_library(heed_cli
   src/cli/localise.cc
   src/cli/monitor.cc
   src/cli/recording.cc
+  src/cli/fleet.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
@@ -193,6 +194,27 @@ target_link_libraries(heed_vision PRIVATE heed_headpose CLI11::CLI11)
 set_target_properties(heed_vision PROPERTIES CXX_VISIBILITY_PRESET hidden)
 if(NOT HEED_TSAN)  # the TSan build checks the parallel analysis paths, not OpenCV's threads
   add_dependencies(heed heed_vision)
+endif()
+
+# `import heed` (issue #21): the pybind11 module _heed for Debian's /usr/bin/python3 and the
+# package python/heed, both put in BUILD/python, where `heed fleet` (beside it) finds them. Not in
+# the sanitizer builds: an instrumented module cannot load into Debian's uninstrumented Python.
+if(NOT HEED_SANITIZE AND NOT HEED_TSAN AND NOT HEED_FUZZ)
+  set(PYBIND11_FINDPYTHON ON)
+  set(Python_EXECUTABLE /usr/bin/python3)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(_heed MODULE NO_EXTRAS src/python/module.cc src/python/part.cc
+    src/python/compat.cc)
+  target_link_libraries(_heed PRIVATE heed_lib heed_recording)
+  target_include_directories(_heed PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(_heed PRIVATE HEED_VERSION="${PROJECT_VERSION}")
+  set_target_properties(_heed PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  add_custom_target(heed_python_package ALL
+    COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/python/heed
+            ${CMAKE_BINARY_DIR}/python/heed
+    COMMENT "heed's Python package into ${CMAKE_BINARY_DIR}/python")
+  add_dependencies(_heed heed_python_package)
+  add_dependencies(heed _heed)
 endif()
 
 # Tools.
@@ -336,6 +358,18 @@ if(HEED_BUILD_TESTS)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/blind_worlds/check_readable.py
             --heed $<TARGET_FILE:heed> --work ${CMAKE_CURRENT_BINARY_DIR}/blind_worlds_check)
   set_tests_properties(blind_worlds_readable PROPERTIES TIMEOUT 300)
+  # `import heed` and `heed fleet` on a real Dask cluster (issue #21; pytest with Debian's
+  # /usr/bin/python3, python3-pytest, python3-distributed): the module against `heed analyze`
+  # (~15 s), the fleet with a dask-scheduler and two workers on 127.0.0.1 (~60 s).
+  if(TARGET _heed)
+    foreach(py_case module fleet)
+      add_test(NAME python_${py_case}
+        COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider
+                ${CMAKE_CURRENT_SOURCE_DIR}/python/tests/test_${py_case}.py)
+      set_tests_properties(python_${py_case} PROPERTIES TIMEOUT 300 ENVIRONMENT
+        "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HEED_BINARY=$<TARGET_FILE:heed>;HEED_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
+    endforeach()
+  endif()
   # analyze / ingest / monitor / report byte for byte as data/golden/outputs.sha256 records them
   # (simulated folders, bags, MCAP and the shared real bags; ~10 s): a refactor keeps them. The
   # release build only: the sanitizer builds' code generation moves the last digits of K-Means.

@@ -20,6 +20,8 @@
 
 namespace heed::cli {
 
+void RegisterFleet(CLI::App& app, CommandContext& ctx);  // fleet.cc (issue #21)
+
 namespace {
 // libheed_vision.so, loaded once for the life of the process.
 Result<void*> OpenVisionPlugin() {
@@ -88,6 +90,7 @@ int RunCli(int argc, char** argv) {
   RegisterMonitor(app, ctx);
   RegisterInspect(app, ctx);
   RegisterIngest(app, ctx);
+  RegisterFleet(app, ctx);
   // The commands that need OpenCV and dlib (headpose, detect) live in a plugin
   // (libheed_vision.so beside the executable) so that their ~250 shared libraries are loaded
   // only for them.
