@@ -76,13 +76,22 @@ def summary(name, wall, f, n_workers):
     task_s = sum(x["seconds"] or 0 for x in recs if x["status"] == "done")
     n_done = sum(1 for x in recs if x["status"] == "done")
     rss = f.get("worker_peak_rss_mib", {})
-    overhead = (wall * n_workers - task_s) / max(1, n_done)
+    # Per task: the workers' time in the task phase (first submit to last result) not spent
+    # inside heed's task (scheduling, pickling, transfer, the client writing the part).
+    overhead = (f["tasks_seconds"] * n_workers - task_s) / max(1, n_done)
     return {"run": name, "wall_s": round(wall, 2), "recordings": len(recs), "done": n_done,
             "reused": f["summary"]["reused"], "per_s": round(len(recs) / wall, 2),
             "task_s_mean": round(task_s / max(1, n_done), 4),
             "overhead_s_per_task": round(overhead, 4), "classify_s": f["classify_seconds"],
-            "fleet_seconds": f["seconds"], "peak_rss_mib": sorted(rss.values()),
+            "fleet_seconds": f["seconds"], "cluster_start_s": f["cluster_seconds"],
+            "tasks_s": f["tasks_seconds"],
+            "tasks_per_s": round(n_done / f["tasks_seconds"], 2) if n_done else None, "peak_rss_mib": sorted(rss.values()),
             "cases": f["summary"]["cases"]}
+
+
+def strip_added(path):
+    rows = list(csv.reader(open(path)))
+    return "".join(",".join(r[:-3]) + "\n" for r in rows)
 
 
 def main():
@@ -91,6 +100,7 @@ def main():
     p.add_argument("--work", required=True)
     p.add_argument("--n", type=int, default=200)
     p.add_argument("--format", default="folder", choices=["folder", "bag", "mcap"])
+    p.add_argument("--repeat", type=int, default=3, help="pairs of 1- and 2-worker runs")
     a = p.parse_args()
     heed = os.path.abspath(a.heed)
     os.makedirs(a.work, exist_ok=True)
@@ -98,12 +108,18 @@ def main():
     manifest = make_recordings(heed, a.work, a.n, a.format)
     print(f"recordings ready ({time.monotonic() - t0:.1f} s)", file=sys.stderr)
     results = []
-    for w in (1, 2):
-        out = os.path.join(a.work, f"out_local{w}")
-        shutil.rmtree(out, ignore_errors=True)
-        wall, f = fleet(heed, manifest, out, "--workers", str(w))
-        results.append(summary(f"local --workers {w}", wall, f, w))
-        print(json.dumps(results[-1]), file=sys.stderr)
+    # 1 and 2 local workers alternated (the machine's speed drifts): ratios within a pair.
+    ratios = []
+    for rep in range(a.repeat):
+        pair = []
+        for w in (1, 2):
+            out = os.path.join(a.work, f"out_local{w}")
+            shutil.rmtree(out, ignore_errors=True)
+            wall, f = fleet(heed, manifest, out, "--workers", str(w))
+            results.append(summary(f"local --workers {w} (pair {rep + 1})", wall, f, w))
+            pair.append(results[-1])
+            print(json.dumps(results[-1]), file=sys.stderr)
+        ratios.append(round(pair[1]["tasks_per_s"] / pair[0]["tasks_per_s"], 2))
     # External scheduler + 2 heed fleet workers on loopback.
     sfile = os.path.join(a.work, "scheduler.json")
     if os.path.exists(sfile):
@@ -150,9 +166,11 @@ def main():
     t1 = time.monotonic()
     sh(heed, "analyze", "-q", *inputs, *flags, "--out", os.path.join(a.work, "out_analyze"))
     analyze_s = time.monotonic() - t1
-    ratio = results[0]["wall_s"] / results[1]["wall_s"]
+    same = strip_added(os.path.join(a.work, "out_external", "cases.csv")) == open(
+        os.path.join(a.work, "out_analyze", "cases.csv")).read()
     print(json.dumps({"results": results, "analyze_one_process_s": round(analyze_s, 2),
-                      "throughput_ratio_2_vs_1": round(ratio, 2),
+                      "cases_equal_analyze": same,
+                      "task_throughput_ratio_2_vs_1": ratios,
                       "cpus": os.cpu_count(), "loadavg_after": os.getloadavg()}, indent=1))
 
 

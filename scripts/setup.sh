@@ -28,6 +28,8 @@ PKGS=(
   clang libfuzzer-14-dev
   # bench/crash_consistency.py --during-write: SIGKILL injected at a write/rename syscall
   strace
+  # `import heed` (pybind11 module for /usr/bin/python3) and `heed fleet` on Dask (issue #21)
+  pybind11-dev python3-dev python3-distributed python3-pytest
 )
 missing=()
 for p in "${PKGS[@]}"; do

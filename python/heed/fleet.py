@@ -215,10 +215,9 @@ def analyze_task(path, topics, sites, options):
 
 def _write_atomic(path, data):
     tmp = f"{os.path.dirname(path)}/.{os.path.basename(path)}.tmp-{os.getpid()}"
+    # No fsync: a part cut short by a crash fails its hash and is recomputed, never used.
     with open(tmp, "wb") as f:
         f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
     os.replace(tmp, path)
 
 
@@ -347,6 +346,8 @@ def run(args):
     scheduler = "none"
     n_workers = 0
     peak_rss = {}
+    tasks_seconds = 0.0
+    cluster_seconds = 0.0
     if todo:
         try:
             import distributed
@@ -371,10 +372,12 @@ def run(args):
         except (OSError, TimeoutError) as e:
             raise FleetError(f"cannot reach the Dask scheduler {args.scheduler or '(local)'}: {e}",
                              EXIT_IO)
+        cluster_seconds = time.monotonic() - t_start
         try:
             n_workers = len(client.scheduler_info().get("workers", {}))
             _say(quiet, f"{len(todo)} recording(s) on {scheduler} "
                         f"({n_workers} worker(s) now)")
+            t_tasks = time.monotonic()
             futures = {}
             for r in todo:
                 f = client.submit(analyze_task, r.path, r.topics, r.sites, options,
@@ -406,6 +409,7 @@ def run(args):
                                 "seconds": round(res["seconds"], 4)}
                 _say(quiet, f"[{done}/{len(todo)}] {r.recording}: {parts[r.line].n_cases} "
                             f"case(s) on {res['worker']} in {res['seconds']:.2f} s")
+            tasks_seconds = time.monotonic() - t_tasks
             n_workers = max(n_workers, len(client.scheduler_info().get("workers", {})))
             try:
                 peak_rss = client.run(_peak_rss_mib)
@@ -451,7 +455,9 @@ def run(args):
         "sites": os.path.abspath(args.sites) if args.sites else "",
         "summary": {"recordings": len(rows), "done": len(parts) - n_reused, "reused": n_reused,
                     "failed": n_failed, "cases": s.n_cases},
-        "seconds": round(time.monotonic() - t_start, 3), "classify_seconds": round(fit_seconds, 4),
+        "seconds": round(time.monotonic() - t_start, 3),
+        "cluster_seconds": round(cluster_seconds, 3), "tasks_seconds": round(tasks_seconds, 3),
+        "classify_seconds": round(fit_seconds, 4),
         "worker_peak_rss_mib": peak_rss,
         "warnings": list(s.warnings) + extra_warnings,
         "recordings": []}
