@@ -205,7 +205,7 @@ if(NOT HEED_SANITIZE AND NOT HEED_TSAN AND NOT HEED_FUZZ)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_heed MODULE NO_EXTRAS src/python/module.cc src/python/part.cc
     src/python/compat.cc)
-  target_link_libraries(_heed PRIVATE heed_lib heed_recording)
+  target_link_libraries(_heed PRIVATE heed_lib heed_recording ${CMAKE_DL_LIBS})
   target_include_directories(_heed PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(_heed PRIVATE HEED_VERSION="${PROJECT_VERSION}")
   set_target_properties(_heed PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)

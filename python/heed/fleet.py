@@ -519,7 +519,12 @@ def worker(args, extra):
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    p = argparse.ArgumentParser(prog="heed fleet", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="heed fleet",
+        description="Many recordings on a Dask cluster: `run` maps a manifest's recordings over "
+                    "workers (one task each), fits once and writes DIR/cases.csv, drivers.csv, "
+                    "model.json, fleet.json (docs/format.md); `worker` starts a Dask worker "
+                    "that runs heed's tasks.")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="Analyse a manifest of recordings on a Dask cluster")
     r.add_argument("manifest", help="CSV: recording[,topics,sites,vehicle,date]")

@@ -16,7 +16,12 @@
 #include <utility>
 #include <vector>
 
+#include <dlfcn.h>
+
+#include <filesystem>
+
 #include "heed/attention/cascade.h"
+#include "heed/recording/image_head.h"
 #include "heed/io/drive_folder.h"
 #include "heed/io/model_json.h"
 #include "heed/io/output_dir.h"
@@ -180,6 +185,37 @@ py::dict LabelColumns(const std::vector<attention::CaseLabels>& labels) {
   return out;
 }
 
+// The head-pose stage for `head.images` (heed/recording/image_head.h) from the vision plugin:
+// $HEED_VISION_PLUGIN, else libheed_vision.so in the folder above this module (BUILD/, where
+// the heed binary has it beside itself). Loaded once for the life of the process.
+Status LoadImageHead(std::string path) {
+  if (recording::GetImageHeadFactory() != nullptr) return {};
+  if (path.empty()) {
+    if (const char* env = std::getenv("HEED_VISION_PLUGIN"); env != nullptr && *env != '\0') {
+      path = env;
+    } else {
+      Dl_info info{};
+      if (dladdr(reinterpret_cast<void*>(&LoadImageHead), &info) == 0 || info.dli_fname == nullptr) {
+        return IoError("cannot find the module's own path to look for libheed_vision.so");
+      }
+      path = (std::filesystem::path(info.dli_fname).parent_path().parent_path() /
+              "libheed_vision.so")
+                 .string();
+    }
+  }
+  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (handle == nullptr) {
+    const char* e = dlerror();
+    return IoError(path + ": cannot load the vision plugin (head pose from images): " +
+                   (e ? e : "unknown error"));
+  }
+  using Get = recording::ImageHeadFactory (*)();
+  auto get = reinterpret_cast<Get>(dlsym(handle, "heed_image_head_factory"));
+  if (get == nullptr) return IoError(path + ": has no head-pose stage for images");
+  recording::SetImageHeadFactory(get());
+  return {};
+}
+
 // A classified study with the options it was classified with.
 struct Study {
   pl::StudyResult result;
@@ -232,6 +268,18 @@ PYBIND11_MODULE(_heed, m) {
         for (const auto& x : s.sites) names.push_back(x.name);
         return names;
       });
+
+  m.def(
+      "load_image_head",
+      [](const std::string& path) {
+        py::gil_scoped_release release;
+        if (auto st = hp::LoadImageHead(path); !st.ok()) hp::Throw(st);
+        return heed::recording::GetImageHeadFactory() != nullptr;
+      },
+      py::arg("path") = "",
+      "Installs the head-pose stage of topic maps with head.images from libheed_vision.so "
+      "(PATH, $HEED_VISION_PLUGIN, or BUILD/ above this module); done automatically when a "
+      "study's topic map names head.images.");
 
   m.def(
       "is_recording", [](const std::string& path) { return hp::pl::IsRecordingInput(path); },
