@@ -309,10 +309,14 @@ def run(args):
 
     build = build_identity()
     parts_dir = os.path.join(out_dir, "parts")
-    try:
-        os.makedirs(parts_dir, exist_ok=True)
-    except OSError as e:
-        raise FleetError(f"{parts_dir}: cannot create ({e.strerror})", EXIT_IO)
+
+    def write_part(name, data):  # DIR/parts/ made at the first part (nothing for a failed start)
+        try:
+            os.makedirs(parts_dir, exist_ok=True)
+            _write_atomic(os.path.join(parts_dir, name), data)
+        except OSError as e:
+            raise FleetError(f"{os.path.join(parts_dir, name)}: cannot write ({e.strerror})",
+                             EXIT_IO)
 
     # Parts already there (a previous run, killed or not) are reused.
     info = {}   # line -> dict for fleet.json
@@ -402,9 +406,8 @@ def run(args):
                     continue
                 meta = {"recording": r.path, "drive": r.drive, "worker": res["worker"],
                         "seconds": res["seconds"], "heed": build["version"]}
-                _write_atomic(os.path.join(parts_dir, r.key + ".part"), pbytes)
-                _write_atomic(os.path.join(parts_dir, r.key + ".json"),
-                              (json.dumps(meta, indent=1) + "\n").encode())
+                write_part(r.key + ".part", pbytes)
+                write_part(r.key + ".json", (json.dumps(meta, indent=1) + "\n").encode())
                 info[r.line] = {"status": "done", "worker": res["worker"],
                                 "seconds": round(res["seconds"], 4)}
                 _say(quiet, f"[{done}/{len(todo)}] {r.recording}: {parts[r.line].n_cases} "
@@ -517,6 +520,11 @@ def worker(args, extra):
     return dw.main()
 
 
+def _module_missing(e):
+    return FleetError(f"cannot import heed's module _heed ({e}): build the _heed target "
+                      f"(pybind11-dev, python3-dev) and run with Debian's /usr/bin/python3", EXIT_IO)
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     p = argparse.ArgumentParser(
@@ -555,6 +563,11 @@ def main(argv=None):
     except FleetError as e:
         print(f"heed: error: {e}", file=sys.stderr)
         return e.code
+    except ImportError as e:
+        if getattr(e, "name", "") != "_heed":
+            raise
+        print(f"heed: error: {_module_missing(e)}", file=sys.stderr)
+        return EXIT_IO
     except KeyboardInterrupt:
         return 130
 

@@ -265,3 +265,12 @@ def test_bad_manifest_lines(tmp_path, study):
         r = fleet(tmp_path / "m.csv", "--out", tmp_path / "out", "--workers", "1")
         assert r.returncode == 2 and want in r.stderr, (text, r.stderr)
     assert not (tmp_path / "out").exists()
+
+
+def test_unreachable_scheduler(study, tmp_path):
+    m = write_manifest(tmp_path / "m.csv", [(str(study / "drive_A"),)], columns=("recording",))
+    r = fleet(m, "--out", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:1",
+              "--connect-timeout-s", "1")
+    assert r.returncode == 4, r.stderr
+    assert "cannot reach the Dask scheduler tcp://127.0.0.1:1" in r.stderr
+    assert not (tmp_path / "out").exists()
