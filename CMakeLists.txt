@@ -66,7 +66,6 @@ add_library(heed_lib
   src/perception/lidar_camera.cc
   src/io/model_json.cc
   src/io/output_dir.cc
-  src/pipeline/analyze_folder.cc
   src/report/html_report.cc
   src/report/svg.cc
   src/report/tables.cc
@@ -155,6 +154,16 @@ add_library(heed_monitor
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 target_link_libraries(heed_monitor PUBLIC heed_lib PRIVATE PkgConfig::HTTPLIB)
 
+# The one way in (issue #26): any input (drive folder, bag, MCAP, rosbag2 folder) into a drive and
+# a drive into cases; analyze, report, monitor and ingest call it.
+add_library(heed_pipeline
+  src/pipeline/analyze_folder.cc
+  src/pipeline/inputs.cc
+  src/pipeline/replay_source.cc
+  src/pipeline/study.cc
+)
+target_link_libraries(heed_pipeline PUBLIC heed_lib heed_recording heed_monitor)
+
 # The command-line front end.
 add_library(heed_cli
   src/cli/errors.cc
@@ -171,7 +180,7 @@ add_library(heed_cli
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
-target_link_libraries(heed_cli PUBLIC heed_recording)
+target_link_libraries(heed_cli PUBLIC heed_recording heed_pipeline)
 # The live monitor as a ROS 1 node (METHOD.md M11, `heed monitor --ros`): the one library that
 # links roscpp (Debian libroscpp-dev, libstd-msgs-dev, libdiagnostic-msgs-dev); the core
 # libraries stay ROS-free. The per-message role decoding it uses is ROS-free (heed_recording).
@@ -244,6 +253,7 @@ if(HEED_BUILD_TESTS)
     src/cli/mcap_encodings_cli_test.cc
     src/cli/monitor_serve_test.cc
     src/cli/outputs_test.cc
+    src/pipeline/pipeline_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -20,6 +20,8 @@ foreach(name IN LISTS HEED_FUZZ_TARGETS)
     target_link_libraries(${name}_fuzz PRIVATE heed_fuzz_pose)
   elseif(name MATCHES "^(ros1_bag|mcap|ros1_decode|cdr_decode|msg_schema|topic_map)$")
     target_link_libraries(${name}_fuzz PRIVATE heed_recording)
+  elseif(name STREQUAL "drive_folder")  # pipeline::AnalyzeDriveFolder
+    target_link_libraries(${name}_fuzz PRIVATE heed_pipeline)
   else()
     target_link_libraries(${name}_fuzz PRIVATE heed_lib)
   endif()

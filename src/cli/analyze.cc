@@ -1,36 +1,18 @@
 #include <fmt/format.h>
 
-#include <chrono>
 #include <cstdio>
-#include <cstdlib>
-#include <filesystem>
-#include <map>
-#include <nlohmann/json.hpp>
-#include <set>
+#include <optional>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/recording.h"
-#include "heed/io/drive_folder.h"
 #include "heed/io/model_json.h"
 #include "heed/io/output_dir.h"
-#include "heed/pipeline/analyze_folder.h"
-#include "heed/recording/recording.h"
 
 namespace heed::cli {
 
 Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   auto log = [&](const std::string& msg) {
     if (!req.quiet) fmt::print(stderr, "{}\n", msg);
-  };
-  // HEED_TIMING=1 prints the wall time of each stage on stderr (for benchmarks).
-  const bool timing = std::getenv("HEED_TIMING") != nullptr;
-  const auto t_begin = std::chrono::steady_clock::now();
-  auto stage = [&](const char* what) {
-    if (!timing) return;
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_begin)
-            .count();
-    fmt::print(stderr, "timing: {:8.2f} ms  {}\n", ms, what);
   };
   if (req.drive_dirs.empty()) return InvalidInput("analyze: no drive folder given");
   if (req.out_dir.empty()) return InvalidInput("analyze: --out is required");
@@ -41,7 +23,7 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   {
     io::InputFiles inputs;
     for (const auto& d : req.drive_dirs) {
-      if (recording::IsRecordingPath(d)) {
+      if (pipeline::IsRecordingInput(d)) {
         inputs.Add(d, true);
       } else {
         inputs.AddFiles(d, {"head.csv", "objects.csv", "ego.csv", "drive.yaml"});
@@ -63,121 +45,30 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   if (const std::string e = options.Validate(); !e.empty()) {
     return InvalidInput("analyze: options: " + e);
   }
-  std::vector<Site> sites;
-  if (!req.sites_path.empty()) {
-    auto s = io::ReadSitesGeoJson(req.sites_path);
-    if (!s) return s.status();
-    sites = std::move(*s);
-  }
+  pipeline::InputOptions input_options;
+  input_options.topics_path = req.topics_path;
+  input_options.sites_path = req.sites_path;
+  input_options.progress = !req.quiet;
+  auto study = pipeline::ReadStudyInputs(input_options, req.drive_dirs);
+  if (!study) return study.status();
   std::optional<attention::CascadeModel> model;
   if (!req.model_path.empty()) {
     auto m = io::ReadModelJson(req.model_path);
     if (!m) return m.status();
     model = std::move(*m);
   }
-  AnalyzeReport report;
-  // Recordings among the drives (M10): read with the topic map, analysed in memory.
-  std::optional<recording::TopicMap> topic_map;
-  bool any_recording = false;
-  for (const auto& d : req.drive_dirs) any_recording = any_recording || recording::IsRecordingPath(d);
-  if (any_recording) {
-    if (req.topics_path.empty()) {
-      return InvalidInput("analyze: recordings need --topics FILE (the topic map, METHOD.md M10)");
-    }
-    auto m = recording::ReadTopicMap(req.topics_path);
-    if (!m) return m.status();
-    HEED_RETURN_IF_ERROR(InstallImageHeadIfNeeded(*m));
-    topic_map = std::move(*m);
+  // The head-pose stage for recordings of driver-camera images: from the vision plugin.
+  if (study->topics) HEED_RETURN_IF_ERROR(InstallImageHeadIfNeeded(*study->topics));
+  auto report =
+      pipeline::AnalyzeStudy(req.drive_dirs, *study, options, model ? &*model : nullptr);
+  if (!report) return report.status();
+  for (auto& [name, content] :
+       pipeline::AnalysisFiles(*report, req.drive_dirs, input_options, options, req.model_path)) {
+    HEED_RETURN_IF_ERROR(out.Add(name, content));
   }
-  std::set<std::string> drive_names;
-  const size_t n = req.drive_dirs.size();
-  for (size_t i = 0; i < n; ++i) {
-    log(fmt::format("[{}/{}] reading {}", i + 1, n, req.drive_dirs[i]));
-    attention::DriveAnalysis a;
-    if (recording::IsRecordingPath(req.drive_dirs[i])) {
-      auto d = ReadRecordingForAnalysis(req.drive_dirs[i], *topic_map, true, req.quiet);
-      if (!d) return d.status();
-      for (const auto& w : d->warnings) report.warnings.push_back(w);
-      a = attention::AnalyzeDrive(d->drive, sites, options);
-    } else {
-      auto analyzed = pipeline::AnalyzeDriveFolder(req.drive_dirs[i], sites, options);
-      if (!analyzed) return analyzed.status();
-      a = std::move(*analyzed);
-    }
-    stage("drive read and analysed");
-    if (!drive_names.insert(a.summary.drive).second) {
-      return InvalidInput(
-          fmt::format("{}: drive name '{}' is used by another drive folder (set "
-                      "'drive' in drive.yaml)",
-                      req.drive_dirs[i], a.summary.drive));
-    }
-    if (a.summary.n_unknown_class_rows > 0) {
-      report.warnings.push_back(fmt::format("{}: {} objects.csv row(s) of unknown class ignored",
-                                            req.drive_dirs[i], a.summary.n_unknown_class_rows));
-    }
-    log(fmt::format("[{}/{}] {}: {} head rows ({} invalid, {} outliers), {} detections, {} case(s)",
-                    i + 1, n, a.summary.drive, a.summary.n_head_rows, a.summary.n_head_invalid,
-                    a.summary.n_head_outliers, a.summary.n_object_rows, a.summary.n_cases));
-    report.drives.push_back(a.summary);
-    for (auto& c : a.cases) report.cases.push_back(std::move(c));
-  }
-  if (!sites.empty()) {
-    std::set<std::string> used;
-    for (const auto& c : report.cases) used.insert(c.c.site);
-    if (used.empty()) {
-      return InvalidInput(
-          fmt::format("{}: no site matches any case (no ego.csv position of any "
-                      "lap lies inside a site polygon; check the map frame)",
-                      req.sites_path));
-    }
-    for (const auto& s : sites) {
-      if (!used.contains(s.name)) {
-        report.warnings.push_back(
-            fmt::format("{}: site '{}' matches no case", req.sites_path, s.name));
-      }
-    }
-  }
-  if (report.cases.empty()) {
-    return InvalidInput("analyze: no case found (no ego.csv sample inside any lap)");
-  }
-  auto cls = attention::ClassifyCases(report.cases, options, model ? &*model : nullptr);
-  if (!cls) return cls.status().WithContext("analyze: cannot classify");
-  report.classification = std::move(*cls);
-  report.drivers = report::BuildDriverTable(report.cases, report.classification.labels);
-  stage("classified");
-  size_t eligible = 0;
-  for (const auto& l : report.classification.labels) eligible += l.eligible ? 1 : 0;
-  HEED_RETURN_IF_ERROR(
-      out.Add("cases.csv", report::CasesCsv(report.cases, report.classification.labels)));
-  HEED_RETURN_IF_ERROR(out.Add("drivers.csv", report::DriversCsv(report.drivers)));
-  HEED_RETURN_IF_ERROR(
-      out.Add("model.json", io::ModelToJson(report.classification.model, options, eligible)));
-  if (req.write_detections) {
-    HEED_RETURN_IF_ERROR(out.Add("detections.csv", report::DetectionsCsv(report.cases)));
-  }
-  if (options.method == attention::Method::kHeed) {
-    HEED_RETURN_IF_ERROR(out.Add("cases_evidence.csv", report::CasesEvidenceCsv(report.cases)));
-    HEED_RETURN_IF_ERROR(
-        out.Add("objects_attention.csv", report::ObjectsAttentionCsv(report.cases)));
-  }
-  // What was analysed, so that `heed report` can find the drives and sites again.
-  nlohmann::json inputs = {
-      {"format", "heed-analysis"},
-      {"version", 1},
-      {"method", options.method == attention::Method::kHeed ? "heed" : "paper"},
-      {"sites",
-       req.sites_path.empty() ? std::string() : std::filesystem::absolute(req.sites_path).string()},
-      {"drives", nlohmann::json::array()},
-      {"topics", req.topics_path.empty() ? std::string()
-                                         : std::filesystem::absolute(req.topics_path).string()},
-      {"model", req.model_path}};
-  for (const auto& d : req.drive_dirs) {
-    inputs["drives"].push_back(std::filesystem::absolute(d).string());
-  }
-  HEED_RETURN_IF_ERROR(out.Add("analysis.json", inputs.dump(2) + "\n"));
   HEED_RETURN_IF_ERROR(out.Commit());
-  stage("outputs written");
-  for (const auto& w : report.warnings) log("warning: " + w);
+  pipeline::TimingStage("outputs written");
+  for (const auto& w : report->warnings) log("warning: " + w);
   return report;
 }
 

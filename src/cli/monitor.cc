@@ -8,7 +8,6 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <memory>
 #include <optional>
 #include <nlohmann/json.hpp>
@@ -16,17 +15,14 @@
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
-#include "heed/cli/recording.h"
-#include "heed/io/drive_folder.h"
 #include "heed/io/output_dir.h"
 #include "heed/monitor/dashboard.h"
 #include "heed/monitor/replay.h"
-#include "heed/recording/recording.h"
+#include "heed/pipeline/pipeline.h"
 #include "heed/ros/monitor_node.h"
 
 namespace heed::cli {
 namespace {
-namespace fs = std::filesystem;
 
 struct MonitorArgs {
   std::string source;
@@ -60,7 +56,7 @@ int RunLive(const MonitorArgs& a, const recording::TopicMap& map,
   g_interrupted = false;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  const Vec2 eye = map.defaults.eye_point_m.value_or(DriveMeta{}.eye_point_m);
+  const Vec2 eye = pipeline::LiveEyePoint(map);
   auto summary =
       ros_node::RunMonitorNode(node, map, options, sites, eye, sink, hook, g_interrupted, a.quiet);
   if (!summary) return ReportError(summary.status());
@@ -99,7 +95,7 @@ int RunMonitor(const MonitorArgs& a) {
   }
   {
     io::InputFiles inputs;
-    if (recording::IsRecordingPath(a.source)) {
+    if (pipeline::IsRecordingInput(a.source)) {
       inputs.Add(a.source, true);
     } else if (!a.source.empty()) {
       inputs.AddFiles(a.source, {"head.csv", "objects.csv", "ego.csv", "drive.yaml"});
@@ -116,42 +112,39 @@ int RunMonitor(const MonitorArgs& a) {
         fmt::format("--policy: '{}' is not object-aware or head-only", a.policy)));
   }
   options.excuse_relevant_only = a.strict_glances;
-  // A recording (M10: .bag, .mcap, rosbag2 folder) is read into memory with the topic map and
-  // replayed in time order like a drive folder.
-  std::optional<recording::RecordingDrive> rec;
-  std::optional<recording::TopicMap> live_map;
-  std::error_code ec;
-  if (a.ros) {
-    if (!a.source.empty()) {
-      return ReportError(InvalidInput(fmt::format(
-          "--ros follows a live ROS master: no SOURCE ('{}') with it", a.source)));
-    }
-    if (a.topics.empty()) {
-      return ReportError(InvalidInput("--ros needs --topics FILE (the topic map, METHOD.md M10)"));
-    }
-    auto map = recording::ReadTopicMap(a.topics);
-    if (!map) return ReportError(map.status());
-    live_map = std::move(*map);
-  } else if (a.source.empty()) {
-    return ReportError(InvalidInput("monitor: SOURCE is required (or --ros for a live node)"));
-  } else if (recording::IsRecordingPath(a.source)) {
-    if (a.topics.empty()) {
-      return ReportError(InvalidInput(fmt::format(
-          "{}: a recording needs --topics FILE (the topic map, METHOD.md M10)", a.source)));
-    }
-    auto map = recording::ReadTopicMap(a.topics);
-    if (!map) return ReportError(map.status());
-    auto d = ReadRecordingForAnalysis(a.source, *map, true, true);
-    if (!d) return ReportError(d.status());
-    rec = std::move(*d);
-  } else if (!fs::is_directory(a.source, ec)) {
-    return ReportError(InvalidInput(fmt::format("{}: no such drive folder", a.source)));
+  if (a.ros && !a.source.empty()) {
+    return ReportError(InvalidInput(
+        fmt::format("--ros follows a live ROS master: no SOURCE ('{}') with it", a.source)));
   }
-  std::vector<Site> sites;
-  if (!a.sites.empty()) {
-    auto s = io::ReadSitesGeoJson(a.sites);
+  if (a.ros && a.topics.empty()) {
+    return ReportError(InvalidInput("--ros needs --topics FILE (the topic map, METHOD.md M10)"));
+  }
+  if (!a.ros && a.source.empty()) {
+    return ReportError(InvalidInput("monitor: SOURCE is required (or --ros for a live node)"));
+  }
+  const bool is_recording = !a.ros && pipeline::IsRecordingInput(a.source);
+  if (is_recording && a.topics.empty()) {
+    return ReportError(InvalidInput(fmt::format(
+        "{}: a recording needs --topics FILE (the topic map, METHOD.md M10)", a.source)));
+  }
+  // The sites, and the topic map of a recording or of the live node (pipeline).
+  pipeline::InputOptions input_options;
+  input_options.topics_path = a.topics;
+  input_options.sites_path = a.sites;
+  input_options.command = "monitor";
+  input_options.require_topics = a.ros;
+  const std::vector<std::string> sources = a.ros ? std::vector<std::string>{}
+                                                 : std::vector<std::string>{a.source};
+  auto study = pipeline::ReadStudyInputs(input_options, sources);
+  if (!study) return ReportError(study.status());
+  const std::vector<Site>& sites = study->sites;
+  // A drive folder (streamed) or a recording (M10: .bag, .mcap, rosbag2 folder, read into
+  // memory with the topic map), replayed in time order.
+  std::optional<pipeline::ReplaySource> source;
+  if (!a.ros) {
+    auto s = pipeline::OpenReplaySource(a.source, *study);
     if (!s) return ReportError(s.status());
-    sites = std::move(*s);
+    source = std::move(*s);
   }
   // events.csv streamed to a temporary beside it and renamed into place at the end (nothing
   // half-written when the replay fails); "-", a FIFO or a device: streamed in place.
@@ -168,14 +161,7 @@ int RunMonitor(const MonitorArgs& a) {
   if (!a.serve.empty()) {
     auto dopt = monitor::ParseServeAddress(a.serve);
     if (!dopt) return ReportError(dopt.status());
-    Vec2 eye = rec ? rec->drive.meta.eye_point_m : Vec2{};
-    if (live_map) {
-      eye = live_map->defaults.eye_point_m.value_or(DriveMeta{}.eye_point_m);
-    } else if (!rec) {
-      auto meta = io::ReadDriveMeta(a.source);
-      if (!meta) return ReportError(meta.status());
-      eye = meta->eye_point_m;
-    }
+    const Vec2 eye = source ? source->eye_point_m : pipeline::LiveEyePoint(*study->topics);
     auto d = monitor::Dashboard::Start(*dopt, options, eye);
     if (!d) return ReportError(d.status());
     dashboard = std::move(*d);
@@ -210,15 +196,8 @@ int RunMonitor(const MonitorArgs& a) {
       for_dashboard.clear();
     };
   }
-  if (live_map) return RunLive(a, *live_map, options, sites, sink, hook, events);
-  auto summary = [&]() -> Result<monitor::ReplaySummary> {
-    if (!rec) return monitor::ReplayDrive(a.source, options, sites, replay, sink, hook);
-    monitor::DriveItems items(rec->drive);
-    auto s = monitor::Replay(items, options, sites, rec->drive.meta.eye_point_m, replay, sink,
-                             hook);
-    if (!s) return s.status().WithContext(a.source);
-    return s;
-  }();
+  if (a.ros) return RunLive(a, *study->topics, options, sites, sink, hook, events);
+  auto summary = pipeline::Replay(*source, options, sites, replay, sink, hook);
   if (!summary) return ReportError(summary.status());
   if (const Status st = events.Commit(); !st.ok()) return ReportError(st);
   if (!a.stats.empty()) {

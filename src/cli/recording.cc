@@ -1,4 +1,4 @@
-// heed inspect / heed ingest (METHOD.md M10), and the recording side of heed analyze.
+// heed inspect / heed ingest (METHOD.md M10), and the loading of the image head-pose stage.
 #include "heed/cli/recording.h"
 
 #include <fmt/format.h>
@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <memory>
 #include <random>
-#include <set>
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
@@ -17,7 +16,7 @@
 #include "heed/recording/image_head.h"
 #include "heed/recording/mcap.h"
 #include "heed/recording/message.h"
-#include "heed/recording/to_drive.h"
+#include "heed/pipeline/pipeline.h"
 
 namespace heed::cli {
 namespace fs = std::filesystem;
@@ -180,25 +179,6 @@ Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
 
 }  // namespace
 
-Result<recording::RecordingDrive> ReadRecordingForAnalysis(const std::string& path,
-                                                           const recording::TopicMap& map,
-                                                           bool need_all_roles, bool quiet) {
-  if (need_all_roles) {
-    std::string missing;
-    if (!map.head.named()) missing += " head";
-    if (!map.ego.named()) missing += " ego";
-    if (!map.objects.named()) missing += " objects";
-    if (!missing.empty()) {
-      return InvalidInput(fmt::format("{}: names no{} role (analyzing {} needs head, ego and "
-                                      "objects)",
-                                      map.path, missing, path));
-    }
-  }
-  recording::ToDriveOptions options;
-  options.progress = ProgressPrinter(quiet, need_all_roles ? "analyze" : "ingest", "messages");
-  return recording::ReadRecordingDrive(path, map, options);
-}
-
 Status InstallImageHeadIfNeeded(const recording::TopicMap& map) {
   if (map.head.images.empty() || recording::GetImageHeadFactory() != nullptr) return {};
   return LoadImageHeadPlugin();
@@ -273,29 +253,26 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
       fmt::print(stderr, "heed ingest: --out {} is a symlink: writing to {}\n", args->out,
                  out.symlink_target());
     }
-    auto map = recording::ReadTopicMap(args->topics);
-    if (!map) return ReportError(map.status());
-    if (const Status st = InstallImageHeadIfNeeded(*map); !st.ok()) return ReportError(st);
-    std::vector<recording::RecordingDrive> drives;
-    std::set<std::string> names;
-    for (const std::string& r : args->recordings) {
-      auto d = ReadRecordingForAnalysis(r, *map, false, args->quiet);
-      if (!d) return ReportError(d.status());
-      if (!names.insert(d->drive.meta.drive).second) {
-        return ReportError(InvalidInput(fmt::format(
-            "{}: drive name '{}' is used by another recording (set 'drive' in its STEM.yaml)", r,
-            d->drive.meta.drive)));
-      }
-      drives.push_back(std::move(*d));
+    pipeline::InputOptions input_options;
+    input_options.topics_path = args->topics;
+    input_options.progress = !args->quiet;
+    input_options.command = "ingest";
+    input_options.require_topics = true;
+    auto study = pipeline::ReadStudyInputs(input_options, args->recordings);
+    if (!study) return ReportError(study.status());
+    if (const Status st = InstallImageHeadIfNeeded(*study->topics); !st.ok()) {
+      return ReportError(st);
     }
+    auto ingest = pipeline::IngestRecordings(args->recordings, *study);
+    if (!ingest) return ReportError(ingest.status());
+    const auto& drives = ingest->drives;
     // OUT staged as a whole, then moved into place in one step (io::StagedDir): nothing
     // half-written on failure or kill, the drives appear (or replace a previous ingest's) all
     // together. Beside files of its own in OUT (other drives, the recordings), each drive
     // folder is swapped in one step. One recording: OUT is its drive folder (`out` above).
-    for (const auto& d : drives) {
-      const std::string sub = drives.size() == 1 ? "" : d.drive.meta.drive + "/";
-      for (const auto& [name, content] : recording::DriveFolderFiles(d)) {
-        if (const Status st = out.Add(sub + name, content); !st.ok()) return ReportError(st);
+    for (size_t i = 0; i < drives.size(); ++i) {
+      for (const auto& [name, content] : pipeline::IngestFiles(*ingest, i)) {
+        if (const Status st = out.Add(name, content); !st.ok()) return ReportError(st);
       }
     }
     if (const Status st = out.Commit(); !st.ok()) return ReportError(st);

@@ -12,7 +12,7 @@
 #include "heed/cli/commands.h"
 #include "heed/cli/recording.h"
 #include "heed/io/output_dir.h"
-#include "heed/recording/recording.h"
+#include "heed/pipeline/pipeline.h"
 #include "heed/report/html_report.h"
 
 namespace heed::cli {
@@ -47,24 +47,27 @@ Result<std::vector<std::string>> DriveFolders(const std::string& analysis_dir,
     }
   }
   bool any = false;
-  for (const auto& d : drives) any = any || recording::IsRecordingPath(d);
+  for (const auto& d : drives) any = any || pipeline::IsRecordingInput(d);
   if (!any) return drives;
   if (topics.empty()) {
     return InvalidInput(fmt::format("{}: the analysis has recordings but records no topic map "
                                     "('topics')",
                                     aj.string()));
   }
-  auto map = recording::ReadTopicMap(topics);
-  if (!map) return map.status();
-  HEED_RETURN_IF_ERROR(InstallImageHeadIfNeeded(*map));
+  pipeline::InputOptions input_options;
+  input_options.topics_path = topics;
+  input_options.progress = !quiet;
+  auto study = pipeline::ReadStudyInputs(input_options, drives);
+  if (!study) return study.status();
+  HEED_RETURN_IF_ERROR(InstallImageHeadIfNeeded(*study->topics));
   tmp->path = (fs::temp_directory_path() / fmt::format("heed-report-{}", getpid())).string();
   std::vector<std::string> out;
   for (size_t i = 0; i < drives.size(); ++i) {
-    if (!recording::IsRecordingPath(drives[i])) {
+    if (!pipeline::IsRecordingInput(drives[i])) {
       out.push_back(drives[i]);
       continue;
     }
-    auto d = ReadRecordingForAnalysis(drives[i], *map, true, quiet);
+    auto d = pipeline::ReadRecordingInput(drives[i], *study, pipeline::Roles::kAll);
     if (!d) return d.status();
     const std::string dir = (fs::path(tmp->path) / fmt::format("drive_{}", i)).string();
     io::StagedDir o(dir);
@@ -109,7 +112,7 @@ void RegisterReport(CLI::App& app, CommandContext& ctx) {
       io::InputFiles inputs;
       inputs.AddFiles(args->analysis, {"analysis.json", "cases.csv", "drivers.csv", "model.json"});
       for (const auto& d : args->drives) {
-        inputs.Add(d, recording::IsRecordingPath(d));
+        inputs.Add(d, pipeline::IsRecordingInput(d));
         inputs.AddFiles(d, {"head.csv", "objects.csv", "ego.csv", "drive.yaml"});
       }
       if (const Status st = inputs.CheckOutput(args->out, "--out"); !st.ok()) {

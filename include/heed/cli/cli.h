@@ -7,7 +7,7 @@
 
 #include "heed/attention/analysis.h"
 #include "heed/core/status.h"
-#include "heed/report/tables.h"
+#include "heed/pipeline/pipeline.h"
 
 namespace heed::cli {
 
@@ -28,16 +28,13 @@ struct AnalyzeRequest {
   attention::AnalysisOptions options;
 };
 
-struct AnalyzeReport {
-  std::vector<attention::DriveSummary> drives;
-  std::vector<attention::CaseResult> cases;
-  attention::StudyClassification classification;
-  report::DriverTable drivers;
-  std::vector<std::string> warnings;
-};
+// What the analysis computed (pipeline::StudyResult: drives, cases, classification, drivers,
+// warnings).
+using AnalyzeReport = pipeline::StudyResult;
 
-// Reads the drives, analyses them and writes OUT_DIR/{cases.csv,drivers.csv,model.json}
-// all or nothing. Progress goes to stderr unless quiet.
+// Reads the drives, analyses them (pipeline::AnalyzeStudy) and writes
+// OUT_DIR/{cases.csv,drivers.csv,model.json,...} (pipeline::AnalysisFiles) all or nothing.
+// Progress goes to stderr unless quiet.
 Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& request);
 
 // One line per case: id, scenario, attention and the four fractions.

@@ -1,20 +1,13 @@
-// The CLI's side of recordings (METHOD.md M10): heed inspect, heed ingest and the recording
-// drives of heed analyze / heed report (internal to the CLI).
+// The CLI's side of recordings (METHOD.md M10): the image head-pose stage the pipeline leaves to
+// its caller (internal to the CLI).
 #pragma once
 
 #include <string>
 
 #include "heed/core/status.h"
-#include "heed/recording/to_drive.h"
 #include "heed/recording/topic_map.h"
 
 namespace heed::cli {
-
-// Reads a recording's drive with progress on stderr (unless quiet). `need_all_roles`: the map
-// must name head, ego and objects (analysis), else only the roles it names (ingest).
-Result<recording::RecordingDrive> ReadRecordingForAnalysis(const std::string& path,
-                                                           const recording::TopicMap& map,
-                                                           bool need_all_roles, bool quiet);
 
 // When the map has head.images: loads the vision plugin's head-pose stage (cli.cc).
 Status InstallImageHeadIfNeeded(const recording::TopicMap& map);
