@@ -51,10 +51,11 @@ class Drive:
                 f"{len(self.ego)} ego rows)")
 
 
-def open_drive(path, topics=None):
-    """A drive folder, or a recording with its topic map, as DataFrames."""
+def open_drive(path, topics=None, roles="all"):
+    """A drive folder, or a recording with its topic map, as DataFrames. roles="named": only
+    the roles the topic map names (as `heed ingest`; a bag with odometry alone, say)."""
     path = str(path)
-    return Drive(_heed.open_drive(path, _study([path], topics)))
+    return Drive(_heed.open_drive(path, _study([path], topics), roles))
 
 
 def _options(method="paper", seed=0, **more):

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 import heed
-from conftest import drives, run_heed
+from conftest import SHARED, drives, run_heed
 
 
 def read_files(d):
@@ -114,3 +114,67 @@ def test_errors_carry_heeds_message(study, tmp_path):
     assert "method" in str(e.value) and e.value.code == 2
     err = pickle.loads(pickle.dumps(e.value))  # as Dask moves it from a worker
     assert type(err) is heed.Error and str(err) == str(e.value) and err.code == 2
+
+
+def test_bag_study_equals_heed_analyze(bag_study, tmp_path):
+    """Recordings (ROS 1 bags of the simulated study) with their topic map, as `heed analyze`."""
+    bags = [bag_study / f"drive_{x}.bag" for x in "ABCDEFG"]
+    flags = ["--topics", bag_study / "topics.yaml", "--sites", bag_study / "sites.geojson"]
+    out = tmp_path / "cli"
+    run_heed("analyze", "-q", *bags, *flags, "--out", out)
+    a = heed.analyze(bags, topics=bag_study / "topics.yaml", sites=bag_study / "sites.geojson")
+    for name in ("cases.csv", "drivers.csv", "model.json"):
+        assert a.files[name] == (out / name).read_bytes(), name
+    d = heed.open_drive(bags[0], topics=bag_study / "topics.yaml")
+    assert d.name == "drive_A" and len(d.head) > 1000 and len(d.objects) > 100
+    with pytest.raises(heed.Error) as e:
+        heed.analyze(bags)
+    r = run_heed("analyze", "-q", *bags, "--out", tmp_path / "o", check=False)
+    assert str(e.value) == r.stderr.strip().removeprefix("heed: error: ")
+
+
+def test_real_bag_ego_as_dataframe(tmp_path):
+    """A real bag of ../shared/data/rosbags with the odometry as the ego role, as `heed ingest`
+    reads it."""
+    bag = os.path.join(SHARED, "rosbags", "robot_localization_test1.bag")
+    assert os.path.exists(bag), bag
+    topics = tmp_path / "odom.yaml"
+    topics.write_text("ego: {pose: /husky_velocity_controller/odom}\n")
+    run_heed("ingest", "-q", bag, "--topics", topics, "--out", tmp_path / "drive")
+    want = pd.read_csv(tmp_path / "drive" / "ego.csv")
+    d = heed.open_drive(bag, topics=topics, roles="named")
+    assert len(d.ego) == len(want) > 3000
+    assert len(d.head) == 0 and len(d.objects) == 0
+    for c in ("t", "x_m", "y_m"):
+        np.testing.assert_allclose(d.ego[c], want[c], atol=1e-3)
+    # All roles are needed to analyse it: heed's message, as an exception.
+    with pytest.raises(heed.Error) as e:
+        heed.open_drive(bag, topics=topics)
+    assert "head" in str(e.value) and e.value.code == 2
+
+
+def test_camera_bag_head_pose_from_images(tmp_path):
+    """A bag of driver-camera JPEGs (AFLW2000 crops, python3-rosbag): the head pose comes from
+    the images through the vision plugin, as `heed ingest` gives it."""
+    import rosbag
+    import rospy
+    from sensor_msgs.msg import CompressedImage
+    crops = os.path.join(SHARED, "aflw2000_dev", "crops")
+    files = sorted(os.listdir(crops))[:6]
+    assert len(files) == 6, crops
+    bag = tmp_path / "cam.bag"
+    with rosbag.Bag(str(bag), "w") as b:
+        for i, f in enumerate(files):
+            m = CompressedImage()
+            m.header.stamp = rospy.Time.from_sec(100 + i / 30.0)
+            m.format = "jpeg"
+            m.data = open(os.path.join(crops, f), "rb").read()
+            b.write("/cam/compressed", m, m.header.stamp)
+    topics = tmp_path / "camera_topics.yaml"  # not cam.yaml: that is the bag's drive keys
+    topics.write_text("head: {images: /cam/compressed, headpose: {mode: crop}}\n")
+    run_heed("ingest", "-q", bag, "--topics", topics, "--out", tmp_path / "drive")
+    want = pd.read_csv(tmp_path / "drive" / "head.csv")
+    d = heed.open_drive(bag, topics=topics, roles="named")
+    assert len(d.head) == len(want) == 6
+    assert d.head["yaw_deg"].notna().sum() >= 3
+    np.testing.assert_allclose(d.head["yaw_deg"], want["yaw_deg"], atol=1e-3, equal_nan=True)

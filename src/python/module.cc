@@ -25,13 +25,14 @@
 #include "heed/io/drive_folder.h"
 #include "heed/io/model_json.h"
 #include "heed/io/output_dir.h"
-#include "src/python/compat.h"
+#include "heed/pipeline/pipeline.h"
+#include "heed/recording/to_drive.h"
 #include "src/python/part.h"
 
 namespace py = pybind11;
 
 namespace heed::python {
-namespace pl = compat;
+namespace pl = ::heed::pipeline;
 namespace {
 
 struct HeedError : std::exception {
@@ -253,7 +254,12 @@ PYBIND11_MODULE(_heed, m) {
              o.topics_path = topics;
              o.sites_path = sites;
              py::gil_scoped_release release;
-             return hp::Take(hp::pl::ReadStudyInputs(o, inputs));
+             auto s = hp::Take(hp::pl::ReadStudyInputs(o, inputs));
+             // Recordings whose head pose comes from camera images need the vision plugin.
+             if (s.topics && !s.topics->head.images.empty()) {
+               if (auto st = hp::LoadImageHead(""); !st.ok()) hp::Throw(st);
+             }
+             return s;
            }),
            py::arg("topics") = "", py::arg("sites") = "",
            py::arg("inputs") = std::vector<std::string>{})
@@ -287,27 +293,40 @@ PYBIND11_MODULE(_heed, m) {
 
   m.def(
       "open_drive",
-      [](const std::string& path, const hp::pl::StudyInputs& study) {
+      [](const std::string& path, const hp::pl::StudyInputs& study, const std::string& roles) {
+        if (roles != "all" && roles != "named") {
+          hp::Throw(heed::InvalidInput("roles: '" + roles + "' is not all or named"));
+        }
         hp::pl::OpenedDrive d;
         {
           py::gil_scoped_release release;
-          d = hp::Take(hp::pl::OpenDrive(path, study));
+          if (roles == "named" && hp::pl::IsRecordingInput(path)) {
+            auto r = hp::Take(hp::pl::ReadRecordingInput(path, study, hp::pl::Roles::kNamed));
+            d.drive = std::move(r.drive);
+            d.warnings = std::move(r.warnings);
+          } else {
+            d = hp::Take(hp::pl::OpenDrive(path, study));
+          }
         }
         py::dict out = hp::DriveTables(d.drive);
         out["warnings"] = d.warnings;
         return out;
       },
-      py::arg("path"), py::arg("study"),
+      py::arg("path"), py::arg("study"), py::arg("roles") = "all",
       "A drive folder or recording read whole: {'meta', 'head', 'objects', 'ego', 'warnings'}, "
-      "the tables as dicts of numpy columns.");
+      "the tables as dicts of numpy columns. roles='named': a recording's roles the topic map "
+      "names (as `heed ingest`), not all three.");
 
   m.def(
       "drive_name",
       [](const std::string& path, const hp::pl::StudyInputs& study) {
-        (void)study;
         py::gil_scoped_release release;
         if (hp::pl::IsRecordingInput(path)) {
-          hp::Throw(heed::InvalidInput(path + ": recordings are not readable by this build yet"));
+          if (!study.topics) {
+            hp::Throw(heed::InvalidInput(
+                path + ": a recording needs --topics FILE (the topic map, METHOD.md M10)"));
+          }
+          return hp::Take(heed::recording::ReadRecordingMeta(path, study.topics->defaults)).drive;
         }
         return hp::Take(heed::io::ReadDriveMeta(path)).drive;
       },
