@@ -277,14 +277,16 @@ def test_unreachable_scheduler(study, tmp_path):
 
 
 def test_fleet_on_recordings_with_a_topics_column(cluster, bag_study, tmp_path):
-    """ROS 1 bags, the topic map named per row (relative to the manifest)."""
+    """ROS 1 bags, the topic map named per row (relative to the manifest), --method heed."""
     bags = [bag_study / f"drive_{x}.bag" for x in "ABCDEFG"]
     topics = os.path.relpath(bag_study / "topics.yaml", tmp_path)
     m = write_manifest(tmp_path / "m.csv", [(os.path.relpath(b, tmp_path), topics) for b in bags],
                        columns=("recording", "topics"))
-    r = fleet(m, "--out", tmp_path / "out", "--scheduler", cluster.address)
+    r = fleet(m, "--out", tmp_path / "out", "--scheduler", cluster.address, "--method", "heed")
     assert r.returncode == 0, r.stderr
-    ref = analyze(tmp_path, bags, "--topics", bag_study / "topics.yaml")
+    ref = analyze(tmp_path, bags, "--topics", bag_study / "topics.yaml", "--method", "heed")
     assert_same_as_analyze(tmp_path / "out", ref)
+    for f in ("cases_evidence.csv", "objects_attention.csv"):
+        assert (tmp_path / "out" / f).read_text() == (ref / f).read_text(), f
     f = json.loads((tmp_path / "out" / "fleet.json").read_text())
     assert [x["drive"] for x in f["recordings"]] == [f"drive_{x}" for x in "ABCDEFG"]
