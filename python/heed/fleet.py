@@ -525,9 +525,18 @@ def _module_missing(e):
                       f"(pybind11-dev, python3-dev) and run with Debian's /usr/bin/python3", EXIT_IO)
 
 
+class _Parser(argparse.ArgumentParser):
+    """Command-line mistakes as heed gives them: one line, exit 2."""
+
+    def error(self, message):
+        line = " ".join(message.split())
+        print(f"heed: error: {self.prog}: {line} (see heed fleet --help)", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="heed fleet",
         description="Many recordings on a Dask cluster: `run` maps a manifest's recordings over "
                     "workers (one task each), fits once and writes DIR/cases.csv, drivers.csv, "

@@ -290,3 +290,13 @@ def test_fleet_on_recordings_with_a_topics_column(cluster, bag_study, tmp_path):
         assert (tmp_path / "out" / f).read_text() == (ref / f).read_text(), f
     f = json.loads((tmp_path / "out" / "fleet.json").read_text())
     assert [x["drive"] for x in f["recordings"]] == [f"drive_{x}" for x in "ABCDEFG"]
+
+
+def test_command_line_mistakes_are_one_line(tmp_path):
+    for args in ([], ["run"], ["run", "m.csv"], ["nope"], ["run", "m.csv", "--out", "o",
+                                                          "--workers", "x"],
+                 ["run", "m.csv", "--out", "o", "--workers", "1", "--scheduler", "tcp://h:1"]):
+        r = subprocess.run([HEED, "fleet", *args], capture_output=True, text=True, timeout=60,
+                           cwd=tmp_path)
+        assert r.returncode == 2, (args, r.stderr)
+        assert r.stderr.count("\n") == 1 and r.stderr.startswith("heed: error: "), (args, r.stderr)
