@@ -300,3 +300,26 @@ def test_command_line_mistakes_are_one_line(tmp_path):
                            cwd=tmp_path)
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.count("\n") == 1 and r.stderr.startswith("heed: error: "), (args, r.stderr)
+
+
+def test_sites_per_row(cluster, study, tmp_path):
+    """A row's `sites` replaces --sites: here drive_A without sites (each lap one case at site
+    'all'), drive_B with the study's sites; each file's sites checked on its own rows."""
+    sites = study / "sites.geojson"
+    m = write_manifest(tmp_path / "m.csv", [(str(study / "drive_A"), ""),
+                                            (str(study / "drive_B"), str(sites))],
+                       columns=("recording", "sites"))
+    r = fleet(m, "--out", tmp_path / "out", "--scheduler", cluster.address)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(open(tmp_path / "out" / "cases.csv")))
+    by_drive = {}
+    for x in rows:
+        by_drive.setdefault(x["drive"], set()).add(x["site"])
+    assert by_drive["drive_A"] == {"all"}
+    assert "all" not in by_drive["drive_B"] and by_drive["drive_B"]
+    # Each drive's case metrics as `heed analyze` gives them with its own sites.
+    a = analyze(tmp_path / "a", [study / "drive_A"])
+    b = analyze(tmp_path / "b", [study / "drive_B"], "--sites", sites)
+    metrics = lambda text: [r.split(",")[:17] for r in text.strip().split("\n")[1:]]
+    got = metrics(strip_added((tmp_path / "out" / "cases.csv").read_text()))
+    assert got == metrics((a / "cases.csv").read_text()) + metrics((b / "cases.csv").read_text())
