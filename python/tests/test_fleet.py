@@ -140,6 +140,18 @@ def test_fleet_equals_analyze(cluster, study, tmp_path):
     assert all(x["status"] == "done" and x["error"] is None for x in f["recordings"])
     # The progress lines on stderr, one per recording.
     assert r.stderr.count("case(s) on tcp://127.0.0.1:") == 7
+    # --model (classification only): every part reused, the model applied as `analyze --model`.
+    model = tmp_path / "model.json"
+    shutil.copy(ref / "model.json", model)
+    r = fleet(m, "--out", tmp_path / "out", "--scheduler", cluster.address, "--sites",
+              study / "sites.geojson", "--model", model)
+    assert r.returncode == 0, r.stderr
+    f = json.loads((tmp_path / "out" / "fleet.json").read_text())
+    assert f["summary"]["reused"] == 7 and f["scheduler"] == "none"
+    ref2 = tmp_path / "analyze_model"
+    run_heed("analyze", "-q", *inputs, "--sites", study / "sites.geojson", "--model", model,
+             "--out", ref2)
+    assert_same_as_analyze(tmp_path / "out", ref2)
 
 
 @pytest.fixture()
