@@ -29,24 +29,23 @@ std::filesystem::path ExecutableDir() {
 int RunFleet(const std::vector<std::string>& args) {
   namespace fs = std::filesystem;
   const char* env_path = std::getenv("HEED_PYTHONPATH");
-  const fs::path package_dir = env_path != nullptr && *env_path != '\0'
-                                   ? fs::path(env_path)
-                                   : ExecutableDir() / "python";
+  const fs::path package_dir =
+      env_path != nullptr && *env_path != '\0' ? fs::path(env_path) : ExecutableDir() / "python";
   std::error_code ec;
   if (!fs::exists(package_dir / "heed" / "fleet.py", ec)) {
-    return ReportError(IoError(fmt::format(
-        "{}: heed's Python package is not there (build the _heed target, which needs "
-        "pybind11-dev and python3-dev, or set HEED_PYTHONPATH)",
-        (package_dir / "heed").string())));
+    return ReportError(IoError(
+        fmt::format("{}: heed's Python package is not there (build the _heed target, which needs "
+                    "pybind11-dev and python3-dev, or set HEED_PYTHONPATH)",
+                    (package_dir / "heed").string())));
   }
   const char* env_python = std::getenv("HEED_PYTHON");
   const std::string python =
       env_python != nullptr && *env_python != '\0' ? env_python : "/usr/bin/python3";
   if (access(python.c_str(), X_OK) != 0) {
-    return ReportError(IoError(fmt::format(
-        "{}: no Python interpreter there (heed fleet needs Debian's python3 with "
-        "python3-distributed)",
-        python)));
+    return ReportError(IoError(
+        fmt::format("{}: no Python interpreter there (heed fleet needs Debian's python3 with "
+                    "python3-distributed)",
+                    python)));
   }
   std::string pythonpath = package_dir.string();
   if (const char* old = std::getenv("PYTHONPATH"); old != nullptr && *old != '\0') {
@@ -61,8 +60,7 @@ int RunFleet(const std::vector<std::string>& args) {
   std::fflush(stdout);
   std::fflush(stderr);
   execv(python.c_str(), argv.data());
-  return ReportError(
-      IoError(fmt::format("{}: cannot run it ({})", python, std::strerror(errno))));
+  return ReportError(IoError(fmt::format("{}: cannot run it ({})", python, std::strerror(errno))));
 }
 
 }  // namespace

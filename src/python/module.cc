@@ -5,27 +5,25 @@
 // written all or nothing. Errors are `_heed.Error` (heed.Error) with heed's one-line message and
 // its exit code in `.code`. The GIL is released while C++ works (a Dask worker keeps answering
 // its scheduler meanwhile).
+#include <dlfcn.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <cmath>
 #include <exception>
+#include <filesystem>
 #include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include <dlfcn.h>
-
-#include <filesystem>
-
 #include "heed/attention/cascade.h"
-#include "heed/recording/image_head.h"
 #include "heed/io/drive_folder.h"
 #include "heed/io/model_json.h"
 #include "heed/io/output_dir.h"
 #include "heed/pipeline/pipeline.h"
+#include "heed/recording/image_head.h"
 #include "heed/recording/to_drive.h"
 #include "src/python/part.h"
 
@@ -140,7 +138,8 @@ py::dict DriveTables(const Drive& d) {
 // The cascade's features from columns (NaN: an empty share).
 std::vector<attention::CaseFeatures> FeaturesFrom(const py::dict& cols) {
   auto col = [&](const char* name) {
-    if (!cols.contains(name)) Throw(InvalidInput(std::string("features: no column '") + name + "'"));
+    if (!cols.contains(name))
+      Throw(InvalidInput(std::string("features: no column '") + name + "'"));
     return py::array_t<double, py::array::c_style | py::array::forcecast>(cols[name]);
   };
   const auto nv = col("n_vehicle"), np = col("n_pedestrian"), fvv = col("fv_vehicle"),
@@ -154,8 +153,9 @@ std::vector<attention::CaseFeatures> FeaturesFrom(const py::dict& cols) {
   for (py::ssize_t i = 0; i < n; ++i) {
     auto& f = out[static_cast<size_t>(i)];
     const double v = nv.at(i), p = np.at(i);
-    if (!(v >= 0) || !(p >= 0)) Throw(InvalidInput("features: row " + std::to_string(i) +
-                                                    ": n_vehicle and n_pedestrian must be >= 0"));
+    if (!(v >= 0) || !(p >= 0))
+      Throw(InvalidInput("features: row " + std::to_string(i) +
+                         ": n_vehicle and n_pedestrian must be >= 0"));
     f.n_vehicle = static_cast<size_t>(v);
     f.n_pedestrian = static_cast<size_t>(p);
     f.fv_vehicle = fvv.at(i);
@@ -196,12 +196,13 @@ Status LoadImageHead(std::string path) {
       path = env;
     } else {
       Dl_info info{};
-      if (dladdr(reinterpret_cast<void*>(&LoadImageHead), &info) == 0 || info.dli_fname == nullptr) {
+      if (dladdr(reinterpret_cast<void*>(&LoadImageHead), &info) == 0 ||
+          info.dli_fname == nullptr) {
         return IoError("cannot find the module's own path to look for libheed_vision.so");
       }
-      path = (std::filesystem::path(info.dli_fname).parent_path().parent_path() /
-              "libheed_vision.so")
-                 .string();
+      path =
+          (std::filesystem::path(info.dli_fname).parent_path().parent_path() / "libheed_vision.so")
+              .string();
     }
   }
   void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
@@ -263,12 +264,10 @@ PYBIND11_MODULE(_heed, m) {
            }),
            py::arg("topics") = "", py::arg("sites") = "",
            py::arg("inputs") = std::vector<std::string>{})
-      .def_property_readonly("topics", [](const hp::pl::StudyInputs& s) {
-        return s.options.topics_path;
-      })
-      .def_property_readonly("sites", [](const hp::pl::StudyInputs& s) {
-        return s.options.sites_path;
-      })
+      .def_property_readonly("topics",
+                             [](const hp::pl::StudyInputs& s) { return s.options.topics_path; })
+      .def_property_readonly("sites",
+                             [](const hp::pl::StudyInputs& s) { return s.options.sites_path; })
       .def_property_readonly("site_names", [](const hp::pl::StudyInputs& s) {
         std::vector<std::string> names;
         for (const auto& x : s.sites) names.push_back(x.name);

@@ -90,23 +90,39 @@ class Reader {
 };
 
 // Every field of a struct, in order (one list serves writing and reading).
-template <class A> void Fields(A& a, attention::Case& v);
-template <class A> void Fields(A& a, attention::ClassCounts& v);
-template <class A> void Fields(A& a, attention::CaseMetrics& v);
-template <class A> void Fields(A& a, attention::ObjectAngles& v);
-template <class A> void Fields(A& a, attention::DetectionGaze& v);
-template <class A> void Fields(A& a, attention::ObjectEvidence& v);
-template <class A> void Fields(A& a, attention::HeadCalibration& v);
-template <class A> void Fields(A& a, attention::ContentEvidence& v);
-template <class A> void Fields(A& a, attention::CaseEvidence& v);
-template <class A> void Fields(A& a, attention::CaseResult& v);
-template <class A> void Fields(A& a, attention::DriveSummary& v);
-template <class A> void Fields(A& a, Part& v);
+template <class A>
+void Fields(A& a, attention::Case& v);
+template <class A>
+void Fields(A& a, attention::ClassCounts& v);
+template <class A>
+void Fields(A& a, attention::CaseMetrics& v);
+template <class A>
+void Fields(A& a, attention::ObjectAngles& v);
+template <class A>
+void Fields(A& a, attention::DetectionGaze& v);
+template <class A>
+void Fields(A& a, attention::ObjectEvidence& v);
+template <class A>
+void Fields(A& a, attention::HeadCalibration& v);
+template <class A>
+void Fields(A& a, attention::ContentEvidence& v);
+template <class A>
+void Fields(A& a, attention::CaseEvidence& v);
+template <class A>
+void Fields(A& a, attention::CaseResult& v);
+template <class A>
+void Fields(A& a, attention::DriveSummary& v);
+template <class A>
+void Fields(A& a, Part& v);
 
-template <class T> struct IsOptional : std::false_type {};
-template <class T> struct IsOptional<std::optional<T>> : std::true_type {};
-template <class T> struct IsVector : std::false_type {};
-template <class T> struct IsVector<std::vector<T>> : std::true_type {};
+template <class T>
+struct IsOptional : std::false_type {};
+template <class T>
+struct IsOptional<std::optional<T>> : std::true_type {};
+template <class T>
+struct IsVector : std::false_type {};
+template <class T>
+struct IsVector<std::vector<T>> : std::true_type {};
 
 template <class A, class T>
 void Io(A& a, T& v) {
@@ -174,36 +190,45 @@ void All(A& a, T&... v) {
   (Io(a, v), ...);
 }
 
-template <class A> void Fields(A& a, attention::Case& v) {
+template <class A>
+void Fields(A& a, attention::Case& v) {
   All(a, v.id, v.drive, v.driver, v.site, v.lap, v.site_index, v.t_start, v.t_end, v.detections,
       v.n_head_samples);
 }
-template <class A> void Fields(A& a, attention::ClassCounts& v) {
+template <class A>
+void Fields(A& a, attention::ClassCounts& v) {
   All(a, v.n, v.n_nohead, v.n_fv, v.n_pv);
 }
-template <class A> void Fields(A& a, attention::CaseMetrics& v) {
+template <class A>
+void Fields(A& a, attention::CaseMetrics& v) {
   All(a, v.vehicle, v.pedestrian, v.n_detections, v.n_unknown, v.vehicle_share, v.head_coverage);
 }
-template <class A> void Fields(A& a, attention::ObjectAngles& v) {
+template <class A>
+void Fields(A& a, attention::ObjectAngles& v) {
   All(a, v.bearing_rad, v.half_width_rad, v.distance_m);
 }
-template <class A> void Fields(A& a, attention::DetectionGaze& v) {
+template <class A>
+void Fields(A& a, attention::DetectionGaze& v) {
   All(a, v.index, v.t, v.cls, v.id, v.x_m, v.y_m, v.in_roi, v.has_head, v.head_yaw_rad, v.angles,
       v.zone);
 }
-template <class A> void Fields(A& a, attention::ObjectEvidence& v) {
+template <class A>
+void Fields(A& a, attention::ObjectEvidence& v) {
   All(a, v.id, v.cls, v.n_detections, v.first_seen_t, v.last_seen_t, v.fv_s, v.pv_s, v.directed_s,
       v.looked_at, v.first_glance_t, v.time_to_first_glance_s, v.unobserved_s, v.pursuit_s,
       v.min_distance_m, v.speed_mps, v.near_path, v.side, v.relevance);
 }
-template <class A> void Fields(A& a, attention::HeadCalibration& v) {
+template <class A>
+void Fields(A& a, attention::HeadCalibration& v) {
   All(a, v.gain, v.lag_s, v.bias_deg, v.support_s);
 }
-template <class A> void Fields(A& a, attention::ContentEvidence& v) {
+template <class A>
+void Fields(A& a, attention::ContentEvidence& v) {
   All(a, v.fixation_s, v.pursuit_share, v.still_user_share, v.ahead_share, v.nothing_share,
       v.unexplained_share, v.down_share, v.users_looked, v.nothing_looks, v.fixations);
 }
-template <class A> void Fields(A& a, attention::CaseEvidence& v) {
+template <class A>
+void Fields(A& a, attention::CaseEvidence& v) {
   All(a, v.evidence, v.evidence_left, v.evidence_right, v.evidence_vehicle, v.evidence_pedestrian,
       v.n_objects, v.mean_time_to_first_glance_s, v.pursuit_share, v.head_down_share,
       v.forward_hold_share, v.look_left_share, v.look_right_share, v.side_balance,
@@ -214,14 +239,17 @@ template <class A> void Fields(A& a, attention::CaseEvidence& v) {
       v.both_sides_demanded, v.engaged_left_share, v.engaged_right_share, v.present_left_share,
       v.present_right_share, v.saccade_share, v.calibration, v.content, v.objects);
 }
-template <class A> void Fields(A& a, attention::CaseResult& v) {
+template <class A>
+void Fields(A& a, attention::CaseResult& v) {
   All(a, v.c, v.metrics, v.detections, v.evidence);
 }
-template <class A> void Fields(A& a, attention::DriveSummary& v) {
+template <class A>
+void Fields(A& a, attention::DriveSummary& v) {
   All(a, v.drive, v.driver, v.source, v.n_head_rows, v.n_head_invalid, v.n_head_outliers,
       v.n_object_rows, v.n_unknown_class_rows, v.n_cases);
 }
-template <class A> void Fields(A& a, Part& v) {
+template <class A>
+void Fields(A& a, Part& v) {
   All(a, v.path, v.analysis.summary, v.analysis.cases, v.warnings);
 }
 
