@@ -4,6 +4,10 @@
 // outputs; the fleet (issue #21) maps AnalyzeInput over workers and runs ClassifyStudy +
 // AnalysisFiles on the client, which gives `heed analyze`'s files byte for byte.
 //
+// `heed analyze`'s AnalysisOptions are the defaults with its flags applied: kmeans.seed = --seed
+// (0), keep_detections = --detections, method = --method, gaze.* = --fv-half-deg etc. Give the
+// same ones to AnalyzeInput, ClassifyStudy and AnalysisFiles to get its files byte for byte.
+//
 // Plain values and Result<> only (no CLI, nothing printed except the optional progress lines on
 // stderr), so that a Python binding can expose them as they are.
 //
