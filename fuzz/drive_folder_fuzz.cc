@@ -4,12 +4,13 @@
 #include <filesystem>
 
 #include "fuzz/fuzz_util.h"
+#include "heed/core/csv_parts.h"
 #include "heed/io/drive_folder.h"
 #include "heed/pipeline/analyze_folder.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace heed;
-  io::internal::min_part_bytes = 16;  // every file read in parts on threads
+  csv_internal::min_part_bytes = 16;  // every file read in parts on threads
   const auto s = fuzz::Sections(fuzz::AsText(data, size), "\n#--\n", 4);
   const char* names[] = {"drive/head.csv", "drive/objects.csv", "drive/ego.csv",
                          "drive/drive.yaml"};

@@ -4,11 +4,12 @@
 #include <atomic>
 
 #include "fuzz/fuzz_util.h"
+#include "heed/core/csv_parts.h"
 #include "heed/io/drive_folder.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace heed;
-  io::internal::min_part_bytes = 16;
+  csv_internal::min_part_bytes = 16;
   const std::string path = fuzz::WriteInput("head.csv", fuzz::AsText(data, size));
   auto whole = io::ReadHeadCsv(path);
   std::atomic<size_t> r1{0}, r3{0};

@@ -5,11 +5,12 @@
 #include <atomic>
 
 #include "fuzz/fuzz_util.h"
+#include "heed/core/csv_parts.h"
 #include "heed/io/drive_folder.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace heed;
-  io::internal::min_part_bytes = 16;
+  csv_internal::min_part_bytes = 16;
   const std::string path = fuzz::WriteInput("objects.csv", fuzz::AsText(data, size));
   size_t unknown = 0;
   auto whole = io::ReadObjectsCsv(path, &unknown);

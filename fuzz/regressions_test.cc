@@ -13,6 +13,7 @@
 #include "fuzz/fuzz_util.h"
 #include "heed/headpose/pose.h"
 #include "heed/io/boxes.h"
+#include "heed/core/csv_parts.h"
 #include "heed/io/drive_folder.h"
 #include "heed/io/kitti.h"
 #include "heed/io/model_json.h"
@@ -87,8 +88,8 @@ TEST(FuzzRegressions, EveryFoundInputGivesAClearErrorOrAResult) {
 // error was reported instead of the order error before it.
 TEST(FuzzRegressions, StreamingReadersGiveTheFirstErrorWhateverTheParts) {
   const fs::path root = fs::path(HEED_SOURCE_DIR) / "fuzz" / "regressions";
-  const size_t saved = io::internal::min_part_bytes;
-  io::internal::min_part_bytes = 16;  // every input split
+  const size_t saved = csv_internal::min_part_bytes;
+  csv_internal::min_part_bytes = 16;  // every input split
   size_t inputs = 0;
   for (const char* name : {"head_csv", "objects_csv"}) {
     ASSERT_TRUE(fs::is_directory(root / name)) << root / name << " is missing";
@@ -110,7 +111,7 @@ TEST(FuzzRegressions, StreamingReadersGiveTheFirstErrorWhateverTheParts) {
       }
     }
   }
-  io::internal::min_part_bytes = saved;
+  csv_internal::min_part_bytes = saved;
   EXPECT_GE(inputs, 2u);
 }
 

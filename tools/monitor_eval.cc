@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "heed/core/angles.h"
-#include "heed/io/drive_folder.h"
+#include "heed/io/drive_folder_writer.h"
 #include "heed/monitor/replay.h"
 
 namespace {

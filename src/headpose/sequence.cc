@@ -19,6 +19,7 @@
 #include "heed/core/angles.h"
 #include "heed/core/csv.h"
 #include "heed/io/drive_folder.h"
+#include "heed/io/drive_folder_writer.h"
 
 namespace heed::headpose {
 
@@ -309,14 +310,19 @@ Result<SequenceSummary> ProcessSequence(const std::string& input, const Sequence
 }
 
 std::string FormatHeadCsv(const SequenceSummary& s) {
-  std::string out = "t,yaw_deg,pitch_deg,roll_deg,confidence\n";
+  const io::DriveFolderFormat format = io::DriveFolderFormat::HeadPose();
+  std::string out(io::kHeadCsvHeader);
   for (const HeadRow& r : s.rows) {
+    HeadSample h;  // a frame without a face: no angles, confidence 0
+    h.t = r.t;
+    h.confidence = 0.0;
     if (r.ok) {
-      out += fmt::format("{:.6f},{:.3f},{:.3f},{:.3f},{:.3f}\n", r.t, r.angles.yaw_deg,
-                         r.angles.pitch_deg, r.angles.roll_deg, r.confidence);
-    } else {
-      out += fmt::format("{:.6f},,,,0\n", r.t);
+      h.confidence = r.confidence;
+      h.yaw_deg = r.angles.yaw_deg;
+      h.pitch_deg = r.angles.pitch_deg;
+      h.roll_deg = r.angles.roll_deg;
     }
+    io::AppendHeadRow(h, format, &out);
   }
   return out;
 }

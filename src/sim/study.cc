@@ -9,7 +9,8 @@
 #include <fmt/format.h>
 
 #include "heed/core/angles.h"
-#include "heed/io/drive_folder.h"
+#include "heed/io/drive_folder_writer.h"
+#include "heed/io/sites.h"
 
 namespace heed::sim {
 namespace fs = std::filesystem;

@@ -10,8 +10,9 @@
 #include <fmt/ranges.h>
 
 #include "heed/core/angles.h"
-#include "heed/io/drive_folder.h"
+#include "heed/io/drive_folder_writer.h"
 #include "heed/io/output_dir.h"
+#include "heed/io/sites.h"
 
 namespace heed::sim {
 namespace fs = std::filesystem;

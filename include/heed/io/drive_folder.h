@@ -1,16 +1,16 @@
-// Drive-folder adapter (METHOD.md M2): reads head.csv, objects.csv, ego.csv, drive.yaml and
-// the sites GeoJSON into core types, and writes drive folders (used by the simulator).
+// Drive-folder adapter (METHOD.md M2): reads head.csv, objects.csv, ego.csv and drive.yaml into
+// core types. Writing one: heed/io/drive_folder_writer.h; the sites GeoJSON: heed/io/sites.h
+// (included here for the callers that read a drive and its sites together).
 #pragma once
 
-#include <atomic>
 #include <cstdint>
-#include <cstdio>
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
+#include "heed/io/sites.h"
 
 namespace heed::io {
 
@@ -45,51 +45,5 @@ Result<DriveMeta> ReadDriveMeta(const std::string& folder);
 // overlapping that work with the parse of objects.csv.
 using HeadHook = std::function<void(const std::vector<HeadSample>&)>;
 Result<Drive> ReadDriveFolder(const std::string& folder, const HeadHook& while_objects_parse = {});
-
-// Sites: a GeoJSON FeatureCollection of Polygon (or MultiPolygon) features with
-// properties.name, in the map frame. Parsed in bounded memory: the coordinates go straight into
-// compact tokens (~20 B per vertex; the rest of the file into nlohmann's tree), so the peak is
-// about the file's size + 36 B per vertex; beyond `max_vertices` (counted as coordinate
-// numbers / 2) it is an error, and running out of memory is an error too, not an abort.
-struct SitesOptions {
-  uint64_t max_vertices = 4'000'000;  // all polygons together
-  std::string Validate() const;
-};
-Result<std::vector<Site>> ReadSitesGeoJson(const std::string& path,
-                                           const SitesOptions& options = {});
-Result<std::vector<Site>> ParseSitesGeoJson(const std::string& text, const std::string& path,
-                                            const SitesOptions& options = {});
-
-// Streams a drive folder to disk: rows are appended as they are produced.
-class DriveFolderWriter {
- public:
-  static Result<DriveFolderWriter> Create(const std::string& folder);
-  DriveFolderWriter(DriveFolderWriter&& other) noexcept;
-  DriveFolderWriter& operator=(DriveFolderWriter&&) = delete;
-  DriveFolderWriter(const DriveFolderWriter&) = delete;
-  ~DriveFolderWriter();
-
-  void Write(const HeadSample& h);
-  // `class_name` is written as given (so aliases can be exercised).
-  void Write(const Detection& d, const char* class_name);
-  void Write(const EgoPose& e);
-  // Writes drive.yaml and closes the CSV files.
-  Status Finish(const DriveMeta& meta);
-
- private:
-  DriveFolderWriter() = default;
-  std::string folder_;
-  std::FILE* head_ = nullptr;
-  std::FILE* objects_ = nullptr;
-  std::FILE* ego_ = nullptr;
-};
-
-Status WriteSitesGeoJson(const std::string& path, const std::vector<Site>& sites);
-
-namespace internal {
-// The smallest part the streaming readers split a CSV into (256 KiB): smaller files stay one
-// part. The fuzz targets lower it so that every small input is read in parts on threads.
-extern std::atomic<size_t> min_part_bytes;
-}  // namespace internal
 
 }  // namespace heed::io
