@@ -44,10 +44,11 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # The core library: no ROS, no CLI.
 add_library(heed_lib
+  src/core/camera.cc
   src/core/config_file.cc
   src/core/csv.cc
-  src/core/memory.cc
   src/core/csv_parts.cc
+  src/core/memory.cc
   src/core/drive.cc
   src/core/geometry.cc
   src/core/time.cc
@@ -61,9 +62,9 @@ add_library(heed_lib
   src/attention/kmeans.cc
   src/attention/metrics.cc
   src/io/drive_folder.cc
-  src/io/kitti.cc
   src/io/drive_folder_writer.cc
   src/io/sites.cc
+  src/io/kitti.cc
   src/io/boxes.cc
   src/perception/kitti_lidar.cc
   src/perception/lidar_camera.cc
@@ -212,8 +213,8 @@ if(HEED_BUILD_TESTS)
     src/core/angles_test.cc
     src/core/config_file_test.cc
     src/core/csv_test.cc
-    src/core/memory_test.cc
     src/core/csv_parts_test.cc
+    src/core/memory_test.cc
     src/core/geometry_test.cc
     src/core/time_test.cc
     src/attention/analysis_test.cc
@@ -226,9 +227,9 @@ if(HEED_BUILD_TESTS)
     src/attention/kmeans_test.cc
     src/attention/metrics_test.cc
     src/io/drive_folder_test.cc
-    src/io/boxes_test.cc
     src/io/drive_folder_writer_test.cc
     src/io/sites_test.cc
+    src/io/boxes_test.cc
     src/io/model_json_test.cc
     src/io/output_dir_test.cc
     src/sim/study_test.cc

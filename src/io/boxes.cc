@@ -68,13 +68,13 @@ Result<BoxesCsvSummary> ReadBoxesCsv(const std::string& path, double min_score) 
       ++out.unknown_class;
       continue;
     }
-    perception::Box2D b;
+    Box2D b;
     b.x1 = v[0];
     b.y1 = v[1];
     b.x2 = v[2];
     b.y2 = v[3];
     b.cls = cls;
-    if (const auto size = perception::FinerVehicleSize(csv.Field(c[2]))) {
+    if (const auto size = FinerVehicleSize(csv.Field(c[2]))) {
       b.length_m = size->length_m;
       b.width_m = size->width_m;
     }

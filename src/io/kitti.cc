@@ -36,8 +36,8 @@ Eigen::Matrix4d KittiCalib::VehicleFromVelo() const {
   return m * RectFromVelo();
 }
 
-perception::CameraModel KittiCalib::Camera2() const {
-  perception::CameraModel c;
+CameraModel KittiCalib::Camera2() const {
+  CameraModel c;
   c.name = "image_02";
   c.image_from_lidar = P2 * RectFromVelo();
   c.camera_from_lidar = RectFromVelo();

@@ -5,15 +5,15 @@
 #include <string>
 #include <vector>
 
+#include "heed/core/camera.h"
 #include "heed/core/status.h"
-#include "heed/perception/lidar_camera.h"
 
 namespace heed::io {
 
 struct FrameBoxes {
   double t = 0.0;       // seconds
   long long frame = 0;  // names the point cloud
-  std::vector<perception::Box2D> boxes;
+  std::vector<Box2D> boxes;
 };
 
 struct BoxesCsvSummary {

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "heed/core/camera.h"
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
-#include "heed/perception/lidar_camera.h"
 
 namespace heed::io {
 
@@ -20,7 +20,7 @@ struct KittiCalib {
   Eigen::Matrix4d RectFromVelo() const { return R0 * cam_from_velo; }
   // The vehicle frame (x = Z, y = -X, z = -Y of rectified camera 0) from the lidar's.
   Eigen::Matrix4d VehicleFromVelo() const;
-  perception::CameraModel Camera2() const;
+  CameraModel Camera2() const;
 };
 
 Result<KittiCalib> ReadKittiCalib(const std::string& path);
