@@ -11,10 +11,7 @@ namespace {
 
 EgoPose EgoAt(const std::vector<EgoPose>& ego, double t) { return InterpolateEgo(ego, t); }
 
-Vec2 ToMap(const EgoPose& e, double x, double y) {
-  const double c = std::cos(e.heading_rad), s = std::sin(e.heading_rad);
-  return {e.x_m + c * x - s * y, e.y_m + s * x + c * y};
-}
+Vec2 ToMap(const EgoPose& e, double x, double y) { return MapFromVehicle(e, {x, y}); }
 
 double MedianOf(std::vector<double> v, double fallback) {
   if (v.empty()) return fallback;

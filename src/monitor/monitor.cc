@@ -219,7 +219,7 @@ Status Monitor::OnEgo(const EgoPose& e) {
   return Status::Ok();
 }
 
-Monitor::Pose Monitor::EgoAt(double t) const {
+EgoPose Monitor::EgoAt(double t) const {
   if (!have_ego_) return {};
   // The latest pose, extrapolated to t with the motion between the last two poses (causal).
   double x = ego_.x_m, y = ego_.y_m, h = ego_.heading_rad;
@@ -232,14 +232,14 @@ Monitor::Pose Monitor::EgoAt(double t) const {
       h += AngleDiffRad(ego_.heading_rad, ego_prev_.heading_rad) / dt_poses * dt;
     }
   }
-  return {x, y, std::cos(h), std::sin(h)};
+  return {.t = t, .x_m = x, .y_m = y, .heading_rad = h};
 }
 
 bool Monitor::EgoAtSite(double t) const {
   if (sites_.empty()) return true;
   if (!have_ego_) return false;
-  const Pose pose = EgoAt(t);
-  const Vec2 p{pose.x, pose.y};
+  const EgoPose pose = EgoAt(t);
+  const Vec2 p{pose.x_m, pose.y_m};
   for (const Site& s : sites_) {
     if (s.bounds.Contains(p) && PointInSite(s, p)) return true;
   }
@@ -259,7 +259,7 @@ Status Monitor::OnPerception(double t, std::span<const Detection> detections) {
   step_t_ = t;
   state_.step_t = t;
   const bool at_site = EgoAtSite(t);
-  const Pose pose = EgoAt(t);
+  const EgoPose pose = EgoAt(t);
   const bool object_aware = o_.policy == Policy::kObjectAware;
 
   // Association: by track id, else nearest neighbour among id-less tracks of the same class.
@@ -273,7 +273,7 @@ Status Monitor::OnPerception(double t, std::span<const Detection> detections) {
   std::vector<Pair> pairs;
   for (size_t i = 0; i < detections.size(); ++i) {
     const Detection& d = detections[i];
-    map[i] = pose.ToMap({d.x_m, d.y_m});
+    map[i] = MapFromVehicle(pose, {d.x_m, d.y_m});
     if (d.cls == ObjectClass::kUnknown) continue;
     if (d.id >= 0) {
       keys[i] = d.id;

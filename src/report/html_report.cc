@@ -142,11 +142,6 @@ struct EgoAt {
   EgoPose operator()(double t) const { return InterpolateEgo(*ego, t); }
 };
 
-Vec2 ToMap(const EgoPose& e, double x, double y) {
-  const double c = std::cos(e.heading_rad), s = std::sin(e.heading_rad);
-  return {e.x_m + c * x - s * y, e.y_m + s * x + c * y};
-}
-
 // Fig. 3 / 8c: top-down view of one case in the map frame.
 std::string TopDown(const attention::CaseResult& cr, const Drive& drive,
                     const attention::ConditionedHead& head, size_t max_points) {
@@ -164,7 +159,7 @@ std::string TopDown(const attention::CaseResult& cr, const Drive& drive,
   std::vector<Mark> marks;
   for (const auto& d : cr.detections) {
     if (!d.in_roi) continue;
-    marks.push_back({ToMap(ego_at(d.t), d.x_m, d.y_m), d.t, d.cls, d.zone});
+    marks.push_back({MapFromVehicle(ego_at(d.t), {d.x_m, d.y_m}), d.t, d.cls, d.zone});
   }
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
   auto grow = [&](Vec2 p) {

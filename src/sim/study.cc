@@ -288,16 +288,12 @@ struct Fixation {
 // Bearing of the road ahead (lookahead point on the route) from the eye, vehicle frame.
 double RoadAheadYaw(const Route& route, const EgoState& e, Vec2 eye) {
   const PathPoint p = route.At(e.s + 14.0);
-  const double dx = p.x - e.x, dy = p.y - e.y;
-  const double c = std::cos(e.heading), s = std::sin(e.heading);
-  const double vx = c * dx + s * dy, vy = -s * dx + c * dy;
-  return std::atan2(vy - eye.y, vx - eye.x);
+  const Vec2 v = VehicleFromMap({.x_m = e.x, .y_m = e.y, .heading_rad = e.heading}, {p.x, p.y});
+  return std::atan2(v.y - eye.y, v.x - eye.x);
 }
 
 Vec2 ToVehicle(const EgoState& e, Vec2 p) {
-  const double dx = p.x - e.x, dy = p.y - e.y;
-  const double c = std::cos(e.heading), s = std::sin(e.heading);
-  return {c * dx + s * dy, -s * dx + c * dy};
+  return VehicleFromMap({.x_m = e.x, .y_m = e.y, .heading_rad = e.heading}, p);
 }
 
 }  // namespace

@@ -184,9 +184,7 @@ std::vector<EgoState> DriveEgo(const Path& path, double t0, double dt, double v_
 }
 
 Vec2 ToVehicle(const EgoState& e, Vec2 p) {
-  const double dx = p.x - e.x, dy = p.y - e.y;
-  const double c = std::cos(e.heading), s = std::sin(e.heading);
-  return {c * dx + s * dy, -s * dx + c * dy};
+  return VehicleFromMap({.x_m = e.x, .y_m = e.y, .heading_rad = e.heading}, p);
 }
 
 // --- Road users ----------------------------------------------------------------------------

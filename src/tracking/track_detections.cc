@@ -25,13 +25,13 @@ TrackedDetections TrackDetections(const std::vector<Detection>& rows,
   for (size_t i = 0; i < rows.size();) {
     const double t = rows[i].t;
     const EgoPose pose = InterpolateEgo(ego, t);
-    const double c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
     std::vector<Vec2> z[3];
     for (; i < rows.size() && rows[i].t == t; ++i) {
       const Detection& r = rows[i];
       const int k = static_cast<int>(r.cls);
       if (k > 2) continue;
-      z[k].emplace_back(pose.x_m + c * r.x_m - s * r.y_m, pose.y_m + s * r.x_m + c * r.y_m);
+      const heed::Vec2 p = MapFromVehicle(pose, {r.x_m, r.y_m});
+      z[k].emplace_back(p.x, p.y);
     }
     const double dt = std::isnan(prev_t) ? 0.1 : t - prev_t;
     prev_t = t;
@@ -39,7 +39,6 @@ TrackedDetections TrackDetections(const std::vector<Detection>& rows,
     for (int k = 0; k < 3; ++k) {
       const auto st = filters[static_cast<size_t>(k)].Step(z[k], dt);
       for (const auto& x : st.states) {
-        const double dx = x.m(0) - pose.x_m, dy = x.m(1) - pose.y_m;
         const auto key = std::make_pair(k, x.label);
         auto it = ids.find(key);
         if (it == ids.end()) it = ids.emplace(key, static_cast<int64_t>(ids.size())).first;
@@ -47,8 +46,9 @@ TrackedDetections TrackDetections(const std::vector<Detection>& rows,
         d.t = t;
         d.id = it->second;
         d.cls = kClasses[k];
-        d.x_m = c * dx + s * dy;
-        d.y_m = -s * dx + c * dy;
+        const heed::Vec2 v = VehicleFromMap(pose, {x.m(0), x.m(1)});
+        d.x_m = v.x;
+        d.y_m = v.y;
         out.states.push_back(d);
       }
     }

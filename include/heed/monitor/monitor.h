@@ -167,11 +167,8 @@ class Monitor {
   bool Away(const HeadSample& h) const;
   void UpdateGlances(double t, double yaw_rad);
   void CheckAnswerAndReset(double t);
-  struct Pose {  // the ego in the map frame (identity before the first ego pose)
-    double x = 0.0, y = 0.0, c = 1.0, s = 0.0;
-    Vec2 ToMap(Vec2 v) const { return {x + c * v.x - s * v.y, y + s * v.x + c * v.y}; }
-  };
-  Pose EgoAt(double t) const;
+  // The ego in the map frame at t (the identity before the first ego pose).
+  EgoPose EgoAt(double t) const;
   bool EgoAtSite(double t) const;
   bool PendingUnattended() const;
   void AddAwayInterval(double a, double b);
