@@ -75,7 +75,9 @@ TEST(CsvPartsTest, PartsStartAtLinesAndCoverTheRows) {
   for (size_t k = 0; k < parts.size(); ++k) {
     EXPECT_LT(parts[k].begin, parts[k].end);
     EXPECT_EQ(text[parts[k].begin - 1], '\n') << k;
-    if (k > 0) EXPECT_EQ(parts[k].begin, parts[k - 1].end);
+    if (k > 0) {
+      EXPECT_EQ(parts[k].begin, parts[k - 1].end);
+    }
   }
   EXPECT_EQ(CsvLineAt(path, parts[0].begin), 2u);
   EXPECT_EQ(CsvLineAt(path, text.size()), 502u);
