@@ -107,6 +107,7 @@ add_library(heed_recording
   src/recording/point_cloud.cc
   src/recording/drive_recording.cc
   src/recording/mcap.cc
+  src/recording/mcap_chunk_stream.cc
   src/recording/mcap_writer.cc
   src/recording/open.cc
   src/recording/json_message.cc
@@ -267,6 +268,7 @@ if(HEED_BUILD_TESTS)
     src/recording/mcap_test.cc
     src/recording/box_cloud_test.cc
     src/recording/mcap_conformance_test.cc
+    src/recording/mcap_overlap_test.cc
     src/recording/json_message_test.cc
     src/recording/protobuf_message_test.cc
   )

@@ -5,19 +5,19 @@
 // a scan). Read() merges the blocks of every file of the recording by log time: blocks are
 // taken in the order of their first log time and a block is loaded only once the earliest
 // pending message is not earlier than its first log time, so only blocks whose time ranges
-// overlap are held at once. Memory: the decompressed size of the chunks overlapping in time
-// (one chunk for a file written in time order) plus one compressed chunk buffer.
+// overlap are read at the same time. A block whose messages are in log-time order (known from
+// the scan, or from a first pass over it) is streamed (mcap_chunk_stream.h: a window of ≤ 8 MiB
+// plus the record being read); one whose order is not known yet (indexed files) is held whole
+// when it fits the budget, and one whose messages are out of order must be held whole. Every
+// byte held counts against McapReaderOptions::max_held_chunk_bytes, shared by the process.
 #include "heed/recording/mcap.h"
 
 #include <fcntl.h>
-#include <lz4frame.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
-#include <zstd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -31,6 +31,7 @@
 
 #include <fmt/format.h>
 
+#include "src/recording/mcap_chunk_stream.h"
 #include "src/recording/mcap_format.h"
 #include "src/recording/transcode.h"
 
@@ -49,15 +50,10 @@ namespace mf = mcap_format;
 namespace fs = std::filesystem;
 
 constexpr uint64_t kRunBytes = 4ull << 20;  // messages outside chunks: read in runs of ≤ this
+// Indexed chunks alone in their time and at most this large are held whole, not streamed.
+constexpr uint64_t kHoldWholeBytes = 64ull << 20;
 
-// Bytes held for chunks by every reader of the process (McapReaderOptions::max_held_chunk_bytes).
-std::atomic<uint64_t> g_held_chunk_bytes{0};
-
-std::string BudgetError(uint64_t budget, uint64_t held) {
-  return fmt::format("the chunks held at once (overlapping in time) would pass "
-                     "max_held_chunk_bytes {} ({} bytes held already)",
-                     budget, held);
-}
+namespace ms = mcap_stream;
 
 // Bounded little-endian reader over one record's content; any read past the end sets bad().
 class Cursor {
@@ -105,14 +101,7 @@ class Cursor {
   bool bad_ = false;
 };
 
-// "Message", or "opcode 0x41" for an opcode the spec does not define.
-std::string OpName(uint8_t op) {
-  static const char* kNames[] = {"",        "Header",     "Footer",   "Schema",   "Channel",
-                                 "Message", "Chunk",      "MessageIndex", "ChunkIndex",
-                                 "Attachment", "AttachmentIndex", "Statistics", "Metadata",
-                                 "MetadataIndex", "SummaryOffset", "DataEnd"};
-  return op >= 1 && op <= 0x0F ? kNames[op] : fmt::format("opcode 0x{:02x}", op);
-}
+using mf::OpName;
 
 struct SchemaRec {
   std::string name, encoding, data;
@@ -141,15 +130,11 @@ struct Block {
   std::vector<uint16_t> channels;  // channels with messages in the block (when known)
   bool channels_known = false;
   uint32_t seq = 0;  // rank in file order (ties in log time go by it)
-};
-
-struct ChunkHeader {
-  int64_t start_ns = 0, end_ns = 0;
-  uint64_t uncompressed_size = 0;
-  uint32_t uncompressed_crc = 0;
-  std::string compression;
-  const uint8_t* records = nullptr;
-  uint64_t records_size = 0;
+  uint64_t declared = 0;  // chunk: the uncompressed size its index gives (0: not known)
+  // Whether its messages (all channels) are in log-time order in the file.
+  enum class Order : uint8_t { kUnknown, kSorted, kUnsorted } order = Order::kUnknown;
+  bool overlaps = false;  // its time range meets another block's
+  uint64_t index_at = 0, index_length = 0;  // chunk: its message indexes (length 0: none)
 };
 
 std::string Hex32(uint32_t v) { return fmt::format("0x{:08x}", v); }
@@ -172,9 +157,11 @@ class File {
                     McapExtras* out);
   // The scan's buffers are not needed once the file is open.
   void FreeScanBuffers();
-  // `limit`: the most bytes the decompressed records may take (the budget left).
-  Status Load(const Block& b, std::vector<uint8_t>* raw, std::vector<uint8_t>* out,
-              const uint8_t** records, uint64_t* records_size, uint64_t limit);
+  // What a ChunkStream reads for block `b`, and how.
+  ms::Source SourceOf(const Block& b) const;
+  ms::StreamOptions StreamOptions() const;
+  // The order of a chunk's messages from its message indexes (Block::index_length > 0).
+  Result<Block::Order> IndexOrder(const Block& b);
 
   const std::string& path() const { return path_; }
   const std::map<uint16_t, SchemaRec>& schemas() const { return schemas_; }
@@ -196,17 +183,13 @@ class File {
                      bool* indexed, std::vector<Block>* blocks);
   Status ReadMessageIndexes(uint64_t chunk_end, uint64_t length);
   Status Scan(uint64_t end, bool closed, uint32_t index, std::vector<Block>* blocks);
-  // Records of a decompressed chunk or a run: schemas and channels are taken, messages counted.
-  Status TakeRecords(const uint8_t* p, uint64_t n, const std::string& where, Block* b,
-                     uint64_t* messages);
-  // Only the Schema records of a decompressed chunk.
-  Status TakeSchemas(const uint8_t* p, uint64_t n, uint64_t at);
+  // The records of a chunk, streamed: schemas and channels are taken, messages counted, the
+  // chunk's time range, channels and order found. `raw_crc`: the data section's running CRC.
+  Status TakeChunk(Block* b, uint64_t* messages, uint32_t* raw_crc);
+  // Only the Schema records of a chunk.
+  Status TakeSchemas(const Block& b);
   Status AddSchema(Cursor c, uint64_t at);
   Status AddChannel(Cursor c, uint64_t at);
-  Result<ChunkHeader> ParseChunk(const uint8_t* content, uint64_t n, uint64_t at) const;
-  // Into *out, which grows with the bytes the data yields up to `limit`.
-  Status Decompress(const ChunkHeader& h, uint64_t at, std::vector<uint8_t>* out,
-                    uint64_t limit) const;
 
   std::string path_;
   McapReaderOptions opt_;
@@ -218,7 +201,8 @@ class File {
   std::map<uint16_t, uint64_t> stat_counts_;  // Statistics.channel_message_counts
   bool has_stat_counts_ = false;
   std::vector<std::string> warnings_;
-  std::vector<uint8_t> window_, chunk_raw_, chunk_out_;  // scan buffers
+  std::vector<uint8_t> window_;  // scan buffer
+  std::unique_ptr<ms::ChunkStream> stream_;  // reads the chunks while the file is opened
   uint64_t window_at_ = 0, window_len_ = 0;
 };
 
@@ -326,9 +310,27 @@ Status File::Open(uint32_t index, std::vector<Block>* blocks) {
 
 void File::FreeScanBuffers() {
   std::vector<uint8_t>().swap(window_);
-  std::vector<uint8_t>().swap(chunk_raw_);
-  std::vector<uint8_t>().swap(chunk_out_);
+  stream_.reset();
   window_at_ = window_len_ = 0;
+}
+
+ms::Source File::SourceOf(const Block& b) const {
+  ms::Source s;
+  s.fd = fd_;
+  s.path = &path_;
+  s.file_size = size_;
+  s.offset = b.offset;
+  s.length = b.length;
+  s.chunk = b.chunk;
+  return s;
+}
+
+ms::StreamOptions File::StreamOptions() const {
+  ms::StreamOptions o;
+  o.max_record_bytes = opt_.max_record_bytes;
+  o.budget = opt_.max_held_chunk_bytes;
+  o.check_crc = opt_.check_crc;
+  return o;
 }
 
 Status File::AddSchema(Cursor c, uint64_t at) {
@@ -426,8 +428,8 @@ Status File::ReadSummary(uint64_t summary_start, uint64_t footer_at, uint32_t su
       }
       const uint64_t index_length = c.U64();
       const std::string compression(c.Str());
-      c.U64();
-      c.U64();
+      c.U64();  // compressed_size
+      b.declared = c.U64();
       if (c.bad() || m.bad()) return Err(at, "ChunkIndex record shorter than its fields");
       if (b.offset < sizeof(mf::kMagic) || b.offset > summary_start ||
           b.length > summary_start - b.offset || b.length < mf::kRecordHeaderBytes) {
@@ -442,6 +444,8 @@ Status File::ReadSummary(uint64_t summary_start, uint64_t footer_at, uint32_t su
       const uint64_t chunk_end = b.offset + b.length;
       if (index_length > 0 && !b.channels.empty() && min_index == chunk_end) {
         b.channels_known = true;
+        b.index_at = chunk_end;
+        b.index_length = index_length;
         HEED_RETURN_IF_ERROR(ReadMessageIndexes(chunk_end, index_length));
       }
       chunks.push_back(std::move(b));
@@ -454,16 +458,11 @@ Status File::ReadSummary(uint64_t summary_start, uint64_t footer_at, uint32_t su
   if (chunks.empty() && !(have_stats && stat_messages == 0)) return Status::Ok();  // scan
   if (channels_.empty() && !chunks.empty()) return Status::Ok();
   // Chunks without message indexes are counted by reading them once now.
-  std::vector<uint8_t> raw, out;
   for (Block& b : chunks) {
     if (b.channels_known) continue;
-    const uint8_t* records = nullptr;
-    uint64_t records_size = 0;
-    HEED_RETURN_IF_ERROR(Load(b, &raw, &out, &records, &records_size, opt_.max_held_chunk_bytes));
     b.channels.clear();
     uint64_t messages = 0;
-    HEED_RETURN_IF_ERROR(TakeRecords(records, records_size,
-                                     fmt::format("chunk at byte {}", b.offset), &b, &messages));
+    HEED_RETURN_IF_ERROR(TakeChunk(&b, &messages, nullptr));
   }
   // Schemas the summary's channels name but the summary does not hold: inside the chunks
   // (the summary repeats channels, not schemas). Chunks are read in file order until found.
@@ -480,11 +479,7 @@ Status File::ReadSummary(uint64_t summary_start, uint64_t footer_at, uint32_t su
               [](const Block* a, const Block* b) { return a->offset < b->offset; });
     for (const Block* b : order) {
       if (!missing()) break;
-      const uint8_t* records = nullptr;
-      uint64_t records_size = 0;
-      HEED_RETURN_IF_ERROR(
-          Load(*b, &raw, &out, &records, &records_size, opt_.max_held_chunk_bytes));
-      HEED_RETURN_IF_ERROR(TakeSchemas(records, records_size, b->offset));
+      HEED_RETURN_IF_ERROR(TakeSchemas(*b));
     }
   }
   *indexed = true;
@@ -525,223 +520,85 @@ Status File::ReadMessageIndexes(uint64_t chunk_end, uint64_t length) {
   return Status::Ok();
 }
 
-Result<ChunkHeader> File::ParseChunk(const uint8_t* content, uint64_t n, uint64_t at) const {
-  Cursor c(content, n);
-  ChunkHeader h;
-  h.start_ns = static_cast<int64_t>(c.U64());
-  h.end_ns = static_cast<int64_t>(c.U64());
-  h.uncompressed_size = c.U64();
-  h.uncompressed_crc = c.U32();
-  h.compression = c.Str();
-  h.records_size = c.U64();
-  if (c.bad() || h.records_size > c.left()) {
-    return Err(at, fmt::format("Chunk record: records length {} exceeds the record",
-                               h.records_size));
+Result<Block::Order> File::IndexOrder(const Block& b) {
+  if (b.index_length > opt_.max_record_bytes || b.index_at > size_ ||
+      b.index_length > size_ - b.index_at) {
+    return Err(b.index_at, "message indexes run past the file or exceed max_record_bytes");
   }
-  h.records = c.here();
-  if (h.compression != "" && h.compression != "lz4" && h.compression != "zstd") {
-    return Err(at, fmt::format("chunk compressed with unknown compression '{}' (MCAP readers "
-                               "know '', lz4, zstd)", h.compression));
+  std::vector<uint8_t> buf;
+  HEED_RETURN_IF_ERROR(ReadAt(b.index_at, b.index_length, &buf));
+  std::vector<std::pair<uint64_t, int64_t>> entries;  // offset in the records, log time
+  for (uint64_t pos = 0; pos + mf::kRecordHeaderBytes <= b.index_length;) {
+    const uint8_t op = buf[pos];
+    const uint64_t len = mf::LoadU64(buf.data() + pos + 1);
+    if (len > b.index_length - pos - mf::kRecordHeaderBytes) break;  // checked at open
+    if (op == mf::kMessageIndex) {
+      Cursor c(buf.data() + pos + mf::kRecordHeaderBytes, len);
+      c.U16();
+      Cursor e = c.Sub32();
+      while (!e.bad() && e.left() >= 16) {
+        const int64_t t = static_cast<int64_t>(e.U64());
+        entries.emplace_back(e.U64(), t);
+      }
+    }
+    pos += mf::kRecordHeaderBytes + len;
   }
-  if (h.uncompressed_size > opt_.max_record_bytes) {
-    return Err(at, fmt::format("chunk's uncompressed size {} exceeds max_record_bytes {}",
-                               h.uncompressed_size, opt_.max_record_bytes));
+  std::sort(entries.begin(), entries.end());
+  for (size_t i = 1; i < entries.size(); ++i) {
+    if (entries[i].second < entries[i - 1].second) return Block::Order::kUnsorted;
   }
-  if (h.compression.empty() && h.uncompressed_size != h.records_size) {
-    return Err(at, fmt::format("uncompressed chunk of {} bytes says its size is {}",
-                               h.records_size, h.uncompressed_size));
-  }
-  return h;
+  return Block::Order::kSorted;
 }
 
-Status File::Decompress(const ChunkHeader& h, uint64_t at, std::vector<uint8_t>* out,
-                        uint64_t limit) const {
-  const std::string where = fmt::format("chunk at byte {} ({})", at, h.compression);
-  const uint64_t want = h.uncompressed_size;
-  uint64_t produced = 0;
-  // The buffer grows with what the data yields: a chunk that declares 1 GiB but holds 3 KB
-  // allocates about what it holds.
-  auto grow = [&]() -> Status {
-    if (out->size() > produced && produced < want) return Status::Ok();
-    if (produced >= want) {
-      return Err(at, fmt::format("{}: decompresses to more than the {} bytes the chunk says",
-                                 where, want));
-    }
-    const uint64_t next =
-        std::min(want, out->empty() ? std::max<uint64_t>(1ull << 20, 4 * h.records_size)
-                                    : 2 * out->size());
-    if (next > limit) {
-      return Err(at, fmt::format("{}: {}", where,
-                                 BudgetError(opt_.max_held_chunk_bytes,
-                                             g_held_chunk_bytes.load(std::memory_order_relaxed))));
-    }
-    out->resize(next);
-    return Status::Ok();
-  };
-  if (h.compression == "zstd") {
-    ZSTD_DCtx* ctx = ZSTD_createDCtx();
-    if (ctx == nullptr) return Err(at, where + ": zstd: cannot create a decompression context");
-    ZSTD_inBuffer in{h.records, h.records_size, 0};
-    Status st = Status::Ok();
-    while (true) {
-      if (produced == std::min<uint64_t>(out->size(), want) && produced < want) {
-        st = grow();
-        if (!st.ok()) break;
-      }
-      ZSTD_outBuffer o{out->data(), std::min<uint64_t>(out->size(), want), produced};
-      const size_t in_before = in.pos;
-      const size_t r = ZSTD_decompressStream(ctx, &o, &in);
-      if (ZSTD_isError(r)) {
-        st = Err(at, fmt::format("{}: zstd: {}", where, ZSTD_getErrorName(r)));
-        break;
-      }
-      const bool progress = o.pos != produced || in.pos != in_before;
-      produced = o.pos;
-      if (r == 0 && in.pos == in.size) break;
-      if (!progress) {
-        st = produced >= want
-                 ? Err(at, fmt::format("{}: decompresses to more than the {} bytes the chunk "
-                                       "says", where, want))
-                 : Err(at, where + ": zstd frame is truncated");
-        break;
-      }
-    }
-    ZSTD_freeDCtx(ctx);
-    HEED_RETURN_IF_ERROR(st);
-  } else {
-    LZ4F_dctx* ctx = nullptr;
-    if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) {
-      return Err(at, where + ": lz4: cannot create a decompression context");
-    }
-    uint64_t in = 0;
-    size_t r = 1;
-    Status st = Status::Ok();
-    while (true) {
-      if (produced == std::min<uint64_t>(out->size(), want) && produced < want) {
-        st = grow();
-        if (!st.ok()) break;
-      }
-      size_t dst = std::min<uint64_t>(out->size(), want) - produced, src = h.records_size - in;
-      r = LZ4F_decompress(ctx, out->data() + produced, &dst, h.records + in, &src, nullptr);
-      if (LZ4F_isError(r)) break;
-      in += src;
-      produced += dst;
-      if (r == 0 || (src == 0 && dst == 0) || (in == h.records_size && dst == 0)) break;
-    }
-    LZ4F_freeDecompressionContext(ctx);
-    HEED_RETURN_IF_ERROR(st);
-    if (LZ4F_isError(r)) return Err(at, fmt::format("{}: lz4: {}", where, LZ4F_getErrorName(r)));
-    if (r != 0) {
-      return produced >= want
-                 ? Err(at, fmt::format("{}: decompresses to more than the {} bytes the chunk "
-                                       "says", where, want))
-                 : Err(at, where + ": lz4 frame is truncated");
-    }
-  }
-  if (produced != want) {
-    return Err(at, fmt::format("{}: decompressed to {} bytes, the chunk says {}", where,
-                               produced, want));
-  }
-  return Status::Ok();
-}
-
-// Reads a block and returns its records (decompressed and CRC-checked for a chunk).
-Status File::Load(const Block& b, std::vector<uint8_t>* raw, std::vector<uint8_t>* out,
-                  const uint8_t** records, uint64_t* records_size, uint64_t limit) {
-  if (b.length > opt_.max_record_bytes + mf::kRecordHeaderBytes) {
-    return Err(b.offset, fmt::format("chunk of {} bytes exceeds max_record_bytes {}", b.length,
-                                     opt_.max_record_bytes));
-  }
-  HEED_RETURN_IF_ERROR(ReadAt(b.offset, b.length, raw));
-  if (!b.chunk) {
-    *records = raw->data();
-    *records_size = b.length;
-    return Status::Ok();
-  }
-  const uint8_t* p = raw->data();
-  if (p[0] != mf::kChunk || mf::LoadU64(p + 1) != b.length - mf::kRecordHeaderBytes) {
-    return Err(b.offset, fmt::format("the chunk index points at a {} record of {} bytes, not a "
-                                     "Chunk of {} bytes (corrupt file)",
-                                     OpName(p[0]), mf::LoadU64(p + 1),
-                                     b.length - mf::kRecordHeaderBytes));
-  }
-  auto h = ParseChunk(p + mf::kRecordHeaderBytes, b.length - mf::kRecordHeaderBytes, b.offset);
-  if (!h.ok()) return h.status();
-  if (h->compression.empty()) {
-    *records = h->records;
-  } else {
-    HEED_RETURN_IF_ERROR(Decompress(*h, b.offset, out, limit));
-    *records = out->data();
-  }
-  *records_size = h->uncompressed_size;
-  if (opt_.check_crc && h->uncompressed_crc != 0) {
-    const uint32_t crc = mf::Crc32(0, *records, *records_size);
-    if (crc != h->uncompressed_crc) {
-      return Err(b.offset, fmt::format("chunk at byte {}: CRC {} of its {} bytes does not match "
-                                       "the recorded {} (corrupt chunk)",
-                                       b.offset, Hex32(crc), *records_size,
-                                       Hex32(h->uncompressed_crc)));
-    }
-  }
-  return Status::Ok();
-}
-
-Status File::TakeRecords(const uint8_t* p, uint64_t n, const std::string& where, Block* b,
-                         uint64_t* messages) {
+Status File::TakeChunk(Block* b, uint64_t* messages, uint32_t* raw_crc) {
+  if (!stream_) stream_ = std::make_unique<ms::ChunkStream>();
+  ms::ChunkStream& s = *stream_;
+  HEED_RETURN_IF_ERROR(s.Open(SourceOf(*b), StreamOptions(), /*keep=*/false, raw_crc));
   std::set<uint16_t> channels(b->channels.begin(), b->channels.end());
-  uint64_t pos = 0;
-  bool first = true;
-  const uint64_t at = b->offset;
-  while (pos < n) {
-    if (n - pos < mf::kRecordHeaderBytes) {
-      return Err(at, where + ": ends inside a record header");
-    }
-    const uint8_t op = p[pos];
-    const uint64_t len = mf::LoadU64(p + pos + 1);
-    if (len > n - pos - mf::kRecordHeaderBytes) {
-      return Err(at, fmt::format("{}: {} record of {} bytes runs past its end", where,
-                                 OpName(op), len));
-    }
-    Cursor c(p + pos + mf::kRecordHeaderBytes, len);
-    if (op == mf::kSchema) {
-      HEED_RETURN_IF_ERROR(AddSchema(c, at));
-    } else if (op == mf::kChannel) {
-      HEED_RETURN_IF_ERROR(AddChannel(c, at));
-    } else if (op == mf::kMessage) {
-      if (len < mf::kMessagePrefixBytes) return Err(at, where + ": Message record too short");
-      const uint16_t ch = mf::LoadU16(c.here());
-      const int64_t t = static_cast<int64_t>(mf::LoadU64(c.here() + 6));
+  bool first = true, sorted = true;
+  int64_t last = 0;
+  ms::Record r;
+  for (bool done = false;;) {
+    HEED_RETURN_IF_ERROR(s.Next(&r, &done));
+    if (done) break;
+    Cursor c(r.content, r.length);
+    if (r.op == mf::kSchema) {
+      HEED_RETURN_IF_ERROR(AddSchema(c, b->offset));
+    } else if (r.op == mf::kChannel) {
+      HEED_RETURN_IF_ERROR(AddChannel(c, b->offset));
+    } else if (r.op == mf::kMessage) {
+      if (r.length < mf::kMessagePrefixBytes) return s.Err("Message record too short");
+      const uint16_t ch = mf::LoadU16(r.content);
+      const int64_t t = static_cast<int64_t>(mf::LoadU64(r.content + 6));
       stats_[ch].Add(t);
       ++*messages;
       channels.insert(ch);
       if (first || t < b->start_ns) b->start_ns = t;
       if (first || t > b->end_ns) b->end_ns = t;
+      if (!first && t < last) sorted = false;
+      last = t;
       first = false;
     }
-    pos += mf::kRecordHeaderBytes + len;
   }
   b->channels.assign(channels.begin(), channels.end());
   b->channels_known = true;
+  b->declared = s.declared();
+  b->order = sorted ? Block::Order::kSorted : Block::Order::kUnsorted;
+  s.Shrink(ms::kWindowBytes + ms::kInputBytes);
   return Status::Ok();
 }
 
-Status File::TakeSchemas(const uint8_t* p, uint64_t n, uint64_t at) {
-  uint64_t pos = 0;
-  while (pos < n) {
-    if (n - pos < mf::kRecordHeaderBytes) {
-      return Err(at, fmt::format("chunk at byte {}: ends inside a record header", at));
-    }
-    const uint8_t op = p[pos];
-    const uint64_t len = mf::LoadU64(p + pos + 1);
-    if (len > n - pos - mf::kRecordHeaderBytes) {
-      return Err(at, fmt::format("chunk at byte {}: {} record of {} bytes runs past its end", at,
-                                 OpName(op), len));
-    }
-    if (op == mf::kSchema) {
-      HEED_RETURN_IF_ERROR(AddSchema(Cursor(p + pos + mf::kRecordHeaderBytes, len), at));
-    }
-    pos += mf::kRecordHeaderBytes + len;
+Status File::TakeSchemas(const Block& b) {
+  if (!stream_) stream_ = std::make_unique<ms::ChunkStream>();
+  ms::ChunkStream& s = *stream_;
+  HEED_RETURN_IF_ERROR(s.Open(SourceOf(b), StreamOptions(), /*keep=*/false));
+  ms::Record r;
+  for (bool done = false;;) {
+    HEED_RETURN_IF_ERROR(s.Next(&r, &done));
+    if (done) break;
+    if (r.op == mf::kSchema) HEED_RETURN_IF_ERROR(AddSchema(Cursor(r.content, r.length), b.offset));
   }
+  s.Shrink(ms::kWindowBytes + ms::kInputBytes);
   return Status::Ok();
 }
 
@@ -749,6 +606,7 @@ Status File::Scan(uint64_t end, bool closed, uint32_t index, std::vector<Block>*
   uint64_t pos = sizeof(mf::kMagic);
   uint32_t crc = opt_.check_crc ? mf::Crc32(0, mf::kMagic, sizeof(mf::kMagic)) : 0;
   std::optional<Block> run;
+  int64_t run_last = 0;  // log time of the run's last message
   uint64_t messages = 0;
   bool saw_header = false;
   auto close_run = [&]() {
@@ -804,14 +662,8 @@ Status File::Scan(uint64_t end, bool closed, uint32_t index, std::vector<Block>*
       b.file = index;
       b.offset = pos;
       b.length = total;
-      const uint8_t* records = nullptr;
-      uint64_t records_size = 0;
-      // Decompressed and checked now: the scan counts the chunk's messages.
-      HEED_RETURN_IF_ERROR(Load(b, &chunk_raw_, &chunk_out_, &records, &records_size,
-                                opt_.max_held_chunk_bytes));
-      if (opt_.check_crc) crc = mf::Crc32(crc, chunk_raw_.data(), total);
-      HEED_RETURN_IF_ERROR(TakeRecords(records, records_size,
-                                       fmt::format("chunk at byte {}", pos), &b, &messages));
+      // Decompressed (streamed) and checked now: the scan counts the chunk's messages.
+      HEED_RETURN_IF_ERROR(TakeChunk(&b, &messages, opt_.check_crc ? &crc : nullptr));
       if (!b.channels.empty()) blocks->push_back(std::move(b));
       pos += total;
       continue;
@@ -844,9 +696,12 @@ Status File::Scan(uint64_t end, bool closed, uint32_t index, std::vector<Block>*
           run->file = index;
           run->chunk = false;
           run->offset = pos;
+          run->order = Block::Order::kSorted;
         }
         const uint16_t ch = mf::LoadU16(c.here());
         const int64_t t = static_cast<int64_t>(mf::LoadU64(c.here() + 6));
+        if (run->length > 0 && t < run_last) run->order = Block::Order::kUnsorted;
+        run_last = t;
         if (run->length == 0 || t < run->start_ns) run->start_ns = t;
         if (run->length == 0 || t > run->end_ns) run->end_ns = t;
         run->length = pos + total - run->offset;
@@ -1006,38 +861,45 @@ class McapRecording : public Recording {
   void CrossCheck(const std::map<std::string, uint64_t>& counts, const std::string& source);
 
  private:
+  // A block being read: streamed (its messages in log-time order: one message at a time)
+  // or held whole (the entries of its wanted messages sorted by log time).
   struct Loaded {
-    const Block* block = nullptr;
-    std::vector<uint8_t> raw, out;
-    const uint8_t* records = nullptr;
+    Block* block = nullptr;
+    ms::ChunkStream stream;
+    bool streaming = false;
     struct Entry {
       int64_t t;
-      uint64_t off;  // of the message data in records
+      uint64_t off;  // of the message data in the records
       uint64_t len;
       uint32_t topic;
     };
-    std::vector<Entry> entries;
+    std::vector<Entry> entries;  // held whole
     size_t next = 0;
-    uint64_t accounted = 0;  // bytes counted in g_held_chunk_bytes
-    Loaded() = default;
-    Loaded(const Loaded&) = delete;
-    Loaded& operator=(const Loaded&) = delete;
-    ~Loaded() { g_held_chunk_bytes.fetch_sub(accounted, std::memory_order_relaxed); }
-    void Account() {
-      const uint64_t now = raw.capacity() + out.capacity() + entries.capacity() * sizeof(Entry);
-      g_held_chunk_bytes.fetch_add(now - accounted, std::memory_order_relaxed);  // mod 2^64
-      accounted = now;
-    }
+    ms::Held entries_held;  // entries' bytes, counted in the budget
+    Entry head{};           // streamed: the current message
+    const uint8_t* head_data = nullptr;
+    bool has_head = false;
+    const Entry& Head() const { return streaming ? head : entries[next]; }
+    const uint8_t* Data() const { return streaming ? head_data : stream.data() + entries[next].off; }
+    bool Empty() const { return streaming ? !has_head : next >= entries.size(); }
     void FreeIfLarge() {
-      if (raw.capacity() + out.capacity() + entries.capacity() * sizeof(Entry) > (8u << 20)) {
-        std::vector<uint8_t>().swap(raw);
-        std::vector<uint8_t>().swap(out);
+      stream.Shrink(ms::kWindowBytes + ms::kInputBytes);
+      if (entries.capacity() * sizeof(Entry) > (8u << 20)) {
         std::vector<Entry>().swap(entries);
-        Account();
+        entries_held.Set(0, UINT64_MAX);
       }
     }
   };
-  Status Fill(Loaded* l, const std::vector<int32_t>& want_of_file);
+  // The block held whole (entries sorted by log time); *over_budget when it could not be
+  // held within max_held_chunk_bytes (a stream may still read it).
+  Status Fill(Loaded* l, const std::vector<int32_t>& want, bool* over_budget);
+  // Streamed: the first wanted message (none: Empty()).
+  Status StartStream(Loaded* l, const std::vector<int32_t>& want);
+  Status Advance(Loaded* l, const std::vector<int32_t>& want);
+  // Reads the block once to find whether its messages are in log-time order.
+  Status FindOrder(Loaded* l);
+  // Opens the block the merge needs next, streamed or held whole (see the top of the file).
+  Status Start(Loaded* l, const std::vector<int32_t>& want);
   // The channel -> topic map of every file restricted to `topics` (others -2).
   std::vector<std::vector<int32_t>> Want(const std::vector<bool>& topics) const;
   // The decoders of json and protobuf channels (TopicInfo::undecodable set when they fail).
@@ -1150,6 +1012,15 @@ Status McapRecording::AddFiles(const std::vector<std::string>& paths) {
   for (size_t i = 0; i < blocks_.size(); ++i) blocks_[i].seq = static_cast<uint32_t>(i);
   std::stable_sort(blocks_.begin(), blocks_.end(),
                    [](const Block& a, const Block& b) { return a.start_ns < b.start_ns; });
+  // Blocks whose time ranges meet another's (by start: one meets an earlier block when it
+  // starts before the latest end so far, a later one when the next block starts before its end).
+  int64_t latest_end = INT64_MIN;
+  for (size_t i = 0; i < blocks_.size(); ++i) {
+    Block& b = blocks_[i];
+    b.overlaps = (i > 0 && b.start_ns <= latest_end) ||
+                 (i + 1 < blocks_.size() && blocks_[i + 1].start_ns <= b.end_ns);
+    latest_end = std::max(latest_end, b.end_ns);
+  }
   transcoders_.resize(topics_.size());
   if (!opt_.raw_messages) MakeTranscoders(pending);
   return Status::Ok();
@@ -1185,17 +1056,18 @@ void McapRecording::MakeTranscoders(
       Loaded l;
       std::vector<std::span<const uint8_t>> samples;
       Status st = Status::Ok();
-      for (const Block& b : blocks_) {
+      for (Block& b : blocks_) {
         bool has = !b.channels_known;
         for (uint16_t ch : b.channels) has = has || want[b.file][ch] >= 0;
         if (!has) continue;
         l.block = &b;
-        st = Fill(&l, want[b.file]);
+        bool over_budget = false;
+        st = Fill(&l, want[b.file], &over_budget);
         if (!st.ok() || !l.entries.empty()) break;
       }
       if (st.ok()) {
         for (size_t i = 0; i < l.entries.size() && i < 1000; ++i) {
-          samples.emplace_back(l.records + l.entries[i].off, l.entries[i].len);
+          samples.emplace_back(l.stream.data() + l.entries[i].off, l.entries[i].len);
         }
         made = internal::MakeJsonTranscoder(t.name, s ? s->name : "", "", "", samples);
       } else {
@@ -1233,64 +1105,153 @@ void McapRecording::CrossCheck(const std::map<std::string, uint64_t>& counts,
   }
 }
 
-Status McapRecording::Fill(Loaded* l, const std::vector<int32_t>& want) {
-  const Block& b = *l->block;
+Status McapRecording::Fill(Loaded* l, const std::vector<int32_t>& want, bool* over_budget) {
+  Block& b = *l->block;
   File& f = *files_[b.file];
-  uint64_t n = 0;
-  // The budget left for this block, the others held counted.
   const uint64_t budget = opt_.max_held_chunk_bytes;
-  const uint64_t others = g_held_chunk_bytes.load(std::memory_order_relaxed) - l->accounted;
-  const uint64_t raw_bytes = std::max<uint64_t>(l->raw.capacity(), b.length);
-  if (others > budget || raw_bytes > budget - others) {
-    return f.Err(b.offset, BudgetError(budget, others));
-  }
-  HEED_RETURN_IF_ERROR(
-      f.Load(b, &l->raw, &l->out, &l->records, &n, budget - others - raw_bytes));
-  const uint8_t* p = l->records;
-  const uint64_t base = b.chunk ? 0 : b.offset;
-  const std::string where = b.chunk ? fmt::format("chunk at byte {}", b.offset) : "";
+  *over_budget = false;
+  l->streaming = false;
   l->entries.clear();
   l->next = 0;
-  uint64_t pos = 0;
-  bool sorted = true;
-  while (pos < n) {
-    if (n - pos < mf::kRecordHeaderBytes) {
-      return f.Err(b.chunk ? b.offset : base + pos, where + " ends inside a record header");
+  ms::ChunkStream& s = l->stream;
+  auto fail = [&](Status st) {
+    *over_budget = s.over_budget();
+    return st;
+  };
+  Status st = s.Open(f.SourceOf(b), f.StreamOptions(), /*keep=*/true);
+  if (!st.ok()) return fail(st);
+  bool sorted = true, all_sorted = true, any = false;
+  int64_t last = 0;
+  ms::Record r;
+  for (bool done = false;;) {
+    st = s.Next(&r, &done);
+    if (!st.ok()) return fail(st);
+    if (done) break;
+    if (r.op != mf::kMessage) continue;
+    if (r.length < mf::kMessagePrefixBytes) return s.Err("Message record too short", r.pos);
+    const uint16_t ch = mf::LoadU16(r.content);
+    const int32_t topic = want[ch];
+    if (topic == -1) {
+      return s.Err(fmt::format("message on channel {}, which no Channel record defines", ch),
+                   r.pos);
     }
-    const uint8_t op = p[pos];
-    const uint64_t len = mf::LoadU64(p + pos + 1);
-    if (len > n - pos - mf::kRecordHeaderBytes) {
-      return f.Err(b.chunk ? b.offset : base + pos,
-                   fmt::format("{} record of {} bytes runs past {}", OpName(op), len,
-                               b.chunk ? "its chunk" : "the data read"));
-    }
-    if (op == mf::kMessage) {
-      if (len < mf::kMessagePrefixBytes) return f.Err(base + pos, "Message record too short");
-      const uint8_t* m = p + pos + mf::kRecordHeaderBytes;
-      const uint16_t ch = mf::LoadU16(m);
-      const int32_t topic = want[ch];
-      if (topic == -1) {
-        return f.Err(b.chunk ? b.offset : base + pos,
-                     fmt::format("{}{}message on channel {}, which no Channel record defines",
-                                 where, where.empty() ? "" : ": ", ch));
+    const int64_t t = static_cast<int64_t>(mf::LoadU64(r.content + 6));
+    if (any && t < last) all_sorted = false;
+    last = t;
+    any = true;
+    if (topic < 0) continue;
+    if (!l->entries.empty() && t < l->entries.back().t) sorted = false;
+    if (l->entries.size() == l->entries.capacity()) {
+      const size_t cap = std::max<size_t>(1024, 2 * l->entries.capacity());
+      if (!l->entries_held.Set(cap * sizeof(Loaded::Entry), budget)) {
+        *over_budget = true;
+        return s.Err(fmt::format("the index of its messages needs {} bytes, which would pass "
+                                 "max_held_chunk_bytes {} (raise it with --max-chunk-mib)",
+                                 cap * sizeof(Loaded::Entry), budget));
       }
-      if (topic >= 0) {
-        const int64_t t = static_cast<int64_t>(mf::LoadU64(m + 6));
-        if (!l->entries.empty() && t < l->entries.back().t) sorted = false;
-        l->entries.push_back({t, pos + mf::kRecordHeaderBytes + mf::kMessagePrefixBytes,
-                              len - mf::kMessagePrefixBytes, static_cast<uint32_t>(topic)});
-      }
+      l->entries.reserve(cap);
     }
-    pos += mf::kRecordHeaderBytes + len;
+    l->entries.push_back({t, r.pos + mf::kRecordHeaderBytes + mf::kMessagePrefixBytes,
+                          r.length - mf::kMessagePrefixBytes, static_cast<uint32_t>(topic)});
   }
+  b.order = all_sorted ? Block::Order::kSorted : Block::Order::kUnsorted;
   if (!sorted) {
     std::stable_sort(l->entries.begin(), l->entries.end(),
-                     [](const Loaded::Entry& a, const Loaded::Entry& b) { return a.t < b.t; });
+                     [](const Loaded::Entry& x, const Loaded::Entry& y) { return x.t < y.t; });
   }
-  l->Account();
-  const uint64_t held = g_held_chunk_bytes.load(std::memory_order_relaxed);
-  if (held > budget) return f.Err(b.offset, BudgetError(budget, held - l->accounted));
   return Status::Ok();
+}
+
+Status McapRecording::Advance(Loaded* l, const std::vector<int32_t>& want) {
+  ms::ChunkStream& s = l->stream;
+  const int64_t before = l->has_head ? l->head.t : INT64_MIN;
+  l->has_head = false;
+  ms::Record r;
+  for (bool done = false;;) {
+    HEED_RETURN_IF_ERROR(s.Next(&r, &done));
+    if (done) return Status::Ok();
+    if (r.op != mf::kMessage) continue;
+    if (r.length < mf::kMessagePrefixBytes) return s.Err("Message record too short", r.pos);
+    const uint16_t ch = mf::LoadU16(r.content);
+    const int32_t topic = want[ch];
+    if (topic == -1) {
+      return s.Err(fmt::format("message on channel {}, which no Channel record defines", ch),
+                   r.pos);
+    }
+    if (topic < 0) continue;
+    const int64_t t = static_cast<int64_t>(mf::LoadU64(r.content + 6));
+    if (t < before) {
+      return s.Err(fmt::format("message at byte {} of the records goes back in log time, which a "
+                               "first read did not find (file changed while read?)", r.pos),
+                   r.pos);
+    }
+    l->head = {t, r.pos + mf::kRecordHeaderBytes + mf::kMessagePrefixBytes,
+               r.length - mf::kMessagePrefixBytes, static_cast<uint32_t>(topic)};
+    l->head_data = r.content + mf::kMessagePrefixBytes;
+    l->has_head = true;
+    return Status::Ok();
+  }
+}
+
+Status McapRecording::StartStream(Loaded* l, const std::vector<int32_t>& want) {
+  File& f = *files_[l->block->file];
+  l->streaming = true;
+  l->has_head = false;
+  l->entries.clear();
+  l->next = 0;
+  HEED_RETURN_IF_ERROR(l->stream.Open(f.SourceOf(*l->block), f.StreamOptions(), /*keep=*/false));
+  return Advance(l, want);
+}
+
+Status McapRecording::FindOrder(Loaded* l) {
+  Block& b = *l->block;
+  File& f = *files_[b.file];
+  if (b.chunk && b.index_length > 0) {
+    auto order = f.IndexOrder(b);
+    if (!order.ok()) return order.status();
+    b.order = *order;
+    return Status::Ok();
+  }
+  ms::ChunkStream& s = l->stream;
+  HEED_RETURN_IF_ERROR(s.Open(f.SourceOf(b), f.StreamOptions(), /*keep=*/false));
+  bool any = false, sorted = true;
+  int64_t last = 0;
+  ms::Record r;
+  for (bool done = false;;) {
+    HEED_RETURN_IF_ERROR(s.Next(&r, &done));
+    if (done) break;
+    if (r.op != mf::kMessage) continue;
+    if (r.length < mf::kMessagePrefixBytes) return s.Err("Message record too short", r.pos);
+    const int64_t t = static_cast<int64_t>(mf::LoadU64(r.content + 6));
+    if (any && t < last) sorted = false;
+    last = t;
+    any = true;
+  }
+  b.order = sorted ? Block::Order::kSorted : Block::Order::kUnsorted;
+  return Status::Ok();
+}
+
+Status McapRecording::Start(Loaded* l, const std::vector<int32_t>& want) {
+  Block& b = *l->block;
+  if (b.order == Block::Order::kUnknown) {
+    // A chunk of an indexed file alone in its time (the usual case) is held whole when small
+    // against the budget left (as fast as it gets); else its order decides.
+    const uint64_t budget = opt_.max_held_chunk_bytes;
+    const uint64_t others = ms::Held::Total() - l->stream.held() - l->entries_held.bytes();
+    const uint64_t left = others < budget ? budget - others : 0;
+    const uint64_t size = b.chunk ? b.declared : b.length;
+    if (!b.overlaps && size <= std::min(kHoldWholeBytes, left / 2)) {
+      bool over_budget = false;
+      const Status st = Fill(l, want, &over_budget);
+      if (st.ok() || !over_budget) return st;
+      l->entries.clear();
+      l->FreeIfLarge();
+    }
+    HEED_RETURN_IF_ERROR(FindOrder(l));
+  }
+  if (b.order == Block::Order::kSorted) return StartStream(l, want);
+  bool over_budget = false;
+  return Fill(l, want, &over_budget);  // out of order: held whole, or the budget's error
 }
 
 Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
@@ -1318,8 +1279,8 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
     return false;
   };
   auto later = [](const Loaded* a, const Loaded* b) {
-    const auto& x = a->entries[a->next];
-    const auto& y = b->entries[b->next];
+    const auto& x = a->Head();
+    const auto& y = b->Head();
     if (x.t != y.t) return x.t > y.t;
     if (a->block->seq != b->block->seq) return a->block->seq > b->block->seq;
     return x.off > y.off;
@@ -1331,8 +1292,8 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
   size_t next = 0;
   while (true) {
     while (next < blocks_.size() &&
-           (heap.empty() || blocks_[next].start_ns <= heap.top()->entries[heap.top()->next].t)) {
-      const Block& b = blocks_[next++];
+           (heap.empty() || blocks_[next].start_ns <= heap.top()->Head().t)) {
+      Block& b = blocks_[next++];
       if (!relevant(b)) continue;
       std::unique_ptr<Loaded> l;
       if (!pool.empty()) {
@@ -1342,8 +1303,8 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
         l = std::make_unique<Loaded>();
       }
       l->block = &b;
-      HEED_RETURN_IF_ERROR(Fill(l.get(), want[b.file]));
-      if (l->entries.empty()) {
+      HEED_RETURN_IF_ERROR(Start(l.get(), want[b.file]));
+      if (l->Empty()) {
         l->FreeIfLarge();
         pool.push_back(std::move(l));
         continue;
@@ -1354,11 +1315,11 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
     if (heap.empty()) break;
     Loaded* top = heap.top();
     heap.pop();
-    const Loaded::Entry& e = top->entries[top->next++];
+    const Loaded::Entry& e = top->Head();
     RawMessage m;
     m.topic = e.topic;
     m.log_time_ns = e.t;
-    const uint8_t* data = top->records + e.off;
+    const uint8_t* data = top->Data();
     m.data = std::span<const uint8_t>(data, e.len);
     m.sequence = mf::LoadU32(data - 20);
     m.publish_time_ns = static_cast<int64_t>(mf::LoadU64(data - 8));
@@ -1373,7 +1334,12 @@ Result<ReadSummary> McapRecording::Read(const std::vector<bool>& selected,
     ++index[e.topic];
     HEED_RETURN_IF_ERROR(sink(m));
     ++summary.messages;
-    if (top->next < top->entries.size()) {
+    if (top->streaming) {
+      HEED_RETURN_IF_ERROR(Advance(top, want[top->block->file]));
+    } else {
+      ++top->next;
+    }
+    if (!top->Empty()) {
       heap.push(top);
     } else {
       auto it = std::find_if(live.begin(), live.end(),

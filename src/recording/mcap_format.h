@@ -8,6 +8,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <string>
+
+#include <fmt/format.h>
 
 namespace heed::recording::mcap_format {
 
@@ -47,6 +50,15 @@ inline uint32_t Crc32(uint32_t crc, const uint8_t* data, size_t n) {
     n -= step;
   }
   return crc;
+}
+
+// "Message", or "opcode 0x41" for an opcode the spec does not define.
+inline std::string OpName(uint8_t op) {
+  static const char* kNames[] = {"",        "Header",     "Footer",   "Schema",   "Channel",
+                                 "Message", "Chunk",      "MessageIndex", "ChunkIndex",
+                                 "Attachment", "AttachmentIndex", "Statistics", "Metadata",
+                                 "MetadataIndex", "SummaryOffset", "DataEnd"};
+  return op >= 1 && op <= 0x0F ? kNames[op] : fmt::format("opcode 0x{:02x}", op);
 }
 
 inline uint16_t LoadU16(const uint8_t* p) {

@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <functional>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -16,13 +15,8 @@
 #include <tuple>
 
 #include <fmt/format.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
-#include <zstd.h>
 
 #include "heed/recording/mcap_writer.h"
-#include "src/testing/bounded.h"
 
 namespace heed::recording {
 namespace {
@@ -637,159 +631,6 @@ TEST(McapDamaged, EmptyAndForeignFiles) {
   McapReaderOptions bad;
   bad.max_record_bytes = 10;
   EXPECT_FALSE(bad.Validate().empty());
-}
-
-// ---- Hand-made files: overlapping chunks and lying sizes (issue #22, item 3) -----------------
-
-struct Bytes {
-  std::string b;
-  Bytes& U8(uint8_t v) { b.push_back(static_cast<char>(v)); return *this; }
-  Bytes& U16(uint16_t v) { b.append(reinterpret_cast<const char*>(&v), 2); return *this; }
-  Bytes& U32(uint32_t v) { b.append(reinterpret_cast<const char*>(&v), 4); return *this; }
-  Bytes& U64(uint64_t v) { b.append(reinterpret_cast<const char*>(&v), 8); return *this; }
-  Bytes& Str(const std::string& s) { U32(static_cast<uint32_t>(s.size())); b += s; return *this; }
-  Bytes& Raw(const std::string& s) { b += s; return *this; }
-};
-std::string Record(uint8_t op, const std::string& content) {
-  Bytes r;
-  r.U8(op).U64(content.size()).Raw(content);
-  return r.b;
-}
-const std::string kMagic("\x89MCAP0\r\n", 8);
-std::string Header() { return Record(0x01, Bytes().Str("").Str("test").b); }
-std::string Channel() {
-  return Record(0x04, Bytes().U16(1).U16(0).Str("/bulk").Str("bulk").U32(0).b);
-}
-std::string Message(uint32_t seq, uint64_t t, const std::string& data) {
-  return Record(0x05, Bytes().U16(1).U32(seq).U64(t).U64(t).Raw(data).b);
-}
-// A zstd chunk of `records` that declares `declared` uncompressed bytes (its real size if 0).
-std::string ZstdChunk(const std::string& records, uint64_t t0, uint64_t t1, uint64_t declared = 0) {
-  std::string z(ZSTD_compressBound(records.size()), '\0');
-  z.resize(ZSTD_compress(z.data(), z.size(), records.data(), records.size(), 3));
-  return Record(0x06, Bytes()
-                          .U64(t0)
-                          .U64(t1)
-                          .U64(declared ? declared : records.size())
-                          .U32(0)
-                          .Str("zstd")
-                          .U64(z.size())
-                          .Raw(z)
-                          .b);
-}
-// Magic, header, channel, the chunks, DataEnd and a footer without a summary (readers scan).
-std::string File(const std::vector<std::string>& chunks) {
-  std::string f = kMagic + Header() + Channel();
-  for (const auto& c : chunks) f += c;
-  f += Record(0x0F, Bytes().U32(0).b);
-  f += Record(0x02, Bytes().U64(0).U64(0).U32(0).b);
-  return f + kMagic;
-}
-
-// Peak memory is asserted only without sanitizers: ASan's quarantine keeps freed blocks resident
-// and a forked child starts with its parent's pages, so there the behaviour is checked and the
-// bound in the release build (as src/cli/cli_test.cc's RunHeedLimited does).
-constexpr bool kBoundPeak = heed::testing::kCapAddressSpace;
-
-// Runs `body` in a child process; returns its exit code and peak resident set (MiB).
-std::pair<int, long> InChild(const std::function<int()>& body) {
-  const pid_t pid = fork();
-  if (pid == 0) _exit(body());
-  int status = 0;
-  struct rusage ru {};
-  wait4(pid, &status, 0, &ru);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : 100, ru.ru_maxrss / 1024};
-}
-
-// Three chunks each declaring 1 GiB but holding 3 KB, all covering the same time: no chunk's
-// buffer is allocated at its declared size; the file is refused at once, in little memory.
-TEST(McapHostile, ChunksThatDeclareMoreThanTheyHoldAllocateWhatTheyHold) {
-  const fs::path dir = TempDir("lying_chunks");
-  std::string records;
-  for (int i = 0; i < 100; ++i) records += Message(i, 10 + i, std::string(8, 'x'));
-  ASSERT_LT(records.size(), 4000u);
-  std::vector<std::string> chunks;
-  for (int k = 0; k < 3; ++k) chunks.push_back(ZstdChunk(records, 10, 109, 1ull << 30));
-  const std::string path = (dir / "lying.mcap").string();
-  WriteFile(path, File(chunks));
-  const auto [code, peak_mib] = InChild([&]() {
-    auto rec = OpenMcap(path);
-    if (rec.ok()) return 0;
-    const bool named = rec.status().message().find("decompressed to " +
-                                                   std::to_string(records.size()) +
-                                                   " bytes, the chunk says 1073741824") !=
-                       std::string::npos;
-    return named ? 2 : 3;
-  });
-  EXPECT_EQ(code, 2);
-  if (kBoundPeak) {
-    EXPECT_LT(peak_mib, 300) << "peak resident set of the reading process (MiB)";
-  }
-}
-
-// Three chunks of 24 MiB each (held once decompressed), covering the same time, so the merge
-// needs all three at once: over the budget it fails naming it; within it all messages come in
-// time order. Memory stays near the budget either way.
-TEST(McapHostile, OverlappingChunksStayWithinTheHeldBytesBudget) {
-  const fs::path dir = TempDir("overlapping_chunks");
-  std::vector<std::string> chunks;
-  for (int k = 0; k < 3; ++k) {
-    std::string records;
-    for (int i = 0; i < 24; ++i) {
-      records += Message(k * 100 + i, 1000 + 3 * i + k, std::string(1 << 20, static_cast<char>(k)));
-    }
-    chunks.push_back(ZstdChunk(records, 1000, 1000 + 3 * 23 + k));
-  }
-  const std::string path = (dir / "overlap.mcap").string();
-  WriteFile(path, File(chunks));
-  ASSERT_LT(fs::file_size(path), 1u << 20);
-  auto read = [&](uint64_t budget, std::string* error) -> int {
-    McapReaderOptions o;
-    o.raw_messages = true;
-    o.max_held_chunk_bytes = budget;
-    auto rec = OpenMcap(path, o);
-    if (!rec.ok()) {
-      *error = rec.status().message();
-      return 3;
-    }
-    int64_t last = 0;
-    int n = 0;
-    auto r = (*rec)->Read({}, [&](const RawMessage& m) {
-      if (m.log_time_ns < last) return InvalidInput("out of order");
-      last = m.log_time_ns;
-      ++n;
-      return Status::Ok();
-    });
-    if (!r.ok()) {
-      *error = r.status().message();
-      return 2;
-    }
-    return n == 72 ? 0 : 4;
-  };
-  std::string error;
-  EXPECT_EQ(read(40ull << 20, &error), 2) << error;
-  EXPECT_NE(error.find("max_held_chunk_bytes 41943040"), std::string::npos) << error;
-  EXPECT_EQ(read(100ull << 20, &error), 0) << error;
-  // In a child process: the peak memory of each outcome.
-  const auto [refused, refused_mib] = InChild([&]() {
-    std::string e;
-    return read(40ull << 20, &e);
-  });
-  EXPECT_EQ(refused, 2);
-  if (kBoundPeak) {
-    EXPECT_LT(refused_mib, 300);
-  }
-  const auto [read_all, read_mib] = InChild([&]() {
-    std::string e;
-    return read(100ull << 20, &e);
-  });
-  EXPECT_EQ(read_all, 0);
-  if (kBoundPeak) {
-    EXPECT_LT(read_mib, 400);
-  }
-  McapReaderOptions bad;
-  bad.max_held_chunk_bytes = 1000;
-  EXPECT_NE(bad.Validate().find("max_held_chunk_bytes"), std::string::npos);
 }
 
 }  // namespace

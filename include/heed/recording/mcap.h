@@ -35,12 +35,14 @@ namespace heed::recording {
 struct McapReaderOptions {
   uint64_t max_record_bytes = 1ull << 30;  // larger length fields are errors, not allocations
   bool check_crc = true;
-  // Budget on the bytes the time-ordered merge holds for chunks at once (compressed record,
-  // decompressed records and their message index), shared by every MCAP reader of the
-  // process. Chunks overlapping in time are held together; when one more would pass the
-  // budget, Read() fails with an error naming it (exit 2 at the CLI) instead of growing. A
-  // decompressed chunk grows with the bytes it really yields, never to its declared size
-  // before the data proves it.
+  // Budget on the bytes held for chunks at once (decompressed records, compressed input,
+  // decompressor buffers, message index), shared by every MCAP reader of the process. Chunks
+  // whose messages are in log-time order are streamed through a window of ≤ 8 MiB (plus the
+  // largest record), so chunks overlapping in time cost a window each, not their size; a chunk
+  // whose messages are out of order is held whole. Buffers grow with the bytes the data yields,
+  // never to a declared size first. When one more byte would pass the budget, opening or
+  // Read() fails with one line naming the file, the chunk and this option (exit 2 at the CLI;
+  // `--max-chunk-mib` raises it). Default 1 GiB.
   uint64_t max_held_chunk_bytes = 1ull << 30;
   // true: every channel's messages as stored (json / protobuf not rewritten, no topic
   // refused for its encoding): for framing checks such as the conformance suite.
