@@ -169,6 +169,7 @@ add_library(heed_cli
   src/cli/localise.cc
   src/cli/monitor.cc
   src/cli/recording.cc
+  src/cli/limits.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
@@ -245,6 +246,7 @@ if(HEED_BUILD_TESTS)
     src/cli/mcap_encodings_cli_test.cc
     src/cli/monitor_serve_test.cc
     src/cli/outputs_test.cc
+    src/cli/limits_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

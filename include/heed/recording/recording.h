@@ -80,6 +80,12 @@ class Recording {
 // order) or a folder of .mcap files without metadata.yaml (one recording in time order).
 // Errors: missing path -> kIo; not a recording / unsupported -> kInvalidInput.
 Result<std::unique_ptr<Recording>> OpenRecording(const std::string& path);
+// The same with the readers' options (limits against hostile files: mcap.h, bag.h).
+struct McapReaderOptions;
+struct BagReaderOptions;
+Result<std::unique_ptr<Recording>> OpenRecording(const std::string& path,
+                                                 const McapReaderOptions& mcap,
+                                                 const BagReaderOptions& bag);
 // True when `path` looks like a recording (a .bag/.mcap file, or a folder with metadata.yaml
 // or .mcap files and no head.csv) rather than a drive folder.
 bool IsRecordingPath(const std::string& path);
