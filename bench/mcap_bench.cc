@@ -26,14 +26,16 @@ constexpr int kPointMessages = 12000;  // 16 KiB each: ≈197 MB
 constexpr size_t kPointBytes = 16384;
 constexpr int kPoseMessages = 60000;   // 200 B each: 12 MB
 
-std::string BenchFile(const std::string& compression) {
+// `summary` false: no summary, so the reader scans the file at open and streams its chunks.
+std::string BenchFile(const std::string& compression, bool summary = true) {
   const std::string path = (std::filesystem::temp_directory_path() /
                             ("heed_mcap_bench_" + (compression.empty() ? "none" : compression) +
-                             ".mcap"))
+                             (summary ? "" : "_scan") + ".mcap"))
                                .string();
   if (std::filesystem::exists(path)) return path;
   McapWriterOptions o;
   o.compression = compression;
+  o.summary = summary;
   auto w = McapWriter::Create(path, o);
   if (!w.ok()) {
     std::fprintf(stderr, "%s\n", w.status().message().c_str());
@@ -69,8 +71,8 @@ double PeakRssMb() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
-void BM_McapRead(benchmark::State& state, const std::string& compression) {
-  const std::string path = BenchFile(compression);
+void BM_McapRead(benchmark::State& state, const std::string& compression, bool summary) {
+  const std::string path = BenchFile(compression, summary);
   const double file_bytes = static_cast<double>(std::filesystem::file_size(path));
   uint64_t message_bytes = 0, messages = 0, checksum = 0;
   for (auto _ : state) {
@@ -101,9 +103,20 @@ void BM_McapRead(benchmark::State& state, const std::string& compression) {
   state.counters["peak_rss_MB"] = PeakRssMb();
 }
 
-BENCHMARK_CAPTURE(BM_McapRead, none, std::string(""))->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_McapRead, lz4, std::string("lz4"))->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_McapRead, zstd, std::string("zstd"))
+BENCHMARK_CAPTURE(BM_McapRead, none, std::string(""), true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_McapRead, lz4, std::string("lz4"), true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_McapRead, zstd, std::string("zstd"), true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+// Scanned at open, chunks streamed (mcap_chunk_stream.h).
+BENCHMARK_CAPTURE(BM_McapRead, zstd_scan, std::string("zstd"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_McapRead, none_scan, std::string(""), false)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
