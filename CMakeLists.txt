@@ -110,6 +110,7 @@ add_library(heed_recording
   src/recording/point_cloud.cc
   src/recording/drive_recording.cc
   src/recording/mcap.cc
+  src/recording/mcap_chunk_stream.cc
   src/recording/mcap_writer.cc
   src/recording/open.cc
   src/recording/json_message.cc
@@ -182,6 +183,7 @@ add_library(heed_cli
   src/cli/monitor.cc
   src/cli/recording.cc
   src/cli/fleet.cc
+  src/cli/limits.cc
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
@@ -283,6 +285,7 @@ if(HEED_BUILD_TESTS)
     src/cli/monitor_serve_test.cc
     src/cli/outputs_test.cc
     src/pipeline/pipeline_test.cc
+    src/cli/limits_test.cc
   )
   target_link_libraries(heed_tests PRIVATE heed_cli heed_headpose GTest::gtest GTest::gtest_main)
   target_include_directories(heed_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -306,6 +309,7 @@ if(HEED_BUILD_TESTS)
     src/recording/mcap_test.cc
     src/recording/box_cloud_test.cc
     src/recording/mcap_conformance_test.cc
+    src/recording/mcap_overlap_test.cc
     src/recording/json_message_test.cc
     src/recording/protobuf_message_test.cc
   )
