@@ -4,8 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <string>
 #include <vector>
+
+#include "src/testing/test_util.h"
 
 namespace heed::cli {
 namespace {
@@ -81,6 +85,23 @@ TEST(LimitFlags, HelpShowsTheDefaults) {
                         "4194304", "--allowed-host"}) {
     EXPECT_NE(help.find(s), std::string::npos) << s << "\n" << help;
   }
+}
+
+// End to end: `heed inspect` obeys the flags. A simulated MCAP drive decodes with the default
+// limits; --max-message-elements 3 refuses its first message, naming the topic and message.
+TEST(LimitFlagsCli, InspectObeysMessageElementLimit) {
+  heed::testing::ScratchDir dir;
+  auto r = heed::testing::RunHeed("simulate -q --seed 2 --format mcap --out " + dir.Sub("s"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string mcap = dir.Sub("s/drive_A.mcap");
+  r = heed::testing::RunHeed("inspect -q " + mcap + " --topic /perception/tracks --jsonl " +
+                             dir.Sub("ok.jsonl"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = heed::testing::RunHeed("inspect -q " + mcap + " --max-message-elements 3 --jsonl " +
+                             dir.Sub("bad.jsonl"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("message 0"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.Sub("bad.jsonl")));
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/cli/limits.h"
 #include "heed/io/output_dir.h"
 #include "heed/monitor/dashboard.h"
 #include "heed/monitor/replay.h"
@@ -40,6 +41,7 @@ struct MonitorArgs {
   bool ros = false;           // a live ROS 1 node instead of a replay
   std::string master;         // --master URI (default $ROS_MASTER_URI)
   double reorder_s = ros_node::MonitorNodeOptions{}.reorder_window_s;
+  std::vector<std::string> allowed_hosts;  // --allowed-host: Host headers the dashboard accepts
 };
 
 std::atomic<bool> g_interrupted{false};
@@ -161,6 +163,7 @@ int RunMonitor(const MonitorArgs& a) {
   if (!a.serve.empty()) {
     auto dopt = monitor::ParseServeAddress(a.serve);
     if (!dopt) return ReportError(dopt.status());
+    dopt->allowed_hosts = a.allowed_hosts;
     const Vec2 eye = source ? source->eye_point_m : pipeline::LiveEyePoint(*study->topics);
     auto d = monitor::Dashboard::Start(*dopt, options, eye);
     if (!d) return ReportError(d.status());
@@ -265,6 +268,7 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--serve-wait-s", args->serve_wait_s,
                   "With --serve: wait up to this long for a page to connect before replaying")
       ->check(CLI::NonNegativeNumber);
+  AddAllowedHostFlag(sub, &args->allowed_hosts);
   sub->add_flag("--ros", args->ros,
                 "Live: a ROS 1 node subscribing to the --topics map's topics (any message type,\n"
                 "decoded from the publisher's definition); events also on /heed/events\n"

@@ -12,6 +12,7 @@
 
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
+#include "heed/cli/limits.h"
 #include "heed/io/output_dir.h"
 #include "heed/recording/image_head.h"
 #include "heed/recording/mcap.h"
@@ -119,7 +120,8 @@ void AppendJsonString(std::string_view s, std::string* out) {
 
 // Messages decoded one JSON object a line (M10).
 Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
-                            const std::string& path, bool quiet) {
+                            const std::string& path, bool quiet,
+                            const recording::DecodeOptions& decode) {
   std::vector<bool> selected(rec.topics().size(), true);
   if (!only_topic.empty()) {
     const int idx = rec.FindTopic(only_topic);
@@ -154,7 +156,7 @@ Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
   auto read = rec.Read(selected, [&](const recording::RawMessage& m) -> Status {
     const auto& schema = *schemas[m.topic];
     const auto& info = rec.topics()[m.topic];
-    auto v = recording::Decode(schema, m.data);
+    auto v = recording::Decode(schema, m.data, decode);
     if (!v) {
       return InvalidInput(fmt::format("{}: topic {} message {}: {}", rec.path(), info.name,
                                       index[m.topic], v.status().message()));
@@ -188,6 +190,7 @@ void RegisterInspect(CLI::App& app, CommandContext& ctx) {
   struct Args {
     std::string recording, topic, jsonl;
     bool quiet = false;
+    RecordingLimits limits;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -199,13 +202,14 @@ void RegisterInspect(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--jsonl", args->jsonl,
                   "Write the messages as JSON lines {topic, log_time_ns, t, msg} (- : stdout)");
   sub->add_flag("-q,--quiet", args->quiet, "No progress");
+  AddRecordingLimitFlags(sub, &args->limits);
   ctx.runs.emplace_back(sub, [args]() {
     io::InputFiles inputs;
     inputs.Add(args->recording, true);
     if (const Status st = inputs.CheckOutput(args->jsonl, "--jsonl"); !st.ok()) {
       return ReportError(st);
     }
-    auto rec = recording::OpenRecording(args->recording);
+    auto rec = recording::OpenRecording(args->recording, args->limits.mcap, args->limits.bag);
     if (!rec) return ReportError(rec.status());
     if (!args->topic.empty() && args->jsonl.empty() && (*rec)->FindTopic(args->topic) < 0) {
       return ReportError(InvalidInput(fmt::format("{}: topic {} is not in the recording",
@@ -215,7 +219,7 @@ void RegisterInspect(CLI::App& app, CommandContext& ctx) {
       fmt::print("{}", TopicTable(**rec));
       return 0;
     }
-    auto n = WriteJsonl(**rec, args->topic, args->jsonl, args->quiet);
+    auto n = WriteJsonl(**rec, args->topic, args->jsonl, args->quiet, args->limits.decode);
     if (!n) return ReportError(n.status());
     if (!args->quiet) {
       fmt::print(SummaryStream({args->jsonl}), "wrote {} message(s) to {}\n", *n, args->jsonl);
