@@ -42,14 +42,23 @@ find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
-# The core library: no ROS, no CLI.
-add_library(heed_lib
+# heed's core (status, drive types, geometry, CSV, config files, time): what every module,
+# the recording codec too, stands on.
+add_library(heed_core
   src/core/config_file.cc
   src/core/csv.cc
   src/core/memory.cc
   src/core/drive.cc
   src/core/geometry.cc
   src/core/time.cc
+)
+target_include_directories(heed_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+set_target_properties(heed_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(heed_core PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-semantic-interposition>)
+target_link_libraries(heed_core PUBLIC fmt::fmt Threads::Threads)
+
+# The core library: no ROS, no CLI.
+add_library(heed_lib
   src/attention/analysis.cc
   src/attention/cascade.cc
   src/attention/cases.cc
@@ -84,10 +93,11 @@ target_include_directories(heed_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # still inline and call its functions directly (as in a non-PIC build).
 set_target_properties(heed_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(heed_lib PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-semantic-interposition>)
-target_link_libraries(heed_lib PUBLIC fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
+target_link_libraries(heed_lib PUBLIC heed_core fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
   Eigen3::Eigen)
 
-# Recordings (METHOD.md M10): ROS 1 bags and MCAP read without a ROS runtime.
+# Recordings (METHOD.md M10): ROS 1 bags and MCAP read without a ROS runtime; the containers
+# and the message codec only, on heed's core alone (a library one could lift out).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
@@ -101,25 +111,34 @@ add_library(heed_recording
   src/recording/decode.cc
   src/recording/json.cc
   src/recording/field_reader.cc
-  src/recording/geo.cc
-  src/recording/topic_map.cc
-  src/recording/to_drive.cc
-  src/recording/point_cloud.cc
-  src/recording/drive_recording.cc
   src/recording/mcap.cc
   src/recording/mcap_writer.cc
   src/recording/open.cc
   src/recording/json_message.cc
   src/recording/protobuf_message.cc
 )
-target_link_libraries(heed_recording PUBLIC heed_lib PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
-  BZip2::BZip2)
+target_link_libraries(heed_recording PUBLIC heed_core PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD
+  BZip2::BZip2 yaml-cpp nlohmann_json::nlohmann_json)
 target_link_libraries(heed_recording PRIVATE ZLIB::ZLIB)
 # MCAP protobuf messages: DescriptorPool + DynamicMessageFactory (Debian libprotobuf-dev)
 pkg_check_modules(PROTOBUF REQUIRED IMPORTED_TARGET protobuf)
 target_link_libraries(heed_recording PRIVATE PkgConfig::PROTOBUF)
 target_include_directories(heed_recording PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(heed_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Recording -> drive (METHOD.md M10): the topic map, one reader per role, the transform buffer
+# they share, the conversion, drives written as recordings and the live node's role decoding.
+add_library(heed_ingest
+  src/ingest/topic_map.cc
+  src/ingest/geo.cc
+  src/ingest/to_drive.cc
+  src/ingest/point_cloud.cc
+  src/ingest/drive_recording.cc
+  src/ingest/live_roles.cc
+)
+target_link_libraries(heed_ingest PUBLIC heed_recording heed_lib)
+target_include_directories(heed_ingest PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+set_target_properties(heed_ingest PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Head pose from driver-camera images (OpenCV DNN, dlib).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs dnn calib3d videoio)
@@ -171,17 +190,16 @@ add_library(heed_cli
 )
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
-target_link_libraries(heed_cli PUBLIC heed_recording)
+target_link_libraries(heed_cli PUBLIC heed_recording heed_ingest)
 # The live monitor as a ROS 1 node (METHOD.md M11, `heed monitor --ros`): the one library that
 # links roscpp (Debian libroscpp-dev, libstd-msgs-dev, libdiagnostic-msgs-dev); the core
-# libraries stay ROS-free. The per-message role decoding it uses is ROS-free (heed_recording).
-target_sources(heed_recording PRIVATE src/recording/live_roles.cc)
+# libraries stay ROS-free. The per-message role decoding it uses is ROS-free (heed_ingest).
 # roscpp is reached through src/ros/ros_io.cc only, compiled as C++17: Debian's generated
 # message headers use std::allocator<void>::rebind, which C++20 removed.
 add_library(heed_ros src/ros/monitor_node.cc src/ros/ros_io.cc)
 set_source_files_properties(src/ros/ros_io.cc PROPERTIES COMPILE_OPTIONS "-std=c++17")
 target_include_directories(heed_ros PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(heed_ros PUBLIC heed_monitor heed_recording PRIVATE roscpp
+target_link_libraries(heed_ros PUBLIC heed_monitor heed_ingest PRIVATE roscpp
   roscpp_serialization rostime cpp_common xmlrpcpp rosconsole boost_system)
 target_link_libraries(heed_cli PUBLIC heed_ros)
 add_executable(heed apps/heed_main.cc)
@@ -262,24 +280,34 @@ if(HEED_BUILD_TESTS)
     src/recording/decode_test.cc
     src/recording/golden_test.cc
     src/recording/field_reader_test.cc
-    src/recording/topic_map_test.cc
-    src/recording/to_drive_test.cc
     src/recording/mcap_test.cc
-    src/recording/box_cloud_test.cc
     src/recording/mcap_conformance_test.cc
     src/recording/json_message_test.cc
     src/recording/protobuf_message_test.cc
   )
   target_link_libraries(heed_recording_tests PRIVATE heed_recording GTest::gtest GTest::gtest_main
-    PkgConfig::PROTOBUF PkgConfig::ZSTD)
+    PkgConfig::PROTOBUF PkgConfig::ZSTD nlohmann_json::nlohmann_json)
   target_include_directories(heed_recording_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(heed_recording_tests PRIVATE
     HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     HEED_BINARY="$<TARGET_FILE:heed>")
   add_dependencies(heed_recording_tests heed)
   gtest_discover_tests(heed_recording_tests DISCOVERY_TIMEOUT 60)
-  target_sources(heed_recording_tests PRIVATE src/recording/live_roles_test.cc)
   target_sources(heed_recording_tests PRIVATE src/cli/hostile_input_test.cc)
+  # The ingest layer's tests (recording -> drive, topic map, roles, drives written as recordings).
+  add_executable(heed_ingest_tests
+    src/ingest/topic_map_test.cc
+    src/ingest/to_drive_test.cc
+    src/ingest/box_cloud_test.cc
+    src/ingest/live_roles_test.cc
+  )
+  target_link_libraries(heed_ingest_tests PRIVATE heed_ingest GTest::gtest GTest::gtest_main)
+  target_include_directories(heed_ingest_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(heed_ingest_tests PRIVATE
+    HEED_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    HEED_BINARY="$<TARGET_FILE:heed>")
+  add_dependencies(heed_ingest_tests heed)
+  gtest_discover_tests(heed_ingest_tests DISCOVERY_TIMEOUT 60)
 
   # The parallel paths under ThreadSanitizer (preset `tsan`): the CSV reader, the drive-folder
   # readers that parse in parts on several threads, and `heed analyze`/`track` end to end (the

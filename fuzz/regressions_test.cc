@@ -18,7 +18,7 @@
 #include "heed/io/model_json.h"
 #include "heed/recording/bag.h"
 #include "heed/recording/mcap.h"
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/topic_map.h"
 #include "heed/tracking/config.h"
 #include "src/testing/test_util.h"
 
@@ -55,7 +55,7 @@ const std::map<std::string, std::function<Status(const std::string&)>>& Parsers(
       {"ros1_bag", [](const std::string& p) { return ReadRecording(recording::OpenRosBag(p)); }},
       {"mcap", [](const std::string& p) { return ReadRecording(recording::OpenMcap(p)); }},
       {"topic_map",
-       [](const std::string& p) { return recording::ReadTopicMap(p).status(); }},
+       [](const std::string& p) { return ingest::ReadTopicMap(p).status(); }},
   };
   return kParsers;
 }

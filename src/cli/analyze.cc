@@ -77,14 +77,14 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   }
   AnalyzeReport report;
   // Recordings among the drives (M10): read with the topic map, analysed in memory.
-  std::optional<recording::TopicMap> topic_map;
+  std::optional<ingest::TopicMap> topic_map;
   bool any_recording = false;
   for (const auto& d : req.drive_dirs) any_recording = any_recording || recording::IsRecordingPath(d);
   if (any_recording) {
     if (req.topics_path.empty()) {
       return InvalidInput("analyze: recordings need --topics FILE (the topic map, METHOD.md M10)");
     }
-    auto m = recording::ReadTopicMap(req.topics_path);
+    auto m = ingest::ReadTopicMap(req.topics_path);
     if (!m) return m.status();
     HEED_RETURN_IF_ERROR(InstallImageHeadIfNeeded(*m));
     topic_map = std::move(*m);

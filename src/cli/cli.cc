@@ -15,7 +15,7 @@
 
 #include "heed/cli/commands.h"
 #include "heed/cli/recording.h"
-#include "heed/recording/image_head.h"
+#include "heed/ingest/image_head.h"
 #include "heed/core/memory.h"
 
 namespace heed::cli {
@@ -61,10 +61,10 @@ Status LoadVisionPlugin(CLI::App& app, CommandContext& ctx) {
 Status LoadImageHeadPlugin() {
   auto h = OpenVisionPlugin();
   if (!h) return h.status();
-  using Get = recording::ImageHeadFactory (*)();
+  using Get = ingest::ImageHeadFactory (*)();
   auto get = reinterpret_cast<Get>(dlsym(*h, "heed_image_head_factory"));
   if (get == nullptr) return IoError("libheed_vision.so: has no head-pose stage for images");
-  recording::SetImageHeadFactory(get());
+  ingest::SetImageHeadFactory(get());
   return {};
 }
 

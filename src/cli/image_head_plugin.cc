@@ -17,12 +17,12 @@
 #include "heed/headpose/landmarks.h"
 #include "heed/headpose/pose.h"
 #include "heed/headpose/sequence.h"
-#include "heed/recording/image_head.h"
+#include "heed/ingest/image_head.h"
 
 namespace heed::cli {
 namespace {
 
-using recording::ImageFrame;
+using ingest::ImageFrame;
 
 Result<double> Number(const std::string& key, const std::string& v) {
   try {
@@ -91,9 +91,9 @@ Result<cv::Mat> ToMat(const ImageFrame& f) {
   return img;
 }
 
-class PluginEstimator : public recording::ImageHeadEstimator {
+class PluginEstimator : public ingest::ImageHeadEstimator {
  public:
-  static Result<std::unique_ptr<recording::ImageHeadEstimator>> Create(
+  static Result<std::unique_ptr<ingest::ImageHeadEstimator>> Create(
       const std::map<std::string, std::string>& raw) {
     auto p = std::unique_ptr<PluginEstimator>(new PluginEstimator());
     headpose::HeadPoseOptions& o = p->options_;
@@ -153,7 +153,7 @@ class PluginEstimator : public recording::ImageHeadEstimator {
     auto est = headpose::HeadPoseEstimator::Create(o, *lm, *p->face_);
     if (!est.ok()) return est.status();
     p->est_ = std::move(*est);
-    return std::unique_ptr<recording::ImageHeadEstimator>(std::move(p));
+    return std::unique_ptr<ingest::ImageHeadEstimator>(std::move(p));
   }
 
   Status Push(const ImageFrame& f) override {
@@ -186,7 +186,7 @@ class PluginEstimator : public recording::ImageHeadEstimator {
   std::vector<HeadSample> samples_;
 };
 
-Result<std::unique_ptr<recording::ImageHeadEstimator>> CreatePluginEstimator(
+Result<std::unique_ptr<ingest::ImageHeadEstimator>> CreatePluginEstimator(
     const std::map<std::string, std::string>& options) {
   return PluginEstimator::Create(options);
 }
@@ -194,7 +194,7 @@ Result<std::unique_ptr<recording::ImageHeadEstimator>> CreatePluginEstimator(
 }  // namespace
 }  // namespace heed::cli
 
-extern "C" __attribute__((visibility("default"))) heed::recording::ImageHeadFactory
+extern "C" __attribute__((visibility("default"))) heed::ingest::ImageHeadFactory
 heed_image_head_factory() {
   return &heed::cli::CreatePluginEstimator;
 }

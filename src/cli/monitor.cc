@@ -50,7 +50,7 @@ std::atomic<bool> g_interrupted{false};
 void OnSignal(int) { g_interrupted = true; }
 
 // `--ros`: the live node until SIGINT/SIGTERM, then the events and stats are written.
-int RunLive(const MonitorArgs& a, const recording::TopicMap& map,
+int RunLive(const MonitorArgs& a, const ingest::TopicMap& map,
             const monitor::MonitorOptions& options, const std::vector<Site>& sites,
             const monitor::EventSink& sink, const monitor::StateHook& hook,
             io::OutputStream& events) {
@@ -118,8 +118,8 @@ int RunMonitor(const MonitorArgs& a) {
   options.excuse_relevant_only = a.strict_glances;
   // A recording (M10: .bag, .mcap, rosbag2 folder) is read into memory with the topic map and
   // replayed in time order like a drive folder.
-  std::optional<recording::RecordingDrive> rec;
-  std::optional<recording::TopicMap> live_map;
+  std::optional<ingest::RecordingDrive> rec;
+  std::optional<ingest::TopicMap> live_map;
   std::error_code ec;
   if (a.ros) {
     if (!a.source.empty()) {
@@ -129,7 +129,7 @@ int RunMonitor(const MonitorArgs& a) {
     if (a.topics.empty()) {
       return ReportError(InvalidInput("--ros needs --topics FILE (the topic map, METHOD.md M10)"));
     }
-    auto map = recording::ReadTopicMap(a.topics);
+    auto map = ingest::ReadTopicMap(a.topics);
     if (!map) return ReportError(map.status());
     live_map = std::move(*map);
   } else if (a.source.empty()) {
@@ -139,7 +139,7 @@ int RunMonitor(const MonitorArgs& a) {
       return ReportError(InvalidInput(fmt::format(
           "{}: a recording needs --topics FILE (the topic map, METHOD.md M10)", a.source)));
     }
-    auto map = recording::ReadTopicMap(a.topics);
+    auto map = ingest::ReadTopicMap(a.topics);
     if (!map) return ReportError(map.status());
     auto d = ReadRecordingForAnalysis(a.source, *map, true, true);
     if (!d) return ReportError(d.status());

@@ -14,10 +14,10 @@
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
 #include "heed/io/output_dir.h"
-#include "heed/recording/image_head.h"
+#include "heed/ingest/image_head.h"
 #include "heed/recording/mcap.h"
 #include "heed/recording/message.h"
-#include "heed/recording/to_drive.h"
+#include "heed/ingest/to_drive.h"
 
 namespace heed::cli {
 namespace fs = std::filesystem;
@@ -180,8 +180,8 @@ Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
 
 }  // namespace
 
-Result<recording::RecordingDrive> ReadRecordingForAnalysis(const std::string& path,
-                                                           const recording::TopicMap& map,
+Result<ingest::RecordingDrive> ReadRecordingForAnalysis(const std::string& path,
+                                                           const ingest::TopicMap& map,
                                                            bool need_all_roles, bool quiet) {
   if (need_all_roles) {
     std::string missing;
@@ -194,13 +194,13 @@ Result<recording::RecordingDrive> ReadRecordingForAnalysis(const std::string& pa
                                       map.path, missing, path));
     }
   }
-  recording::ToDriveOptions options;
+  ingest::ToDriveOptions options;
   options.progress = ProgressPrinter(quiet, need_all_roles ? "analyze" : "ingest", "messages");
-  return recording::ReadRecordingDrive(path, map, options);
+  return ingest::ReadRecordingDrive(path, map, options);
 }
 
-Status InstallImageHeadIfNeeded(const recording::TopicMap& map) {
-  if (map.head.images.empty() || recording::GetImageHeadFactory() != nullptr) return {};
+Status InstallImageHeadIfNeeded(const ingest::TopicMap& map) {
+  if (map.head.images.empty() || ingest::GetImageHeadFactory() != nullptr) return {};
   return LoadImageHeadPlugin();
 }
 
@@ -273,10 +273,10 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
       fmt::print(stderr, "heed ingest: --out {} is a symlink: writing to {}\n", args->out,
                  out.symlink_target());
     }
-    auto map = recording::ReadTopicMap(args->topics);
+    auto map = ingest::ReadTopicMap(args->topics);
     if (!map) return ReportError(map.status());
     if (const Status st = InstallImageHeadIfNeeded(*map); !st.ok()) return ReportError(st);
-    std::vector<recording::RecordingDrive> drives;
+    std::vector<ingest::RecordingDrive> drives;
     std::set<std::string> names;
     for (const std::string& r : args->recordings) {
       auto d = ReadRecordingForAnalysis(r, *map, false, args->quiet);
@@ -294,7 +294,7 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
     // folder is swapped in one step. One recording: OUT is its drive folder (`out` above).
     for (const auto& d : drives) {
       const std::string sub = drives.size() == 1 ? "" : d.drive.meta.drive + "/";
-      for (const auto& [name, content] : recording::DriveFolderFiles(d)) {
+      for (const auto& [name, content] : ingest::DriveFolderFiles(d)) {
         if (const Status st = out.Add(sub + name, content); !st.ok()) return ReportError(st);
       }
     }

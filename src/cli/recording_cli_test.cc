@@ -16,7 +16,7 @@
 
 #include "heed/io/drive_folder.h"
 #include "heed/recording/bag_writer.h"
-#include "src/recording/ros_encoder.h"
+#include "heed/recording/ros_encoder.h"
 #include "src/testing/test_util.h"
 
 namespace heed::cli {

@@ -54,7 +54,7 @@ Result<std::vector<std::string>> DriveFolders(const std::string& analysis_dir,
                                     "('topics')",
                                     aj.string()));
   }
-  auto map = recording::ReadTopicMap(topics);
+  auto map = ingest::ReadTopicMap(topics);
   if (!map) return map.status();
   HEED_RETURN_IF_ERROR(InstallImageHeadIfNeeded(*map));
   tmp->path = (fs::temp_directory_path() / fmt::format("heed-report-{}", getpid())).string();
@@ -68,7 +68,7 @@ Result<std::vector<std::string>> DriveFolders(const std::string& analysis_dir,
     if (!d) return d.status();
     const std::string dir = (fs::path(tmp->path) / fmt::format("drive_{}", i)).string();
     io::StagedDir o(dir);
-    for (const auto& [name, content] : recording::DriveFolderFiles(*d)) {
+    for (const auto& [name, content] : ingest::DriveFolderFiles(*d)) {
       HEED_RETURN_IF_ERROR(o.Add(name, content));
     }
     HEED_RETURN_IF_ERROR(o.Commit());

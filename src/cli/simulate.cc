@@ -14,7 +14,7 @@
 #include "heed/cli/commands.h"
 #include "heed/io/drive_folder.h"
 #include "heed/io/output_dir.h"
-#include "heed/recording/drive_recording.h"
+#include "heed/ingest/drive_recording.h"
 #include "heed/sim/study.h"
 #include "heed/sim/worlds.h"
 
@@ -28,7 +28,7 @@ namespace fs = std::filesystem;
 using FolderStudyWriter = std::function<Result<sim::StudySummary>(const std::string& out)>;
 Result<sim::StudySummary> WriteStudyAsRecordings(const std::string& out_dir,
                                                  const FolderStudyWriter& write_folders,
-                                                 recording::RecordingFormat format, bool quiet) {
+                                                 ingest::RecordingFormat format, bool quiet) {
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) return IoError(fmt::format("{}: cannot create folder ({})", out_dir, ec.message()));
@@ -44,15 +44,15 @@ Result<sim::StudySummary> WriteStudyAsRecordings(const std::string& out_dir,
   if (!s) return s.status();
   sim::StudySummary out = *s;
   out.drive_dirs.clear();
-  const char* ext = format == recording::RecordingFormat::kBag ? ".bag" : ".mcap";
-  recording::DriveRecordingOptions ro;
+  const char* ext = format == ingest::RecordingFormat::kBag ? ".bag" : ".mcap";
+  ingest::DriveRecordingOptions ro;
   ro.format = format;
   for (const std::string& dir : s->drive_dirs) {
     auto drive = io::ReadDriveFolder(dir);
     if (!drive) return drive.status();
     const std::string stem = fs::path(dir).filename().string();
     const std::string path = (fs::path(out_dir) / (stem + ext)).string();
-    auto w = recording::WriteDriveRecording(*drive, path, ro);
+    auto w = ingest::WriteDriveRecording(*drive, path, ro);
     if (!w) return w.status();
     fs::copy_file(fs::path(dir) / "drive.yaml", fs::path(out_dir) / (stem + ".yaml"),
                   fs::copy_options::overwrite_existing, ec);
@@ -74,7 +74,7 @@ Result<sim::StudySummary> WriteStudyAsRecordings(const std::string& out_dir,
   out.sites_path = (fs::path(out_dir) / "sites.geojson").string();
   out.truth_path = (fs::path(out_dir) / "truth.csv").string();
   HEED_RETURN_IF_ERROR(io::WriteFileAtomically((fs::path(out_dir) / "topics.yaml").string(),
-                                               recording::DriveRecordingTopicMap()));
+                                               ingest::DriveRecordingTopicMap()));
   return out;
 }
 
@@ -211,8 +211,8 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
     auto s = args->format == "folder"
                  ? write_folders(args->out)
                  : WriteStudyAsRecordings(args->out, write_folders,
-                                          args->format == "bag" ? recording::RecordingFormat::kBag
-                                                                : recording::RecordingFormat::kMcap,
+                                          args->format == "bag" ? ingest::RecordingFormat::kBag
+                                                                : ingest::RecordingFormat::kMcap,
                                           quiet);
     if (!s) return ReportError(s.status());
     if (!quiet) {

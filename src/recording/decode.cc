@@ -405,4 +405,21 @@ double Value::ArrayElement(size_t index) const {
   return internal::LoadAsDouble(elem, bytes.data() + index * size, big_endian);
 }
 
+double MessageTime(const MessageSchema& schema, const Value& v, int64_t log_time_ns) {
+  if (schema.root().has_header) {
+    if (const Value* st = v.Find("header.stamp")) {
+      double t = 0;
+      if (st->kind == Value::Kind::kTime) {
+        t = static_cast<double>(st->i) + static_cast<double>(st->u) * 1e-9;
+      } else if (const Value *sec = st->Field("sec"), *ns = st->Field("nanosec"); sec && ns) {
+        t = sec->AsDouble().value_or(0) + ns->AsDouble().value_or(0) * 1e-9;
+      }
+      if (t != 0.0 && std::isfinite(t)) return t;
+    }
+  }
+  // The log time, seconds and nanoseconds apart (as the role readers' LogTime).
+  return static_cast<double>(log_time_ns / 1000000000) +
+         static_cast<double>(log_time_ns % 1000000000) * 1e-9;
+}
+
 }  // namespace heed::recording

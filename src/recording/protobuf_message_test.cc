@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 
 #include "heed/recording/message.h"
-#include "heed/recording/to_drive.h"
 #include "src/recording/transcode.h"
 
 namespace heed::recording {

@@ -12,7 +12,7 @@
 #include <set>
 #include <thread>
 
-#include "heed/recording/live_roles.h"
+#include "heed/ingest/live_roles.h"
 #include "src/ros/ros_io.h"
 
 namespace heed::ros_node {
@@ -24,7 +24,7 @@ double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).coun
 
 class Node {
  public:
-  Node(const MonitorNodeOptions& o, recording::LiveRoles roles,
+  Node(const MonitorNodeOptions& o, ingest::LiveRoles roles,
        const monitor::MonitorOptions& mo, const std::vector<Site>& sites, Vec2 eye_m,
        const monitor::EventSink& sink, const monitor::StateHook& hook, bool quiet)
       : o_(o), roles_(std::move(roles)), engine_(mo, sites, eye_m), sink_(sink), hook_(hook),
@@ -37,7 +37,7 @@ class Node {
   void OnMessage(const rosio::RawIn& in);
   // A decoded message waiting in the reorder window.
   struct Pending {
-    recording::LiveInput in;
+    ingest::LiveInput in;
     int order = 0;  // at equal times: ego pose, perception step, head sample (as a replay)
     uint64_t seq = 0;
     Clock::time_point entry;
@@ -63,7 +63,7 @@ class Node {
   }
 
   const MonitorNodeOptions& o_;
-  recording::LiveRoles roles_;
+  ingest::LiveRoles roles_;
   monitor::Monitor engine_;
   const monitor::EventSink& sink_;
   const monitor::StateHook& hook_;
@@ -73,7 +73,7 @@ class Node {
   std::vector<std::string> topics_;
   bool master_up_ = false;
 
-  recording::LiveInput input_;
+  ingest::LiveInput input_;
   std::vector<Pending> pending_;
   uint64_t seq_ = 0;
   bool have_input_ = false;
@@ -103,7 +103,7 @@ void Node::OnMessage(const rosio::RawIn& in) {
     }
     return;
   }
-  using Type = recording::LiveInput::Type;
+  using Type = ingest::LiveInput::Type;
   if (input_.type == Type::kNone) return;
   Pending p;
   p.order = input_.type == Type::kEgo ? 0 : input_.type == Type::kStep ? 1 : 2;
@@ -148,8 +148,8 @@ Clock::time_point Node::Release(Clock::time_point now, bool all) {
 }
 
 Status Node::Deliver(const Pending& p) {
-  const recording::LiveInput& in = p.in;
-  using Type = recording::LiveInput::Type;
+  const ingest::LiveInput& in = p.in;
+  using Type = ingest::LiveInput::Type;
   // Topics arrive on separate connections: a message older than the stream time (one that lost
   // a race with another topic's newer message) cannot enter a causal engine.
   if (in.t < engine_.state().stream_t) {
@@ -333,7 +333,7 @@ std::string EventJson(const monitor::MonitorEvent& e) {
 }
 
 Result<MonitorNodeSummary> RunMonitorNode(const MonitorNodeOptions& options,
-                                          const recording::TopicMap& map,
+                                          const ingest::TopicMap& map,
                                           const monitor::MonitorOptions& monitor_options,
                                           const std::vector<Site>& sites, Vec2 eye_m,
                                           const monitor::EventSink& sink,
@@ -343,7 +343,7 @@ Result<MonitorNodeSummary> RunMonitorNode(const MonitorNodeOptions& options,
   if (const std::string e = monitor_options.Validate(); !e.empty()) {
     return InvalidInput("monitor options: " + e);
   }
-  auto roles = recording::LiveRoles::Create(map);
+  auto roles = ingest::LiveRoles::Create(map);
   if (!roles) return roles.status();
   rosio::Init(options.master_uri, options.node_name);
   Node node(options, std::move(*roles), monitor_options, sites, eye_m, sink, hook, quiet);

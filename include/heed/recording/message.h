@@ -126,6 +126,10 @@ struct DecodeOptions {
 Result<Value> Decode(const MessageSchema& schema, std::span<const uint8_t> data,
                      const DecodeOptions& options = {});
 
+// A decoded message's time (M10): header.stamp (sec + 1e-9 nsec) when it has a std_msgs/Header
+// and the stamp is not 0, else the log time.
+double MessageTime(const MessageSchema& schema, const Value& message, int64_t log_time_ns);
+
 // Writes a decoded value as JSON (METHOD.md M10 `heed inspect --jsonl`): fields named as in
 // the definition, arrays as arrays, times as {"sec","nsec"} (ROS 1) or the message's own
 // {"sec","nanosec"} fields (ROS 2), uint8[] data as arrays of numbers, non-finite floats as

@@ -1,7 +1,7 @@
 // `heed monitor --ros`: the live monitor (METHOD.md M11) as a ROS 1 node. It subscribes to the
 // topics of a topic map (M10) with a raw-bytes message type of any type (no generated code for
 // the inputs), decodes each message with the definition from its publisher's connection header
-// (heed/recording/live_roles.h) and feeds the same engine a replay uses (heed/monitor/monitor.h).
+// (heed/ingest/live_roles.h) and feeds the same engine a replay uses (heed/monitor/monitor.h).
 // Each event goes out on /heed/events (std_msgs/String, the event as JSON) and the state at
 // 1 Hz on /diagnostics (diagnostic_msgs/DiagnosticArray). The only part of heed that links
 // roscpp; the core libraries stay ROS-free.
@@ -16,7 +16,7 @@
 #include "heed/core/status.h"
 #include "heed/monitor/monitor.h"
 #include "heed/monitor/replay.h"
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/topic_map.h"
 
 namespace heed::ros_node {
 
@@ -56,7 +56,7 @@ struct MonitorNodeSummary {
 // up yet. `sink` gets each batch of events, `hook` the engine after each input (for the
 // dashboard); either may be empty. Errors: bad options, a topic map the node cannot follow.
 Result<MonitorNodeSummary> RunMonitorNode(const MonitorNodeOptions& options,
-                                          const recording::TopicMap& map,
+                                          const ingest::TopicMap& map,
                                           const monitor::MonitorOptions& monitor_options,
                                           const std::vector<Site>& sites, Vec2 eye_m,
                                           const monitor::EventSink& sink,

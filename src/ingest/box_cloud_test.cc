@@ -14,23 +14,25 @@
 #include "heed/perception/kitti_lidar.h"
 #include "heed/recording/bag_writer.h"
 #include "heed/recording/mcap_writer.h"
-#include "heed/recording/point_cloud.h"
-#include "ros_encoder.h"
+#include "heed/ingest/point_cloud.h"
+#include "heed/recording/ros_encoder.h"
 #include "src/testing/test_util.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 namespace {
+
+using namespace heed::recording;  // NOLINT(google-build-using-namespace): messages built with the codec
 
 namespace fs = std::filesystem;
 using heed::testing::ReadFile;
 using heed::testing::RunHeed;
 using heed::testing::RunResult;
 using heed::testing::ScratchDir;
-using internal::Encoder;
-using internal::kSep;
-using internal::TfMessageDef;
+using recording::internal::Encoder;
+using recording::internal::kSep;
+using recording::internal::TfMessageDef;
 
-std::string HeaderDef(bool ros2) { return internal::HeaderDef(ros2); }
+std::string HeaderDef(bool ros2) { return recording::internal::HeaderDef(ros2); }
 
 std::string PointCloud2Def(bool ros2) {
   return "std_msgs/Header header\nuint32 height\nuint32 width\nsensor_msgs/PointField[] fields\n"
@@ -509,4 +511,4 @@ TEST_F(BoxCloudKitti, Badarg) {
 }
 
 }  // namespace
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -15,7 +15,7 @@
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 
 // One camera frame as the recording holds it (valid only during the call).
 struct ImageFrame {
@@ -45,4 +45,4 @@ using ImageHeadFactory = Result<std::unique_ptr<ImageHeadEstimator>> (*)(
 void SetImageHeadFactory(ImageHeadFactory factory);
 ImageHeadFactory GetImageHeadFactory();  // null until the vision plugin is installed
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

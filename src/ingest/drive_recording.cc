@@ -1,4 +1,4 @@
-#include "heed/recording/drive_recording.h"
+#include "heed/ingest/drive_recording.h"
 
 #include <fmt/format.h>
 
@@ -10,9 +10,14 @@
 
 #include "heed/recording/bag_writer.h"
 #include "heed/recording/mcap_writer.h"
-#include "ros_encoder.h"
+#include "heed/recording/ros_encoder.h"
 
-namespace heed::recording {
+namespace heed::ingest {
+
+using recording::BagConnection;
+using recording::BagWriter;
+using recording::BagWriterOptions;
+using recording::McapWriter;
 namespace {
 
 // Sink for either container.
@@ -108,18 +113,18 @@ Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std:
     out = std::make_unique<BagOut>(std::move(*w));
   }
   auto head_id = out->Topic(options.topics.head, "geometry_msgs/PoseStamped",
-                            "d3812c3cbc69362b77dc0b19b345f8f5", internal::PoseStampedDef(ros2));
+                            "d3812c3cbc69362b77dc0b19b345f8f5", recording::internal::PoseStampedDef(ros2));
   if (!head_id) return head_id.status();
   auto ego_id = out->Topic(options.topics.ego, "nav_msgs/Odometry",
-                           "cd5e73d190d741a2f92e81eda573aca7", internal::OdometryDef(ros2));
+                           "cd5e73d190d741a2f92e81eda573aca7", recording::internal::OdometryDef(ros2));
   if (!ego_id) return ego_id.status();
   auto obj_id =
       // The real ROS MD5 (genpy's, of the definition below): `rosbag play` refuses "*".
       out->Topic(options.topics.objects, "heed_msgs/TrackedObjectArray",
-                 "accbc47e2fca595a476b38e83ff57b22", internal::TrackedObjectArrayDef(ros2));
+                 "accbc47e2fca595a476b38e83ff57b22", recording::internal::TrackedObjectArrayDef(ros2));
   if (!obj_id) return obj_id.status();
   DriveRecordingSummary sum;
-  internal::Encoder enc(ros2);
+  recording::internal::Encoder enc(ros2);
   // The three streams merged in time order (ties: ego, head, objects).
   size_t ih = 0, ie = 0, io = 0;
   const auto& head = drive.head;
@@ -194,4 +199,4 @@ std::string DriveRecordingTopicMap(const DriveRecordingTopics& t) {
       t.head, t.ego, t.objects);
 }
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -1,4 +1,4 @@
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/topic_map.h"
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
@@ -9,7 +9,7 @@
 #include <set>
 #include <sstream>
 
-namespace heed::recording {
+namespace heed::ingest {
 namespace {
 
 class MapParser {
@@ -415,4 +415,4 @@ Result<TopicMap> ReadTopicMap(const std::string& path, const ConfigFileOptions& 
   return ParseTopicMap(*text, path, options);
 }
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -9,7 +9,7 @@
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 
 enum class RecordingFormat { kBag, kMcap };
 
@@ -42,4 +42,4 @@ Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std:
 // The topic map YAML that reads such recordings.
 std::string DriveRecordingTopicMap(const DriveRecordingTopics& topics = {});
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

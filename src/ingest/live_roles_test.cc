@@ -1,4 +1,4 @@
-#include "heed/recording/live_roles.h"
+#include "heed/ingest/live_roles.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -6,12 +6,14 @@
 #include <cmath>
 #include <filesystem>
 
-#include "heed/recording/drive_recording.h"
-#include "heed/recording/to_drive.h"
-#include "ros_encoder.h"
+#include "heed/ingest/drive_recording.h"
+#include "heed/ingest/to_drive.h"
+#include "heed/recording/ros_encoder.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 namespace {
+
+using namespace heed::recording;  // NOLINT(google-build-using-namespace): messages built with the codec
 namespace fs = std::filesystem;
 
 // NaN-aware equality of doubles (a missing orientation is NaN on both sides).
@@ -153,7 +155,7 @@ TEST(LiveRolesTest, WrongTypeBadDefinitionAndShortBytes_badarg) {
   ASSERT_TRUE(map.ok());
   auto live = LiveRoles::Create(*map);
   ASSERT_TRUE(live.ok());
-  internal::Encoder e(false);
+  recording::internal::Encoder e(false);
   e.Header(1600000000.5, 0, "base_link");
   e.Pose(0, 0, 0, 0, 0, 1);
   LiveInput in;
@@ -166,7 +168,7 @@ TEST(LiveRolesTest, WrongTypeBadDefinitionAndShortBytes_badarg) {
                     e.bytes(), 0, &in);
   ASSERT_FALSE(st.ok());
   EXPECT_NE(st.message().find("message definition"), std::string::npos) << st.message();
-  const std::string def = internal::PoseStampedDef(false);
+  const std::string def = recording::internal::PoseStampedDef(false);
   const auto bytes = e.bytes();
   st = live->Decode(0, "geometry_msgs/PoseStamped", def, bytes.first(bytes.size() - 20), 0, &in);
   ASSERT_FALSE(st.ok());
@@ -186,7 +188,7 @@ TEST(LiveRolesTest, MapFrameObjectsUseTheLatestEgoPose) {
   ASSERT_TRUE(map.ok()) << map.status().message();
   auto live = LiveRoles::Create(*map);
   ASSERT_TRUE(live.ok()) << live.status().message();
-  internal::Encoder e(false);
+  recording::internal::Encoder e(false);
   auto objects = [&](double t) {
     e.Reset();
     e.Header(t, 0, "map");
@@ -196,7 +198,7 @@ TEST(LiveRolesTest, MapFrameObjectsUseTheLatestEgoPose) {
     for (double v : {12.0, 5.0, 1.8, 4.0}) e.Put<double>(v);
   };
   LiveInput in;
-  const std::string odef = internal::TrackedObjectArrayDef(false);
+  const std::string odef = recording::internal::TrackedObjectArrayDef(false);
   objects(10.0);
   ASSERT_TRUE(live->Decode(2, "heed_msgs/TrackedObjectArray", odef, e.bytes(), 0, &in).ok());
   EXPECT_TRUE(in.step.empty());  // no ego pose yet: cannot be placed
@@ -205,7 +207,7 @@ TEST(LiveRolesTest, MapFrameObjectsUseTheLatestEgoPose) {
   e.Str("base_link");
   e.Pose(2.0, 5.0, 0, 0, std::sin(M_PI / 4), std::cos(M_PI / 4));  // heading +90 deg
   for (int i = 0; i < 36 + 6 + 36; ++i) e.Put<double>(0);
-  ASSERT_TRUE(live->Decode(1, "nav_msgs/Odometry", internal::OdometryDef(false), e.bytes(), 0,
+  ASSERT_TRUE(live->Decode(1, "nav_msgs/Odometry", recording::internal::OdometryDef(false), e.bytes(), 0,
                            &in).ok());
   ASSERT_EQ(in.type, LiveInput::Type::kEgo);
   objects(10.1);
@@ -217,4 +219,4 @@ TEST(LiveRolesTest, MapFrameObjectsUseTheLatestEgoPose) {
 }
 
 }  // namespace
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -1,4 +1,4 @@
-#include "heed/recording/to_drive.h"
+#include "heed/ingest/to_drive.h"
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
@@ -14,14 +14,26 @@
 
 #include "heed/core/angles.h"
 #include "heed/io/drive_folder.h"
-#include "heed/recording/geo.h"
-#include "heed/recording/image_head.h"
+#include "heed/ingest/geo.h"
+#include "heed/ingest/image_head.h"
 #include "heed/recording/message.h"
-#include "heed/recording/point_cloud.h"
+#include "heed/ingest/point_cloud.h"
 #include "heed/tracking/track_detections.h"
-#include "src/recording/roles_internal.h"
+#include "src/ingest/roles_internal.h"
 
-namespace heed::recording {
+namespace heed::ingest {
+
+using recording::Decode;
+using recording::FieldReader;
+using recording::MessageSchema;
+using recording::MessageTime;
+using recording::OpenRecording;
+using recording::ParseSchema;
+using recording::RawMessage;
+using recording::Recording;
+using recording::TopicInfo;
+using recording::Value;
+using recording::WireFormat;
 namespace fs = std::filesystem;
 
 namespace {
@@ -984,21 +996,6 @@ std::string Num(double v) { return IsFinite(v) ? fmt::format("{}", v) : std::str
 
 }  // namespace
 
-double MessageTime(const MessageSchema& schema, const Value& v, int64_t log_time_ns) {
-  if (schema.root().has_header) {
-    if (const Value* st = v.Find("header.stamp")) {
-      double t = 0;
-      if (st->kind == Value::Kind::kTime) {
-        t = SecNsec(static_cast<double>(st->i), static_cast<double>(st->u));
-      } else if (const Value *sec = st->Field("sec"), *ns = st->Field("nanosec"); sec && ns) {
-        t = SecNsec(sec->AsDouble().value_or(0), ns->AsDouble().value_or(0));
-      }
-      if (t != 0.0 && std::isfinite(t)) return t;
-    }
-  }
-  return LogTime(log_time_ns);
-}
-
 void SetImageHeadFactory(ImageHeadFactory factory) { g_image_head_factory = factory; }
 ImageHeadFactory GetImageHeadFactory() { return g_image_head_factory; }
 
@@ -1105,4 +1102,4 @@ std::vector<std::pair<std::string, std::string>> DriveFolderFiles(const Recordin
   return files;
 }
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -1,12 +1,12 @@
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/topic_map.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "heed/recording/geo.h"
+#include "heed/ingest/geo.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 namespace {
 
 TEST(TopicMap, ParsesEveryRole) {
@@ -160,4 +160,4 @@ TEST(Geo, EastNorthMatchesTheLengthOfADegree) {
 }
 
 }  // namespace
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -1,4 +1,4 @@
-#include "heed/recording/point_cloud.h"
+#include "heed/ingest/point_cloud.h"
 
 #include <fmt/format.h>
 
@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstring>
 
-namespace heed::recording {
+namespace heed::ingest {
+
+using recording::Value;
 namespace {
 
 // sensor_msgs/PointField datatypes.
@@ -184,4 +186,4 @@ Result<CameraCalibration> ReadCameraInfo(const Value& msg) {
   return c;
 }
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -10,14 +10,14 @@
 #include "heed/perception/lidar_camera.h"
 #include "heed/recording/message.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 
 // x, y, z of every point of a decoded PointCloud2 (`msg` from Decode()), read straight from the
 // message's data view by the fields' names, offsets and datatypes (any numeric PointField type;
 // is_bigendian, point_step, row_step and height > 1 honoured). Points with a non-finite
 // coordinate are left out (an unorganised or not-dense cloud). Errors name the field: no x/y/z,
 // a count of 0, an offset past point_step, data shorter than height x row_step.
-Result<std::vector<Eigen::Vector3d>> PointCloudXyz(const Value& msg);
+Result<std::vector<Eigen::Vector3d>> PointCloudXyz(const recording::Value& msg);
 
 // A sensor_msgs/CameraInfo: pixels = P * R * camera_from_lidar (R rectifies, P projects),
 // depth along the rectified optical axis.
@@ -32,6 +32,6 @@ struct CameraCalibration {
 // A decoded CameraInfo (ROS 1 K/R/P or ROS 2 k/r/p fields). An all-zero R (not rectified) is the
 // identity. Errors name the field: a missing, non-finite or all-zero P, a bad R, a zero width or
 // height.
-Result<CameraCalibration> ReadCameraInfo(const Value& msg);
+Result<CameraCalibration> ReadCameraInfo(const recording::Value& msg);
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -14,9 +14,9 @@
 #include <vector>
 
 #include "heed/core/drive.h"
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/topic_map.h"
 
-namespace heed::recording::internal {
+namespace heed::ingest::internal {
 
 // "nav_msgs/msg/Odometry" (ROS 2) and "nav_msgs/Odometry" (ROS 1) are the same type.
 inline std::string BaseType(const std::string& t) {
@@ -138,4 +138,4 @@ inline std::vector<std::string> ObjectPaths(const ObjectsRole& role) {
   return el;
 }
 
-}  // namespace heed::recording::internal
+}  // namespace heed::ingest::internal

@@ -13,7 +13,7 @@
 #include "heed/core/geometry.h"
 #include "heed/core/status.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 
 struct HeadRole {
   std::string pose;    // geometry_msgs/PoseStamped | QuaternionStamped
@@ -108,4 +108,4 @@ Result<TopicMap> ParseTopicMap(const std::string& yaml_text, const std::string& 
                                const ConfigFileOptions& options = {});
 Result<TopicMap> ReadTopicMap(const std::string& path, const ConfigFileOptions& options = {});
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

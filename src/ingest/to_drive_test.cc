@@ -1,4 +1,4 @@
-#include "heed/recording/to_drive.h"
+#include "heed/ingest/to_drive.h"
 
 #include <gtest/gtest.h>
 
@@ -9,12 +9,14 @@
 
 #include "heed/io/drive_folder.h"
 #include "heed/tracking/track_detections.h"
-#include "ros_encoder.h"
+#include "heed/recording/ros_encoder.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 namespace {
 
-using internal::Encoder;
+using namespace heed::recording;  // NOLINT(google-build-using-namespace): messages built with the codec
+
+using recording::internal::Encoder;
 constexpr double kPi = std::numbers::pi;
 
 // A recording held in memory, messages in log-time order as given.
@@ -125,10 +127,10 @@ objects:
 // A small drive in either wire format.
 std::unique_ptr<MemoryRecording> SmallDrive(bool ros2, int scans = 10) {
   auto rec = std::make_unique<MemoryRecording>(ros2);
-  const int head = rec->AddTopic("/head", "geometry_msgs/PoseStamped", internal::PoseStampedDef(ros2));
-  const int odom = rec->AddTopic("/odom", "nav_msgs/Odometry", internal::OdometryDef(ros2));
+  const int head = rec->AddTopic("/head", "geometry_msgs/PoseStamped", recording::internal::PoseStampedDef(ros2));
+  const int odom = rec->AddTopic("/odom", "nav_msgs/Odometry", recording::internal::OdometryDef(ros2));
   const int obj = rec->AddTopic("/objects", "heed_msgs/TrackedObjectArray",
-                                internal::TrackedObjectArrayDef(ros2));
+                                recording::internal::TrackedObjectArrayDef(ros2));
   Encoder e(ros2);
   for (int i = 0; i < scans; ++i) {
     const double t = 1600000000.0 + 0.1 * i;
@@ -212,7 +214,7 @@ TEST(ToDrive, UntrackedObjectsRunThroughTheTracker) {
 TEST(ToDrive, TfChainComposesParentToChild) {
   for (const bool ros2 : {false, true}) {
     MemoryRecording rec(ros2);
-    const std::string def = internal::TfMessageDef(ros2);
+    const std::string def = recording::internal::TfMessageDef(ros2);
     const int tf = rec.AddTopic("/tf", "tf2_msgs/TFMessage", def);
     const int st = rec.AddTopic("/tf_static", "tf2_msgs/TFMessage", def);
     Encoder e(ros2);
@@ -252,20 +254,20 @@ struct FixImuRecording {
   int fix = -1, imu = -1, tf_static = -1;
   Encoder e{false};
   FixImuRecording() {
-    const std::string hdr = internal::HeaderDef(false);
+    const std::string hdr = recording::internal::HeaderDef(false);
     fix = rec.AddTopic(
         "/fix", "sensor_msgs/NavSatFix",
         "std_msgs/Header header\nNavSatStatus status\nfloat64 latitude\nfloat64 longitude\n"
         "float64 altitude\nfloat64[9] position_covariance\nuint8 position_covariance_type\n" +
-            hdr + internal::kSep + "MSG: sensor_msgs/NavSatStatus\nint8 status\nuint16 service\n");
+            hdr + recording::internal::kSep + "MSG: sensor_msgs/NavSatStatus\nint8 status\nuint16 service\n");
     imu = rec.AddTopic(
         "/imu", "sensor_msgs/Imu",
         "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\nfloat64[9] "
         "orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\nfloat64[9] "
         "angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\nfloat64[9] "
         "linear_acceleration_covariance\n" +
-            hdr + internal::kSep + "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 "
-            "z\nfloat64 w\n" + internal::kSep + "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 "
+            hdr + recording::internal::kSep + "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 "
+            "z\nfloat64 w\n" + recording::internal::kSep + "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 "
             "y\nfloat64 z\n");
   }
   void Fix(double t, int8_t status, double lat, double lon) {
@@ -325,7 +327,7 @@ TEST(ToDrive, ImuMountingGivesTheVehicleHeading) {
     auto r = std::make_unique<FixImuRecording>();
     if (tf) {
       r->tf_static =
-          r->rec.AddTopic("/tf_static", "tf2_msgs/TFMessage", internal::TfMessageDef(false));
+          r->rec.AddTopic("/tf_static", "tf2_msgs/TFMessage", recording::internal::TfMessageDef(false));
       r->e.Reset();
       r->e.Put<uint32_t>(1);
       r->e.Header(1.0, 0, "base_link");
@@ -402,7 +404,7 @@ TEST(ToDrive, Badarg) {
                          "y: y}}\n"),
                      {"mem.bag", "/objects", "things"});
   MemoryRecording empty(false);
-  empty.AddTopic("/head", "geometry_msgs/PoseStamped", internal::PoseStampedDef(false));
+  empty.AddTopic("/head", "geometry_msgs/PoseStamped", recording::internal::PoseStampedDef(false));
   auto map = ParseTopicMap("head: {pose: /head}\n", "t.yaml");
   ExpectOneLineError(ToDrive(empty, *map), {"mem.bag", "no messages"});
 }
@@ -411,7 +413,7 @@ TEST(ToDrive, UnsortedOrDuplicateTimesNameTopicAndMessage) {
   for (const double second : {1.0, 0.5}) {
     MemoryRecording rec(false);
     const int head = rec.AddTopic("/head", "geometry_msgs/PoseStamped",
-                                  internal::PoseStampedDef(false));
+                                  recording::internal::PoseStampedDef(false));
     Encoder e(false);
     PoseStamped(&e, 1.0, 0, 0, FromEuler(0, 0, 0));
     rec.Add(head, 1.0, e);
@@ -462,4 +464,4 @@ TEST(ToDrive, FolderFilesReadBackToTheSameDrive) {
 }
 
 }  // namespace
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -5,7 +5,7 @@
 
 #include "heed/core/geometry.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 
 struct Ecef {
   double x = 0, y = 0, z = 0;
@@ -24,4 +24,4 @@ class LocalTangentPlane {
   double sin_lat_, cos_lat_, sin_lon_, cos_lon_;
 };
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -1,4 +1,4 @@
-#include "heed/recording/live_roles.h"
+#include "heed/ingest/live_roles.h"
 
 #include <fmt/format.h>
 
@@ -6,9 +6,14 @@
 #include <cmath>
 
 #include "heed/recording/message.h"
-#include "src/recording/roles_internal.h"
+#include "src/ingest/roles_internal.h"
 
-namespace heed::recording {
+namespace heed::ingest {
+
+using recording::FieldReader;
+using recording::MessageSchema;
+using recording::ParseSchema;
+using recording::WireFormat;
 
 const char* LiveRoleName(LiveRole r) {
   switch (r) {
@@ -193,4 +198,4 @@ Status LiveRoles::Decode(size_t index, const std::string& type, const std::strin
   return Status::Ok();
 }
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

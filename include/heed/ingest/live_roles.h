@@ -15,9 +15,9 @@
 
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/topic_map.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 
 enum class LiveRole : uint8_t { kHead = 0, kEgo = 1, kObjects = 2 };
 const char* LiveRoleName(LiveRole r);  // "head.pose", "ego.pose", "objects"
@@ -61,4 +61,4 @@ class LiveRoles {
   EgoPose ego_;  // latest, for objects in the map frame
 };
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

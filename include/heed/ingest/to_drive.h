@@ -10,10 +10,10 @@
 #include "heed/core/status.h"
 #include "heed/recording/message.h"
 #include "heed/recording/recording.h"
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/topic_map.h"
 #include "heed/tracking/config.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 
 struct ToDriveOptions {
   // Objects with `tracked: false` go through `heed track`'s filters with these parameters.
@@ -39,19 +39,15 @@ Result<DriveMeta> ReadRecordingMeta(const std::string& path, const DriveDefaults
 // does not resolve or a type that cannot play the role: one error naming the recording, topic
 // and field. Head and ego times strictly increasing, object times non-decreasing (as M2),
 // errors naming the topic and the message index.
-Result<RecordingDrive> ToDrive(Recording& recording, const TopicMap& map,
+Result<RecordingDrive> ToDrive(recording::Recording& recording, const TopicMap& map,
                                const ToDriveOptions& options = {});
 // Opens `path`, reads its keys and its roles.
 Result<RecordingDrive> ReadRecordingDrive(const std::string& path, const TopicMap& map,
                                           const ToDriveOptions& options = {});
-
-// A decoded message's time (M10): header.stamp (sec + 1e-9 nsec) when it has a std_msgs/Header
-// and the stamp is not 0, else the log time.
-double MessageTime(const MessageSchema& schema, const Value& message, int64_t log_time_ns);
 
 // The drive folder (M2) of the roles a recording names, every number written so that reading it
 // back gives the same doubles (so analysing the folder equals analysing the recording). Files
 // as {name, content}, for io::StagedDir.
 std::vector<std::pair<std::string, std::string>> DriveFolderFiles(const RecordingDrive& d);
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -1,9 +1,9 @@
-#include "heed/recording/geo.h"
+#include "heed/ingest/geo.h"
 
 #include <cmath>
 #include <numbers>
 
-namespace heed::recording {
+namespace heed::ingest {
 namespace {
 constexpr double kA = 6378137.0;             // WGS84 semi-major axis
 constexpr double kF = 1.0 / 298.257223563;   // flattening
@@ -34,4 +34,4 @@ Vec2 LocalTangentPlane::EastNorth(double lat_deg, double lon_deg, double alt_m) 
   return {east, north};
 }
 
-}  // namespace heed::recording
+}  // namespace heed::ingest
