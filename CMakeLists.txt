@@ -130,9 +130,17 @@ set_target_properties(heed_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # they share, the conversion, drives written as recordings and the live node's role decoding.
 add_library(heed_ingest
   src/ingest/topic_map.cc
+  src/ingest/transform.cc
+  src/ingest/sources.cc
+  src/ingest/head_reader.cc
+  src/ingest/image_head.cc
   src/ingest/geo.cc
-  src/ingest/to_drive.cc
+  src/ingest/ego_reader.cc
   src/ingest/point_cloud.cc
+  src/ingest/box_cloud_reader.cc
+  src/ingest/objects_reader.cc
+  src/ingest/to_drive.cc
+  src/ingest/drive_folder_files.cc
   src/ingest/drive_recording.cc
   src/ingest/live_roles.cc
 )
@@ -297,6 +305,7 @@ if(HEED_BUILD_TESTS)
   # The ingest layer's tests (recording -> drive, topic map, roles, drives written as recordings).
   add_executable(heed_ingest_tests
     src/ingest/topic_map_test.cc
+    src/ingest/transform_test.cc
     src/ingest/to_drive_test.cc
     src/ingest/box_cloud_test.cc
     src/ingest/live_roles_test.cc

@@ -159,7 +159,7 @@ Status LiveRoles::Decode(size_t index, const std::string& type, const std::strin
       e.t = t;
       e.x_m = rd.Value(0);
       e.y_m = rd.Value(1);
-      const auto q = internal::ToEuler({rd.Value(2), rd.Value(3), rd.Value(4), rd.Value(5)});
+      const auto q = ToEuler({rd.Value(2), rd.Value(3), rd.Value(4), rd.Value(5)});
       // A non-finite mapped number counts as missing: no pose at this time.
       if (!std::isfinite(e.x_m) || !std::isfinite(e.y_m) || !q) break;
       e.heading_rad = q->yaw;

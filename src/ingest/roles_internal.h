@@ -1,5 +1,6 @@
-// Internal to heed_recording: the pieces of the role conversion (METHOD.md M10) shared by the
-// batch conversion (to_drive.cc) and the streaming one of the live node (live_roles.cc).
+// Internal to heed_ingest: the pieces of the role conversion (METHOD.md M10) shared by the
+// batch conversion (to_drive.cc and the role readers) and the streaming one of the live node
+// (live_roles.cc).
 #pragma once
 
 #include <fmt/format.h>
@@ -15,6 +16,7 @@
 
 #include "heed/core/drive.h"
 #include "heed/ingest/topic_map.h"
+#include "heed/ingest/transform.h"
 
 namespace heed::ingest::internal {
 
@@ -29,26 +31,6 @@ inline double SecNsec(double sec, double nsec) { return sec + nsec * 1e-9; }
 
 inline double LogTime(int64_t ns) {
   return SecNsec(static_cast<double>(ns / 1000000000), static_cast<double>(ns % 1000000000));
-}
-
-struct Quat {
-  double x = 0, y = 0, z = 0, w = 1;
-};
-
-// Z-Y-X (yaw, pitch, roll) of a rotation, radians; nullopt when the quaternion is not finite or
-// (near) zero.
-struct Euler {
-  double yaw, pitch, roll;
-};
-inline std::optional<Euler> ToEuler(Quat q) {
-  const double n = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
-  if (!std::isfinite(n) || n < 1e-9) return std::nullopt;
-  q = {q.x / n, q.y / n, q.z / n, q.w / n};
-  Euler e;
-  e.yaw = std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-  e.pitch = std::asin(std::clamp(2.0 * (q.w * q.y - q.z * q.x), -1.0, 1.0));
-  e.roll = std::atan2(2.0 * (q.w * q.x + q.y * q.z), 1.0 - 2.0 * (q.x * q.x + q.y * q.y));
-  return e;
 }
 
 inline std::string FormatLabel(double v) {

@@ -34,8 +34,9 @@ struct DriveRecordingSummary {
   uint64_t bytes = 0;
 };
 
-// Writes `drive` (head, ego, objects; meta not included: see WriteDriveYaml) to `path`, all or
-// nothing.
+// Writes `drive` (head, ego, objects) to `path`, all or nothing. The drive's keys (meta) are not
+// in the recording: they go beside it as STEM.yaml (`heed simulate` copies the folder's
+// drive.yaml there), where ReadRecordingMeta (to_drive.h) reads them.
 Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std::string& path,
                                                   const DriveRecordingOptions& options = {});
 

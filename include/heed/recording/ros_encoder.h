@@ -1,5 +1,5 @@
 // Serialization of a few messages for the recordings heed writes (simulate) and the tests:
-// ROS 1 serialization or ROS 2 CDR (internal to heed_recording and its tests).
+// ROS 1 serialization or ROS 2 CDR (used by heed_ingest's drive_recording and the tests).
 #pragma once
 
 #include <algorithm>
