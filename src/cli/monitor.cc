@@ -48,7 +48,7 @@ std::atomic<bool> g_interrupted{false};
 void OnSignal(int) { g_interrupted = true; }
 
 // `--ros`: the live node until SIGINT/SIGTERM, then the events and stats are written.
-int RunLive(const MonitorArgs& a, const recording::TopicMap& map,
+int RunLive(const MonitorArgs& a, const ingest::TopicMap& map,
             const monitor::MonitorOptions& options, const std::vector<Site>& sites,
             const monitor::EventSink& sink, const monitor::StateHook& hook,
             io::OutputStream& events) {

@@ -14,7 +14,7 @@
 #include "heed/cli/commands.h"
 #include "heed/cli/limits.h"
 #include "heed/io/output_dir.h"
-#include "heed/recording/image_head.h"
+#include "heed/ingest/image_head.h"
 #include "heed/recording/mcap.h"
 #include "heed/recording/message.h"
 #include "heed/pipeline/pipeline.h"
@@ -181,8 +181,8 @@ Result<uint64_t> WriteJsonl(Recording& rec, const std::string& only_topic,
 
 }  // namespace
 
-Status InstallImageHeadIfNeeded(const recording::TopicMap& map) {
-  if (map.head.images.empty() || recording::GetImageHeadFactory() != nullptr) return {};
+Status InstallImageHeadIfNeeded(const ingest::TopicMap& map) {
+  if (map.head.images.empty() || ingest::GetImageHeadFactory() != nullptr) return {};
   return LoadImageHeadPlugin();
 }
 

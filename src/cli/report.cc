@@ -71,7 +71,7 @@ Result<std::vector<std::string>> DriveFolders(const std::string& analysis_dir,
     if (!d) return d.status();
     const std::string dir = (fs::path(tmp->path) / fmt::format("drive_{}", i)).string();
     io::StagedDir o(dir);
-    for (const auto& [name, content] : recording::DriveFolderFiles(*d)) {
+    for (const auto& [name, content] : ingest::DriveFolderFiles(*d)) {
       HEED_RETURN_IF_ERROR(o.Add(name, content));
     }
     HEED_RETURN_IF_ERROR(o.Commit());

@@ -54,7 +54,7 @@ Drive AwkwardDrive() {
   return d;
 }
 
-// DriveFolderFiles of src/recording/to_drive.cc as it was written there (every double as fmt's
+// DriveFolderFiles of src/recording/to_drive.cc as it was written there before it moved to this writer (every double as fmt's
 // shortest round-trip text, missing optional values empty): the Exact() format must equal it.
 std::vector<std::pair<std::string, std::string>> RecordingDriveFolderFiles(const Drive& d) {
   auto num = [](double v) { return std::isfinite(v) ? fmt::format("{}", v) : std::string(); };

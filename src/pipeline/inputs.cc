@@ -39,20 +39,20 @@ Result<StudyInputs> ReadStudyInputs(const InputOptions& options,
       return InvalidInput(options.command +
                           ": recordings need --topics FILE (the topic map, METHOD.md M10)");
     }
-    auto m = recording::ReadTopicMap(options.topics_path);
+    auto m = ingest::ReadTopicMap(options.topics_path);
     if (!m) return m.status();
     study.topics = std::move(*m);
   }
   return study;
 }
 
-Result<recording::RecordingDrive> ReadRecordingInput(const std::string& path,
+Result<ingest::RecordingDrive> ReadRecordingInput(const std::string& path,
                                                      const StudyInputs& study, Roles roles) {
   if (!study.topics) {
     return InvalidInput(
         fmt::format("{}: a recording needs --topics FILE (the topic map, METHOD.md M10)", path));
   }
-  const recording::TopicMap& map = *study.topics;
+  const ingest::TopicMap& map = *study.topics;
   if (roles == Roles::kAll) {
     std::string missing;
     if (!map.head.named()) missing += " head";
@@ -64,9 +64,9 @@ Result<recording::RecordingDrive> ReadRecordingInput(const std::string& path,
                                       map.path, missing, path));
     }
   }
-  recording::ToDriveOptions options;
+  ingest::ToDriveOptions options;
   if (study.options.progress) options.progress = StderrProgress(study.options.command, "messages");
-  return recording::ReadRecordingDrive(path, map, options);
+  return ingest::ReadRecordingDrive(path, map, options);
 }
 
 Result<OpenedDrive> OpenDrive(const std::string& path, const StudyInputs& study) {
@@ -103,9 +103,9 @@ Result<IngestResult> IngestRecordings(const std::vector<std::string>& recordings
 
 std::vector<std::pair<std::string, std::string>> IngestFiles(const IngestResult& ingest,
                                                              size_t i) {
-  const recording::RecordingDrive& d = ingest.drives.at(i);
+  const ingest::RecordingDrive& d = ingest.drives.at(i);
   const std::string sub = ingest.drives.size() == 1 ? "" : d.drive.meta.drive + "/";
-  std::vector<std::pair<std::string, std::string>> files = recording::DriveFolderFiles(d);
+  std::vector<std::pair<std::string, std::string>> files = ingest::DriveFolderFiles(d);
   for (auto& f : files) f.first = sub + f.first;
   return files;
 }

@@ -29,7 +29,7 @@ Result<ReplaySource> OpenReplaySource(const std::string& path, const StudyInputs
   return out;
 }
 
-Vec2 LiveEyePoint(const recording::TopicMap& map) {
+Vec2 LiveEyePoint(const ingest::TopicMap& map) {
   return map.defaults.eye_point_m.value_or(DriveMeta{}.eye_point_m);
 }
 

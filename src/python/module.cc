@@ -23,8 +23,8 @@
 #include "heed/io/model_json.h"
 #include "heed/io/output_dir.h"
 #include "heed/pipeline/pipeline.h"
-#include "heed/recording/image_head.h"
-#include "heed/recording/to_drive.h"
+#include "heed/ingest/image_head.h"
+#include "heed/ingest/to_drive.h"
 #include "src/python/part.h"
 
 namespace py = pybind11;
@@ -190,7 +190,7 @@ py::dict LabelColumns(const std::vector<attention::CaseLabels>& labels) {
 // $HEED_VISION_PLUGIN, else libheed_vision.so in the folder above this module (BUILD/, where
 // the heed binary has it beside itself). Loaded once for the life of the process.
 Status LoadImageHead(std::string path) {
-  if (recording::GetImageHeadFactory() != nullptr) return {};
+  if (ingest::GetImageHeadFactory() != nullptr) return {};
   if (path.empty()) {
     if (const char* env = std::getenv("HEED_VISION_PLUGIN"); env != nullptr && *env != '\0') {
       path = env;
@@ -211,10 +211,10 @@ Status LoadImageHead(std::string path) {
     return IoError(path + ": cannot load the vision plugin (head pose from images): " +
                    (e ? e : "unknown error"));
   }
-  using Get = recording::ImageHeadFactory (*)();
+  using Get = ingest::ImageHeadFactory (*)();
   auto get = reinterpret_cast<Get>(dlsym(handle, "heed_image_head_factory"));
   if (get == nullptr) return IoError(path + ": has no head-pose stage for images");
-  recording::SetImageHeadFactory(get());
+  ingest::SetImageHeadFactory(get());
   return {};
 }
 
@@ -279,7 +279,7 @@ PYBIND11_MODULE(_heed, m) {
       [](const std::string& path) {
         py::gil_scoped_release release;
         if (auto st = hp::LoadImageHead(path); !st.ok()) hp::Throw(st);
-        return heed::recording::GetImageHeadFactory() != nullptr;
+        return heed::ingest::GetImageHeadFactory() != nullptr;
       },
       py::arg("path") = "",
       "Installs the head-pose stage of topic maps with head.images from libheed_vision.so "
@@ -325,7 +325,7 @@ PYBIND11_MODULE(_heed, m) {
             hp::Throw(heed::InvalidInput(
                 path + ": a recording needs --topics FILE (the topic map, METHOD.md M10)"));
           }
-          return hp::Take(heed::recording::ReadRecordingMeta(path, study.topics->defaults)).drive;
+          return hp::Take(heed::ingest::ReadRecordingMeta(path, study.topics->defaults)).drive;
         }
         return hp::Take(heed::io::ReadDriveMeta(path)).drive;
       },

@@ -5,12 +5,12 @@
 #include <string>
 
 #include "heed/core/status.h"
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/topic_map.h"
 
 namespace heed::cli {
 
 // When the map has head.images: loads the vision plugin's head-pose stage (cli.cc).
-Status InstallImageHeadIfNeeded(const recording::TopicMap& map);
+Status InstallImageHeadIfNeeded(const ingest::TopicMap& map);
 Status LoadImageHeadPlugin();
 
 }  // namespace heed::cli

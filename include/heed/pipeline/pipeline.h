@@ -12,7 +12,7 @@
 // stderr), so that a Python binding can expose them as they are.
 //
 // Recordings whose topic map names `head.images` need the image head-pose stage
-// (recording::SetImageHeadFactory, heed/recording/image_head.h). The pipeline does not load it:
+// (ingest::SetImageHeadFactory, heed/recording/image_head.h). The pipeline does not load it:
 // the caller installs it before opening such a recording (the CLI loads the vision plugin,
 // cli::InstallImageHeadIfNeeded); without it reading the recording fails with one error line.
 #pragma once
@@ -27,8 +27,8 @@
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
 #include "heed/monitor/replay.h"
-#include "heed/recording/to_drive.h"
-#include "heed/recording/topic_map.h"
+#include "heed/ingest/to_drive.h"
+#include "heed/ingest/topic_map.h"
 #include "heed/report/tables.h"
 
 namespace heed::pipeline {
@@ -48,7 +48,7 @@ struct InputOptions {
 // The files an InputOptions names, read once for the whole study.
 struct StudyInputs {
   InputOptions options;
-  std::optional<recording::TopicMap> topics;  // read when topics_path is given
+  std::optional<ingest::TopicMap> topics;  // read when topics_path is given
   std::vector<Site> sites;                    // empty: site 'all'
 };
 
@@ -69,7 +69,7 @@ enum class Roles {
 // A recording read into memory with the study's topic map (progress as options.progress).
 // kAll and a role missing: "TOPICS: names no head role (analyzing PATH needs head, ego and
 // objects)".
-Result<recording::RecordingDrive> ReadRecordingInput(const std::string& path,
+Result<ingest::RecordingDrive> ReadRecordingInput(const std::string& path,
                                                      const StudyInputs& study,
                                                      Roles roles = Roles::kAll);
 
@@ -130,7 +130,7 @@ std::vector<std::pair<std::string, std::string>> AnalysisFiles(
 // `heed ingest`: each recording read with the roles its topic map names, drive names unique
 // ("PATH: drive name 'X' is used by another recording ...").
 struct IngestResult {
-  std::vector<recording::RecordingDrive> drives;  // in input order
+  std::vector<ingest::RecordingDrive> drives;  // in input order
 };
 Result<IngestResult> IngestRecordings(const std::vector<std::string>& recordings,
                                       const StudyInputs& study);
@@ -150,7 +150,7 @@ struct ReplaySource {
 // "PATH: no such drive folder" when `path` is neither a recording nor a folder.
 Result<ReplaySource> OpenReplaySource(const std::string& path, const StudyInputs& study);
 // The eye point of a live drive: the topic map's default, else DriveMeta's.
-Vec2 LiveEyePoint(const recording::TopicMap& map);
+Vec2 LiveEyePoint(const ingest::TopicMap& map);
 // Replays the source in time order into a monitor (monitor::Replay / ReplayDrive).
 Result<monitor::ReplaySummary> Replay(const ReplaySource& source,
                                       const monitor::MonitorOptions& options,

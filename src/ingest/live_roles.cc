@@ -1,4 +1,4 @@
-#include "heed/recording/live_roles.h"
+#include "heed/ingest/live_roles.h"
 
 #include <fmt/format.h>
 
@@ -6,9 +6,14 @@
 #include <cmath>
 
 #include "heed/recording/message.h"
-#include "src/recording/roles_internal.h"
+#include "src/ingest/roles_internal.h"
 
-namespace heed::recording {
+namespace heed::ingest {
+
+using recording::FieldReader;
+using recording::MessageSchema;
+using recording::ParseSchema;
+using recording::WireFormat;
 
 const char* LiveRoleName(LiveRole r) {
   switch (r) {
@@ -154,7 +159,7 @@ Status LiveRoles::Decode(size_t index, const std::string& type, const std::strin
       e.t = t;
       e.x_m = rd.Value(0);
       e.y_m = rd.Value(1);
-      const auto q = internal::ToEuler({rd.Value(2), rd.Value(3), rd.Value(4), rd.Value(5)});
+      const auto q = ToEuler({rd.Value(2), rd.Value(3), rd.Value(4), rd.Value(5)});
       // A non-finite mapped number counts as missing: no pose at this time.
       if (!std::isfinite(e.x_m) || !std::isfinite(e.y_m) || !q) break;
       e.heading_rad = q->yaw;
@@ -193,4 +198,4 @@ Status LiveRoles::Decode(size_t index, const std::string& type, const std::strin
   return Status::Ok();
 }
 
-}  // namespace heed::recording
+}  // namespace heed::ingest

@@ -1,7 +1,7 @@
 // The hook through which `head.images` (METHOD.md M10) reaches the head-pose stage. That stage
 // needs OpenCV and dlib, which live only in the vision plugin (libheed_vision.so); the plugin
 // exports `heed_image_head_factory`, and the CLI installs it here when the topic map has
-// head.images, so heed_recording itself never links OpenCV.
+// head.images, so heed_ingest itself never links OpenCV.
 #pragma once
 
 #include <cstdint>
@@ -15,7 +15,7 @@
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
 
-namespace heed::recording {
+namespace heed::ingest {
 
 // One camera frame as the recording holds it (valid only during the call).
 struct ImageFrame {
@@ -45,4 +45,4 @@ using ImageHeadFactory = Result<std::unique_ptr<ImageHeadEstimator>> (*)(
 void SetImageHeadFactory(ImageHeadFactory factory);
 ImageHeadFactory GetImageHeadFactory();  // null until the vision plugin is installed
 
-}  // namespace heed::recording
+}  // namespace heed::ingest
