@@ -120,6 +120,22 @@ void BM_StageAnalyzeDrive(benchmark::State& state) {
 }
 BENCHMARK(BM_StageAnalyzeDrive)->Unit(benchmark::kMillisecond);
 
+// The same with --method heed: M6 + M7 and the evidence stage (fixations, the head's
+// calibration, their content, the timing components).
+void BM_StageAnalyzeDriveHeed(benchmark::State& state) {
+  if (DriveDir() == nullptr) return state.SkipWithError("HEED_BENCH_DRIVE is not set");
+  auto drive = heed::io::ReadDriveFolder(DriveDir());
+  std::vector<heed::Site> sites;
+  if (const char* s = std::getenv("HEED_BENCH_SITES")) sites = *heed::io::ReadSitesGeoJson(s);
+  heed::attention::AnalysisOptions o;
+  o.method = heed::attention::Method::kHeed;
+  const auto head = heed::attention::ConditionHeadYaw(drive->head, o.head);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(heed::attention::AnalyzeDrive(*drive, head, sites, o).cases.size());
+  }
+}
+BENCHMARK(BM_StageAnalyzeDriveHeed)->Unit(benchmark::kMillisecond);
+
 void BM_StageConditionHead(benchmark::State& state) {
   if (DriveDir() == nullptr) return state.SkipWithError("HEED_BENCH_DRIVE is not set");
   auto head = heed::io::ReadHeadCsv(std::string(DriveDir()) + "/head.csv");

@@ -1,5 +1,6 @@
 #include "heed/attention/analysis.h"
 
+#include <algorithm>
 #include <cmath>
 
 
@@ -75,8 +76,18 @@ void AddEvidence(const std::vector<EgoPose>& ego, const HeadContext& head,
     ExplainFixations(s.head, s.tracks, cal, fo, &s.fixations);
     r.evidence->calibration = cal;
     r.evidence->content = SummariseFixations(s.fixations);
-    r.evidence->attention_score = ContentScore(r.evidence->content);
-    r.evidence->limiting = "content";
+    // The decision's score: content and timing evidence, each in its own scale (EvidenceOptions);
+    // `limiting` names the one further below its typical study boundary on heed's own worlds
+    // (content -4.4, timing 0.47: reported, not deciding).
+    CaseEvidence& ev = *r.evidence;
+    const EvidenceOptions& eo = options.evidence;
+    ev.content_score = ContentScore(ev.content, eo);
+    const double content_term = ev.content_score / eo.content_scale;
+    const double timing_term = ev.timing_score / eo.timing_scale;
+    ev.attention_score = content_term + timing_term;
+    ev.limiting = content_term - (-4.4 / eo.content_scale) <= timing_term - 0.47 / eo.timing_scale
+                      ? "content"
+                      : ev.timing_limiting;
     if (!options.keep_detections) {
       r.detections.clear();
       r.detections.shrink_to_fit();
@@ -182,7 +193,11 @@ Result<StudyClassification> ClassifyCases(const std::vector<CaseResult>& cases,
       ko.k = 2;
       auto km = KMeans(pts, ko);
       if (!km) return km.status().WithContext("attention classifier");
-      out.model.evidence_threshold = 0.5 * (km->centroids[0][0] + km->centroids[1][0]);
+      // A study whose cases are all alike (attentive drivers only) has its two means inside one
+      // mode: the boundary is kept within the range seen between real modes on heed's worlds.
+      out.model.evidence_threshold =
+          std::clamp(0.5 * (km->centroids[0][0] + km->centroids[1][0]),
+                     options.evidence.boundary_min, options.evidence.boundary_max);
     }
   }
   for (size_t i = 0; i < cases.size(); ++i) {

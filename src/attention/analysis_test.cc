@@ -40,6 +40,8 @@ CaseResult Case60(const std::string& id, size_t n, size_t n_ped, size_t nohead, 
 TEST(AnalysisTest, HeedDecidesByHeadTimeCoverage) {
   AnalysisOptions o;
   o.method = Method::kHeed;
+  o.evidence.boundary_min = -10;  // scores on a 0..1 scale here: the boundary unclamped
+  o.evidence.boundary_max = 10;
   const std::vector<CaseResult> cases = {
       Case60("a", 80, 10, 10, 55.0, 0.8),  // both coverages fine
       Case60("b", 60, 40, 10, 55.0, 0.2),
@@ -73,6 +75,8 @@ TEST(AnalysisTest, HeedDecidesByHeadTimeCoverage) {
 TEST(AnalysisTest, HeedSplitsWithinTheStudy) {
   AnalysisOptions o;
   o.method = Method::kHeed;
+  o.evidence.boundary_min = -10;  // scores on a 0..1 scale here: the boundary unclamped
+  o.evidence.boundary_max = 10;
   for (double shift : {0.0, 0.3}) {
     std::vector<CaseResult> cases;
     size_t k = 0;
@@ -94,6 +98,36 @@ TEST(AnalysisTest, HeedSplitsWithinTheStudy) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->labels[1].attention, "low");
   EXPECT_EQ(r->labels[2].attention, "regular");
+}
+
+// A study of alike cases (attentive drivers only) is not cut in two: its two means lie inside one
+// mode, and the boundary is kept within [boundary_min, boundary_max]. A study with both kinds of
+// driver is split between its modes.
+TEST(AnalysisTest, HeedDoesNotSplitAStudyOfAlikeCases) {
+  AnalysisOptions o;
+  o.method = Method::kHeed;
+  auto study = [&](std::vector<double> scores) {
+    std::vector<CaseResult> cases;
+    for (size_t k = 0; k < scores.size(); ++k) {
+      cases.push_back(Case60("x", 80 - 5 * k, 10 + 5 * k, 10, 55.0, scores[k]));
+    }
+    return ClassifyCases(cases, o, nullptr);
+  };
+  auto alike = study({0.1, 0.15, 0.2, 0.3, 0.35, 0.4, 0.45, 0.5});
+  ASSERT_TRUE(alike) << alike.status().message();
+  EXPECT_DOUBLE_EQ(alike->model.evidence_threshold, o.evidence.boundary_max);
+  for (const auto& l : alike->labels) EXPECT_EQ(l.attention, "regular");
+  auto mixed = study({-2.0, -1.8, -1.6, 0.2, 0.3, 0.4});
+  ASSERT_TRUE(mixed) << mixed.status().message();
+  EXPECT_NEAR(mixed->model.evidence_threshold, 0.5 * (-1.8 + 0.3), 1e-9);
+  for (size_t i = 0; i < mixed->labels.size(); ++i) {
+    EXPECT_EQ(mixed->labels[i].attention, i < 3 ? "low" : "regular") << i;
+  }
+  // Inattentive drivers only: the boundary stays at boundary_min, everyone low.
+  auto low = study({-3.0, -2.8, -2.5, -2.2, -2.0, -1.9});
+  ASSERT_TRUE(low);
+  EXPECT_DOUBLE_EQ(low->model.evidence_threshold, o.evidence.boundary_min);
+  for (const auto& l : low->labels) EXPECT_EQ(l.attention, "low");
 }
 
 }  // namespace

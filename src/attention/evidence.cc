@@ -473,12 +473,14 @@ Scene SceneOf(const std::vector<DetectionGaze>& detections, const std::vector<Eg
 }
 
 // The log of the share of fixation time on road users (a regular driver's share varies over a
-// wide range, an inattentive one's is near 0: the log spreads the two apart evenly), less twice
-// the share on nothing, unexplained (a drifting head) or down.
-double ContentScore(const ContentEvidence& c) {
-  if (c.fixation_s <= 0) return std::log(0.02);
-  return std::log(c.user_share() + 0.02) -
-         2.0 * (c.nothing_share + c.unexplained_share + c.down_share);
+// wide range, an inattentive one's is near 0: the log spreads the two apart evenly; a look at a
+// road user that never moves counts static_weight), less twice the share on nothing,
+// unexplained (a drifting head) or down, plus side_weight * log(side coverage + side_floor).
+double ContentScore(const ContentEvidence& c, const EvidenceOptions& o) {
+  if (c.fixation_s <= 0) return std::log(0.02) + o.side_weight * std::log(o.side_floor);
+  return std::log(c.moving_user_share + o.static_weight * c.static_user_share + 0.02) -
+         2.0 * (c.nothing_share + c.unexplained_share + c.down_share) +
+         o.side_weight * std::log(SideCoverage(c, o.side_min_demand_s) + o.side_floor);
 }
 
 std::string EvidenceOptions::Validate() const {
@@ -496,8 +498,13 @@ std::string EvidenceOptions::Validate() const {
   if (!(min_head_time_share >= 0 && min_head_time_share <= 1)) {
     return "min_head_time_share must be in [0, 1]";
   }
-  if (!std::isnan(regular_threshold) && !(regular_threshold >= 0 && regular_threshold <= 1)) {
-    return "regular_threshold must be in [0, 1]";
+  if (!std::isnan(regular_threshold) && !std::isfinite(regular_threshold)) {
+    return "regular_threshold must be finite";
+  }
+  if (!(content_scale > 0 && timing_scale > 0 && boundary_min <= boundary_max &&
+        static_weight >= 0 && static_weight <= 1 && side_weight >= 0 && side_floor > 0 &&
+        side_min_demand_s >= 0)) {
+    return "the decision's scales must be > 0 and boundary_min <= boundary_max";
   }
   if (!(proximity_scale_m > 0)) return "proximity_scale_m must be > 0";
   if (!(head_down_scale > 0)) {
@@ -767,7 +774,9 @@ CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,
   for (const auto& p : parts) {
     if (p.first < worst->first) worst = &p;
   }
-  ev.attention_score = std::clamp(worst->first, 0.0, 1.0);
+  ev.timing_score = std::clamp(worst->first, 0.0, 1.0);
+  ev.timing_limiting = worst->second;
+  ev.attention_score = ev.timing_score;
   ev.limiting = worst->second;
   if (ttfg_n > 0) ev.mean_time_to_first_glance_s = ttfg_sum / static_cast<double>(ttfg_n);
   return ev;

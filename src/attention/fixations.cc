@@ -222,14 +222,17 @@ void ExplainFixations(const SceneHead& h, const std::vector<SceneTrack>& tracks,
   for (Fixation& f : *fixations) {
     const size_t m = f.end - f.begin;
     size_t n_down = 0;
-    double mean = 0, off = 0;
+    double mean = 0, off = 0, signed_off = 0;
     for (size_t i = f.begin; i < f.end; ++i) {
       n_down += h.down[i] ? 1 : 0;
       mean += RadToDeg(h.yaw_rad[i]);
-      off += std::abs(OffAheadDeg(h, i, cal));
+      const double d = OffAheadDeg(h, i, cal);
+      off += std::abs(d);
+      signed_off += d;
     }
     mean /= static_cast<double>(m);
     off /= static_cast<double>(m);
+    signed_off /= static_cast<double>(m);
     double var = 0;
     for (size_t i = f.begin; i < f.end; ++i) {
       const double d = RadToDeg(h.yaw_rad[i]) - mean;
@@ -237,9 +240,25 @@ void ExplainFixations(const SceneHead& h, const std::vector<SceneTrack>& tracks,
     }
     f.constant_rms_deg = std::sqrt(var / static_cast<double>(m));
     f.off_axis = off >= o.off_axis_deg;
+    f.side = f.off_axis ? (signed_off > 0 ? 1 : -1) : 0;
+    // What there was to see to each side: moving road users beyond the road ahead at mid-fixation.
+    f.demand_left = f.demand_right = false;
+    {
+      const size_t mid = (f.begin + f.end) / 2;
+      const double tm = h.t[mid];
+      const double lo = RadToDeg(h.ahead_lo_rad[mid]), hi = RadToDeg(h.ahead_hi_rad[mid]);
+      for (const SceneTrack& tr : tracks) {
+        double b, w;
+        if (!tr.moving || !tr.At(tm, o.track_max_gap_s, &b, &w)) continue;
+        const double bd = RadToDeg(b);
+        if (bd > hi + o.off_axis_deg) f.demand_left = true;
+        if (bd < lo - o.off_axis_deg) f.demand_right = true;
+      }
+    }
     // The road user whose scaled, delayed bearing trajectory the yaw follows best.
     double best_rms = 1e300, best_sweep = 0;
     int64_t best_id = -1;
+    bool best_moving = false;
     for (const SceneTrack& tr : tracks) {
       if (tr.t.empty() || tr.t.back() < f.t0 - cal.lag_s || tr.t.front() > f.t1 - cal.lag_s) {
         continue;
@@ -262,11 +281,13 @@ void ExplainFixations(const SceneHead& h, const std::vector<SceneTrack>& tracks,
       if (rms < best_rms) {
         best_rms = rms;
         best_id = tr.id;
+        best_moving = tr.moving;
         best_sweep = cal.gain * (bmax - bmin);
       }
     }
     f.user_rms_deg = best_id >= 0 ? best_rms : -1.0;
     f.track = -1;
+    f.moving_user = false;
     const bool on_user = best_id >= 0 && best_rms <= tol_user &&
                          best_rms <= f.constant_rms_deg + o.constant_margin_deg;
     const bool pursuit = on_user && best_sweep >= o.pursuit_sweep_deg;
@@ -277,6 +298,7 @@ void ExplainFixations(const SceneHead& h, const std::vector<SceneTrack>& tracks,
     } else if (on_user) {
       f.content = pursuit ? Content::kPursuit : Content::kStillUser;
       f.track = best_id;
+      f.moving_user = best_moving;
     } else if (f.constant_rms_deg <= tol_const) {
       f.content = Content::kNothing;
     } else {
@@ -288,10 +310,16 @@ void ExplainFixations(const SceneHead& h, const std::vector<SceneTrack>& tracks,
 ContentEvidence SummariseFixations(const std::vector<Fixation>& fixations) {
   ContentEvidence e;
   double s[6] = {0, 0, 0, 0, 0, 0};
+  double moving_s = 0;
   std::vector<int64_t> users;
   for (const Fixation& f : fixations) {
     const double d = f.t1 - f.t0;
     s[static_cast<int>(f.content)] += d;
+    if (f.track >= 0 && f.moving_user) moving_s += d;
+    if (f.side > 0) e.look_left_s += d;
+    if (f.side < 0) e.look_right_s += d;
+    if (f.demand_left) e.demand_left_s += d;
+    if (f.demand_right) e.demand_right_s += d;
     e.fixation_s += d;
     if (f.track >= 0) users.push_back(f.track);
     if (f.content == Content::kNothing && f.off_axis) ++e.nothing_looks;
@@ -306,8 +334,16 @@ ContentEvidence SummariseFixations(const std::vector<Fixation>& fixations) {
     e.nothing_share = s[3] / e.fixation_s;
     e.unexplained_share = s[4] / e.fixation_s;
     e.down_share = s[5] / e.fixation_s;
+    e.moving_user_share = moving_s / e.fixation_s;
+    e.static_user_share = (s[0] + s[1] - moving_s) / e.fixation_s;
   }
   return e;
+}
+
+double SideCoverage(const ContentEvidence& e, double min_demand_s) {
+  if (e.demand_left_s < min_demand_s || e.demand_right_s < min_demand_s) return 1.0;
+  const double hi = std::max(e.look_left_s, e.look_right_s);
+  return hi > 0 ? std::min(e.look_left_s, e.look_right_s) / hi : 0.0;
 }
 
 }  // namespace heed::attention

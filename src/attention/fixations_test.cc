@@ -244,6 +244,62 @@ TEST(FixationsTest, SlowDriftAfterATargetIsNotAPursuit) {
   EXPECT_LT(e.pursuit_share, 0.2);
 }
 
+TEST(FixationsTest, OneSidedDriverLooksLeftOnlyWithTrafficOnBothSides) {
+  Built b;
+  b.speed = 0;  // waiting at the give-way line
+  b.noise = 0.3;
+  b.duration = 8;
+  // A car approaches from the left, another from the right; the driver follows the left one
+  // twice and never turns right.
+  Built::User left{1, true, [](double t) { return P{10.0, 30.0 - 2.0 * t}; }};
+  Built::User right{2, true, [](double t) { return P{10.0, -30.0 + 2.0 * t}; }};
+  b.users = {left, right};
+  b.gaze = Segments({{0, [](double) { return 0.0; }},
+                     {1, [&b, left](double t) { return b.BearingDeg(left, t); }},
+                     {3, [](double) { return 0.0; }},
+                     {4.5, [&b, left](double t) { return b.BearingDeg(left, t); }},
+                     {6.5, [](double) { return 0.0; }}});
+  Scene s = b.Make();
+  ExplainFixations(s.head, s.tracks, HeadCalibration{}, FixationOptions{}, &s.fixations);
+  const ContentEvidence e = SummariseFixations(s.fixations);
+  EXPECT_GT(e.look_left_s, 3.0);
+  EXPECT_DOUBLE_EQ(e.look_right_s, 0.0);
+  EXPECT_GT(e.demand_left_s, 6.0);
+  EXPECT_GT(e.demand_right_s, 6.0);
+  EXPECT_GT(e.moving_user_share, 0.4);
+  EXPECT_LT(SideCoverage(e), 0.05);
+  // The same driver turning to the right car too covers both sides.
+  b.gaze = Segments({{0, [](double) { return 0.0; }},
+                     {1, [&b, left](double t) { return b.BearingDeg(left, t); }},
+                     {3, [](double) { return 0.0; }},
+                     {4.5, [&b, right](double t) { return b.BearingDeg(right, t); }},
+                     {6.5, [](double) { return 0.0; }}});
+  Scene both = b.Make();
+  ExplainFixations(both.head, both.tracks, HeadCalibration{}, FixationOptions{}, &both.fixations);
+  const ContentEvidence eb = SummariseFixations(both.fixations);
+  EXPECT_GT(eb.look_right_s, 1.5);
+  EXPECT_GT(SideCoverage(eb), 0.3);
+}
+
+TEST(FixationsTest, StareAtAParkedCarIsAStaticLookNotAMovingOne) {
+  Built b;
+  b.speed = 0;
+  b.noise = 0.3;
+  b.duration = 8;
+  Built::User car{3, false, [](double) { return P{12.0, 5.0}; }};
+  Built::User ped{4, true, [](double t) { return P{9.0, -5.0 + 1.2 * t}; }};
+  b.users = {car, ped};
+  b.gaze = Segments({{0, [](double) { return 0.0; }},
+                     {1, [&b, car](double t) { return b.BearingDeg(car, t); }},
+                     {7, [](double) { return 0.0; }}});
+  Scene s = b.Make();
+  ExplainFixations(s.head, s.tracks, HeadCalibration{}, FixationOptions{}, &s.fixations);
+  const ContentEvidence e = SummariseFixations(s.fixations);
+  EXPECT_GT(e.static_user_share, 0.6);
+  EXPECT_DOUBLE_EQ(e.moving_user_share, 0.0);
+  EXPECT_NEAR(e.user_share(), e.static_user_share + e.moving_user_share, 1e-12);
+}
+
 TEST(FixationsTest, OptionsValidate) {
   EXPECT_EQ(FixationOptions{}.Validate(), "");
   FixationOptions o;

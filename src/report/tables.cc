@@ -76,7 +76,8 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
       "present_left_share,present_right_share,head_noise_deg,head_gain,head_lag_s,head_bias_deg,"
       "calibration_support_s,fixation_s,fixations,pursuit_fix_share,still_user_fix_share,"
       "ahead_fix_share,nothing_fix_share,unexplained_fix_share,down_fix_share,users_looked,"
-      "nothing_looks\n";
+      "nothing_looks,moving_user_fix_share,static_user_fix_share,look_left_s,look_right_s,"
+      "demand_left_s,demand_right_s,timing_score,timing_limiting,content_score\n";
   for (const auto& c : cases) {
     if (!c.evidence) continue;
     const auto& e = *c.evidence;
@@ -104,6 +105,11 @@ std::string CasesEvidenceCsv(const std::vector<attention::CaseResult>& cases) {
                        Num(k.pursuit_share), Num(k.still_user_share), Num(k.ahead_share),
                        Num(k.nothing_share), Num(k.unexplained_share), Num(k.down_share),
                        k.users_looked, k.nothing_looks);
+    out.pop_back();  // sides and what moves (issue #20, second pass)
+    out += fmt::format(",{},{},{},{},{},{},{},{},{}\n", Num(k.moving_user_share),
+                       Num(k.static_user_share), Num(k.look_left_s), Num(k.look_right_s),
+                       Num(k.demand_left_s), Num(k.demand_right_s), Num(e.timing_score),
+                       e.timing_limiting, Num(e.content_score));
   }
   return out;
 }

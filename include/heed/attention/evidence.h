@@ -101,6 +101,21 @@ struct EvidenceOptions {
   double saccade_scale = 0.8;
   // What the head rests on (issue #20): fixations explained by content; this decides.
   FixationOptions fixation;
+  // The decision's score of a case (issue #20, second pass): content_score / content_scale +
+  // timing_score / timing_scale (each in units of the gap between a study's two means on heed's
+  // own worlds: equal weight to the two kinds of evidence), split within the study by two means;
+  // the boundary kept within [boundary_min, boundary_max] (the range of the boundaries over
+  // heed's own world studies), so that a study of attentive drivers only is not cut in two.
+  double content_scale = 3.0;
+  double timing_scale = 0.8;
+  double boundary_min = -1.0;
+  double boundary_max = -0.55;
+  // The content score: a look at a road user that never moves counts static_weight of a look at
+  // a moving one; side_weight * log(side coverage + side_floor) is added.
+  double static_weight = 0.5;
+  double side_weight = 1.0;
+  double side_floor = 0.1;
+  double side_min_demand_s = 1.0;  // moving road users this long beyond the road ahead, per side
   std::string Validate() const;
 };
 
@@ -138,6 +153,11 @@ struct CaseEvidence {
   double side_balance = 0.0;     // min / max of the two: 0 = one side only
   double attention_score = 0.0;  // see EvidenceOptions
   std::string limiting;          // the component that sets the score
+  // The timing components' score (min of the scaled components, 0.5 each's pass mark) and the
+  // component that sets it: scanning, stares, forward, eyes_up, saccades, both_ways.
+  double timing_score = 0.0;
+  std::string timing_limiting;
+  double content_score = 0.0;  // ContentScore of `content`
   // Engagement with the scene (shares of the head time in the case).
   double head_time_s = 0.0;
   double engaged_share = 0.0;        // on a road user off the road ahead, and following it
@@ -206,7 +226,7 @@ Scene SceneOf(const std::vector<DetectionGaze>& detections, const std::vector<Eg
               const HeadContext& head, double t_start, double t_end, const EvidenceOptions& options);
 
 // The content decision's score of a case (higher: more attentive).
-double ContentScore(const ContentEvidence& c);
+double ContentScore(const ContentEvidence& c, const EvidenceOptions& o = {});
 
 // Evidence of one case from its detections (DetectionGaze with positions) and the ego poses.
 CaseEvidence ComputeCaseEvidence(const std::vector<DetectionGaze>& detections,

@@ -70,6 +70,10 @@ struct Fixation {
   double user_rms_deg = -1;       // best road user's RMS residual (-1: none in view)
   double constant_rms_deg = 0.0;  // RMS about the fixation's mean yaw
   bool off_axis = false;          // mean yaw off the road ahead by off_axis_deg
+  int side = 0;                   // +1 off the road ahead to the left, -1 right (off_axis)
+  bool moving_user = false;       // the road user explaining it moves in the map frame
+  // Moving road users in view during it beyond the road ahead (by off_axis_deg), per side.
+  bool demand_left = false, demand_right = false;
 };
 
 // Fixations of a head (samples [0, n)), cut at saccades and gaps.
@@ -97,8 +101,18 @@ struct ContentEvidence {
   size_t users_looked = 0;      // distinct road users explaining a fixation
   size_t nothing_looks = 0;     // off-axis fixations at nothing
   size_t fixations = 0;
+  // Road users that move vs road users that never move (parked cars, roadside objects).
+  double moving_user_share = 0, static_user_share = 0;
+  // Sides: fixation time off-axis to the left / right (any content), and the fixation time
+  // during which moving road users were in view beyond the road ahead on that side.
+  double look_left_s = 0, look_right_s = 0, demand_left_s = 0, demand_right_s = 0;
   double user_share() const { return pursuit_share + still_user_share; }
 };
 ContentEvidence SummariseFixations(const std::vector<Fixation>& fixations);
+
+// How evenly the head covered both sides where there was something to see: with moving road
+// users beyond the road ahead on both sides for at least min_demand_s of fixation time each,
+// min(look left, look right) / max(look left, look right) (0: one side only); otherwise 1.
+double SideCoverage(const ContentEvidence& e, double min_demand_s = 1.0);
 
 }  // namespace heed::attention
