@@ -99,7 +99,7 @@ target_compile_options(heed_lib PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-semantic-i
 target_link_libraries(heed_lib PUBLIC heed_core fmt::fmt yaml-cpp nlohmann_json::nlohmann_json Threads::Threads
   Eigen3::Eigen)
 
-# Recordings (METHOD.md M10): ROS 1 bags and MCAP read without a ROS runtime; the containers
+# Recordings (docs/method.md M10): ROS 1 bags and MCAP read without a ROS runtime; the containers
 # and the message codec only, on heed's core alone (a library one could lift out).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
@@ -130,7 +130,7 @@ target_link_libraries(heed_recording PRIVATE PkgConfig::PROTOBUF)
 target_include_directories(heed_recording PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(heed_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# Recording -> drive (METHOD.md M10): the topic map, one reader per role, the transform buffer
+# Recording -> drive (docs/method.md M10): the topic map, one reader per role, the transform buffer
 # they share, the conversion, drives written as recordings and the live node's role decoding.
 add_library(heed_ingest
   src/ingest/topic_map.cc
@@ -175,7 +175,7 @@ set_target_properties(heed_headpose PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(heed_headpose SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(heed_headpose PRIVATE HEED_SOURCE_ROOT="${CMAKE_CURRENT_SOURCE_DIR}")
 
-# The live monitor (METHOD.md M11): rules engine and drive-folder replay, no ROS.
+# The live monitor (docs/method.md M11): rules engine and drive-folder replay, no ROS.
 add_library(heed_monitor
   src/monitor/monitor.cc
   src/monitor/replay.cc
@@ -215,7 +215,7 @@ add_library(heed_cli
 target_link_libraries(heed_cli PUBLIC heed_lib CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_libraries(heed_cli PUBLIC heed_monitor)
 target_link_libraries(heed_cli PUBLIC heed_recording heed_ingest heed_pipeline)
-# The live monitor as a ROS 1 node (METHOD.md M11, `heed monitor --ros`): the one library that
+# The live monitor as a ROS 1 node (docs/method.md M11, `heed monitor --ros`): the one library that
 # links roscpp (Debian libroscpp-dev, libstd-msgs-dev, libdiagnostic-msgs-dev); the core
 # libraries stay ROS-free. The per-message role decoding it uses is ROS-free (heed_ingest).
 # roscpp is reached through src/ros/ros_io.cc only, compiled as C++17: Debian's generated

@@ -1,4 +1,4 @@
-// heed_kmeans: runs heed's K-Means (METHOD.md M8) on a CSV of features and prints the result
+// heed_kmeans: runs heed's K-Means (docs/method.md M8) on a CSV of features and prints the result
 // as JSON, for comparison against scikit-learn (tools/check_kmeans_sklearn.py).
 //   heed_kmeans FEATURES.csv [--seed N] [--k K]
 #include <cstdlib>

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Benchmark: `heed analyze` end to end (parsing included) against the numpy/pandas reference
-implementation of METHOD.md M3-M8 (tools/reference_numpy.py), measured in the same run.
+implementation of docs/method.md M3-M8 (tools/reference_numpy.py), measured in the same run.
 
     /usr/bin/python3 bench/analyze_vs_numpy.py --heed build/release/heed --work /tmp/heed-bench
 

@@ -1,4 +1,4 @@
-// Message decoding (METHOD.md M10): what one message costs the role mapping (FieldReader: a
+// Message decoding (docs/method.md M10): what one message costs the role mapping (FieldReader: a
 // few fields straight from the wire bytes) and `heed inspect` (Decode: the Value tree; +JSON),
 // on nav_msgs/Odometry (the ego pose: stamp, position, orientation) in ROS 1 and CDR, and on a
 // tracked-objects message of 20 objects (5 fields each).

@@ -10,7 +10,7 @@ PKGS=(
   clang-format clang-tidy
   chromium
   libopencv-dev libdlib-dev libdlib-data libnanoflann-dev libblas-dev liblapack-dev
-  # recordings (METHOD.md M10): decompression, the official ROS 1 bag reader for comparison,
+  # recordings (docs/method.md M10): decompression, the official ROS 1 bag reader for comparison,
   # python3-rosbag / genpy to write and check test bags, a real master for the live node (M11)
   liblz4-dev libzstd-dev libbz2-dev librosbag-storage-dev libroscpp-dev libstd-msgs-dev
   libdiagnostic-msgs-dev libsensor-msgs-dev libcpp-httplib-dev

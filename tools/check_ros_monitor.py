@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The live ROS 1 node of `heed monitor --ros` against a real master (METHOD.md M11).
+"""The live ROS 1 node of `heed monitor --ros` against a real master (docs/method.md M11).
 
 Loopback only: a rosmaster on a free port of 127.0.0.1, ROS_IP=127.0.0.1, ROS_HOSTNAME=localhost.
 Every process is started in its own session and killed in a finally block; every wait has a

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""A straightforward vectorised numpy/pandas implementation of METHOD.md M3-M8.
+"""A straightforward vectorised numpy/pandas implementation of docs/method.md M3-M8.
 
 It is the independent reference heed is checked against (tools/check_reference.py) and the
 baseline heed's speed is measured against (bench/analyze_vs_numpy.py). Written for clarity,

@@ -117,7 +117,7 @@ def _feature_columns(cases):
 
 
 def fit_cascade(cases, seed=0):
-    """The paper's cascade (METHOD.md M8) fitted on a cases table (a DataFrame with cases.csv's
+    """The paper's cascade (docs/method.md M8) fitted on a cases table (a DataFrame with cases.csv's
     feature columns); returns the model as model.json's dict."""
     return _json.loads(_heed.fit_cascade(_feature_columns(cases), _options(seed=seed)))
 

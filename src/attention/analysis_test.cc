@@ -62,7 +62,7 @@ TEST(AnalysisTest, HeedDecidesByHeadTimeCoverage) {
   r = ClassifyCases(cases, o, nullptr);
   ASSERT_TRUE(r) << r.status().message();
   EXPECT_EQ(r->labels[3].attention, "regular");
-  // The paper's method keeps METHOD.md's eligibility.
+  // The paper's method keeps docs/method.md's eligibility.
   o.method = Method::kPaper;
   r = ClassifyCases(cases, o, nullptr);
   ASSERT_TRUE(r) << r.status().message();

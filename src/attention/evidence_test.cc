@@ -21,7 +21,7 @@ struct Scene {
   double duration = 10.0;
   double head_hz = 30.0;
   // > 0: the head is measured with this white noise (deg) and conditioned as in the pipeline
-  // (METHOD.md M3), instead of being given exactly.
+  // (docs/method.md M3), instead of being given exactly.
   double raw_noise_deg = 0.0;
   double raw_outlier_rate = 0.0;  // and this share of samples off by 10-40 deg
   unsigned seed = 1;

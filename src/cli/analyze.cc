@@ -100,18 +100,19 @@ namespace heed::cli {
 
 void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
   auto req = std::make_shared<AnalyzeRequest>();
-  CLI::App* sub = app.add_subcommand(
-      "analyze",
-      "Analyse drives (folders, or recordings with --topics) with the paper's method (METHOD.md "
-      "M3-M8): writes OUT_DIR/cases.csv,\n"
-      "OUT_DIR/drivers.csv (the paper's Table II) and OUT_DIR/model.json.");
+  CLI::App* sub =
+      app.add_subcommand("analyze",
+                         "Analyse drives (folders, or recordings with --topics) with the paper's "
+                         "method (docs/method.md "
+                         "M3-M8): writes OUT_DIR/cases.csv,\n"
+                         "OUT_DIR/drivers.csv (the paper's Table II) and OUT_DIR/model.json.");
   sub->add_option("drives", req->drive_dirs,
                   "Drive folders (head.csv, objects.csv, ego.csv, optional drive.yaml) or "
                   "recordings (.bag, .mcap, rosbag2 folders; with --topics)")
       ->required()
       ->check(CLI::ExistingPath);
   sub->add_option("--topics", req->topics_path,
-                  "Topic map YAML for the recordings among the drives (METHOD.md M10)");
+                  "Topic map YAML for the recordings among the drives (docs/method.md M10)");
   sub->add_option("--sites", req->sites_path,
                   "GeoJSON FeatureCollection of site polygons (map frame); default: each lap is "
                   "one case at site 'all'");
@@ -124,7 +125,7 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
          [req](const std::string& m) {
            req->options.method = m == "heed" ? attention::Method::kHeed : attention::Method::kPaper;
          },
-         "paper (default): METHOD.md exactly; heed: what the head rests on (fixations "
+         "paper (default): docs/method.md exactly; heed: what the head rests on (fixations "
          "explained by road users' bearing trajectories, the road ahead, nothing, head down; "
          "the head's gain and lag estimated per drive), label-free, split within the study; "
          "adds cases_evidence.csv and objects_attention.csv")

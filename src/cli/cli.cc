@@ -76,7 +76,7 @@ int RunCli(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   CLI::App app{
       "heed: is the safety driver paying attention to the road users around the car?\n"
-      "Fuses the driver's head pose with the vehicle's perception (METHOD.md)."};
+      "Fuses the driver's head pose with the vehicle's perception (docs/method.md)."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "heed 0.1.0");
   CommandContext ctx;

@@ -30,7 +30,7 @@ void RegisterDemo(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--out", args->out, "Folder for the simulated drives and the analysis")
       ->capture_default_str();
   sub->add_option("--seed", args->seed, "Random seed of the simulation")->capture_default_str();
-  sub->add_option("--method", args->method, "paper (METHOD.md) or heed (attention evidence)")
+  sub->add_option("--method", args->method, "paper (docs/method.md) or heed (attention evidence)")
       ->check(CLI::IsMember({"paper", "heed"}))
       ->capture_default_str();
   sub->add_flag("--hard", args->hard,

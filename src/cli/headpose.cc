@@ -111,7 +111,8 @@ void RegisterHeadpose(CLI::App& app, CommandContext& ctx) {
   CLI::App* sub = app.add_subcommand(
       "headpose",
       "Head pose from driver-camera images or video (BlazeFace + dlib landmarks + PnP) into\n"
-      "METHOD.md head.csv in the vehicle frame. `heed headpose eval` measures it on labelled "
+      "head.csv (docs/method.md M2) in the vehicle frame. `heed headpose eval` measures it on "
+      "labelled "
       "faces.");
   sub->require_subcommand(0, 1);
   sub->add_option("input", args->input, "Image folder (sorted by name), video file or one image");

@@ -1,4 +1,4 @@
-// The head-pose stage for recordings' camera topics (METHOD.md M10 head.images), exported by
+// The head-pose stage for recordings' camera topics (docs/method.md M10 head.images), exported by
 // the vision plugin as `heed_image_head_factory` (recording/image_head.h). Frames are processed
 // as they arrive, one estimator in time order (as `heed headpose --threads 1` on an image
 // folder), so the memory stays bounded by one frame.

@@ -1,4 +1,4 @@
-// `heed monitor SOURCE --events F`: the live monitor (METHOD.md M11) replaying a drive folder.
+// `heed monitor SOURCE --events F`: the live monitor (docs/method.md M11) replaying a drive folder.
 #include <fmt/format.h>
 #include <unistd.h>
 
@@ -119,7 +119,8 @@ int RunMonitor(const MonitorArgs& a) {
         fmt::format("--ros follows a live ROS master: no SOURCE ('{}') with it", a.source)));
   }
   if (a.ros && a.topics.empty()) {
-    return ReportError(InvalidInput("--ros needs --topics FILE (the topic map, METHOD.md M10)"));
+    return ReportError(
+        InvalidInput("--ros needs --topics FILE (the topic map, docs/method.md M10)"));
   }
   if (!a.ros && a.source.empty()) {
     return ReportError(InvalidInput("monitor: SOURCE is required (or --ros for a live node)"));
@@ -127,7 +128,7 @@ int RunMonitor(const MonitorArgs& a) {
   const bool is_recording = !a.ros && pipeline::IsRecordingInput(a.source);
   if (is_recording && a.topics.empty()) {
     return ReportError(InvalidInput(fmt::format(
-        "{}: a recording needs --topics FILE (the topic map, METHOD.md M10)", a.source)));
+        "{}: a recording needs --topics FILE (the topic map, docs/method.md M10)", a.source)));
   }
   // The sites, and the topic map of a recording or of the live node (pipeline).
   pipeline::InputOptions input_options;
@@ -240,13 +241,14 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
   auto args = std::make_shared<MonitorArgs>();
   CLI::App* sub = app.add_subcommand(
       "monitor",
-      "Live monitor (METHOD.md M11): replays a drive folder or a recording in time order and writes the\n"
+      "Live monitor (docs/method.md M11): replays a drive folder or a recording in time order and "
+      "writes the\n"
       "warnings (distraction, vats, unattended, unavailable; low/high escalation) to events.csv;\n"
       "with --ros, follows a live ROS 1 master instead (until SIGINT).");
   sub->add_option("SOURCE", args->source,
                   "Drive folder (head.csv, objects.csv, ego.csv), or a recording (.bag, .mcap,\n"
                   "rosbag2 folder) with --topics; none with --ros");
-  sub->add_option("--topics", args->topics, "Topic map YAML of a recording (METHOD.md M10)");
+  sub->add_option("--topics", args->topics, "Topic map YAML of a recording (docs/method.md M10)");
   sub->add_option("--events", args->events, "Output events.csv (t,level,kind,detail; - : stdout)")
       ->required();
   sub->add_option("--stats", args->stats,

@@ -1,4 +1,4 @@
-// heed inspect / heed ingest (METHOD.md M10), and the loading of the image head-pose stage.
+// heed inspect / heed ingest (docs/method.md M10), and the loading of the image head-pose stage.
 #include "heed/cli/recording.h"
 
 #include <fmt/format.h>
@@ -237,7 +237,8 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
       "ingest",
-      "Turn recordings into drive folders (METHOD.md M2) with a topic map (M10): one recording\n"
+      "Turn recordings into drive folders (docs/method.md M2) with a topic map (M10): one "
+      "recording\n"
       "-> OUT is the drive folder; several -> OUT/<drive>/ each. All or nothing.");
   sub->add_option("recordings", args->recordings, "Recordings (.bag, .mcap, rosbag2 folders)")
       ->required();

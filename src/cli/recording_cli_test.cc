@@ -1,4 +1,4 @@
-// End-to-end tests of recordings as drives (METHOD.md M10): heed simulate --format bag|mcap,
+// End-to-end tests of recordings as drives (docs/method.md M10): heed simulate --format bag|mcap,
 // heed analyze / ingest / inspect / report on them, the real bags of ../shared/data/rosbags and
 // the bad-input contract.
 #include <fmt/format.h>

@@ -29,7 +29,7 @@ struct TempDir {
 };
 
 // The drives of the report as folders: a recording among them (an analysis of recordings,
-// METHOD.md M10) is converted with the topic map analysis.json records into a drive folder
+// docs/method.md M10) is converted with the topic map analysis.json records into a drive folder
 // under `tmp`, exactly as `heed ingest` writes it.
 Result<std::vector<std::string>> DriveFolders(const std::string& analysis_dir,
                                               std::vector<std::string> drives, bool quiet,

@@ -158,9 +158,10 @@ void RegisterSimulate(CLI::App& app, CommandContext& ctx) {
       "perception, head-pose noise, driver behaviours): junction, crossroads,\n"
       "roundabout, crossing, harsh, sparse, arterial. Writes world.txt with what was\n"
       "drawn");
-  sub->add_option("--format", args->format,
-                  "folder: drive folders; bag / mcap: each drive as a ROS 1 bag / ROS 2 MCAP "
-                  "recording (drive_X.bag + drive_X.yaml) with OUT/topics.yaml (METHOD.md M10)")
+  sub->add_option(
+         "--format", args->format,
+         "folder: drive folders; bag / mcap: each drive as a ROS 1 bag / ROS 2 MCAP "
+         "recording (drive_X.bag + drive_X.yaml) with OUT/topics.yaml (docs/method.md M10)")
       ->check(CLI::IsMember({"folder", "bag", "mcap"}))
       ->capture_default_str();
   CLI::Option* ego_hz =

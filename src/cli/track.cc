@@ -78,7 +78,8 @@ void RegisterTrack(CLI::App& app, CommandContext& ctx) {
       "track",
       "Track detections (t,class,x_m,y_m in the vehicle frame) with one GM-PHD filter per class "
       "and\n"
-      "write METHOD.md objects.csv with track ids. With --ego the filters run in the map frame.");
+      "write objects.csv (docs/method.md M2) with track ids. With --ego the filters run in the map "
+      "frame.");
   sub->add_option("detections", args->detections, "Detections CSV")->required();
   sub->add_option("--ego", args->ego, "ego.csv of the drive (map-frame poses)");
   sub->add_option("--out", args->out, "objects.csv to write (- : stdout)")->required();

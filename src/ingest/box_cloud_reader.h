@@ -1,4 +1,4 @@
-// Internal to heed_ingest: the boxes + point cloud objects source (METHOD.md M10): 2-D boxes,
+// Internal to heed_ingest: the boxes + point cloud objects source (docs/method.md M10): 2-D boxes,
 // each box message paired with the nearest sensor_msgs/PointCloud2 and localised through the
 // sensor_msgs/CameraInfo camera as `heed localise` does; the detections then go through the
 // tracker with the other untracked objects (objects_reader).

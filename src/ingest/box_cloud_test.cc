@@ -1,4 +1,4 @@
-// Objects from 2D boxes + PointCloud2 + CameraInfo inside a recording (METHOD.md M10): the
+// Objects from 2D boxes + PointCloud2 + CameraInfo inside a recording (docs/method.md M10): the
 // PointCloud2 reader on hand-made layouts, and real KITTI geometry written as a bag and an MCAP
 // giving the objects of `heed localise` + `heed track` on the same data as files.
 #include <fmt/format.h>

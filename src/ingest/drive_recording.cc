@@ -190,7 +190,8 @@ Result<DriveRecordingSummary> WriteDriveRecording(const Drive& drive, const std:
 
 std::string DriveRecordingTopicMap(const DriveRecordingTopics& t) {
   return fmt::format(
-      "# Topic map of the recordings `heed simulate --format bag|mcap` writes (METHOD.md M10).\n"
+      "# Topic map of the recordings `heed simulate --format bag|mcap` writes (docs/method.md "
+      "M10).\n"
       "head:\n  pose: {}\n"
       "ego:\n  pose: {}\n"
       "objects:\n  topic: {}\n  array: objects\n"

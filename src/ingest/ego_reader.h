@@ -1,4 +1,4 @@
-// Internal to heed_ingest: the ego role (METHOD.md M10) of a recording: a pose topic
+// Internal to heed_ingest: the ego role (docs/method.md M10) of a recording: a pose topic
 // (nav_msgs/Odometry | geometry_msgs/PoseStamped | PoseWithCovarianceStamped), the /tf chain
 // parent <- ... <- child, or sensor_msgs/NavSatFix positions in the local tangent plane (geo.h)
 // with the heading of a sensor_msgs/Imu fused in (its mount from the map or /tf_static).

@@ -1,4 +1,4 @@
-// Internal to heed_ingest: the head role (METHOD.md M10) of a recording, from head.pose
+// Internal to heed_ingest: the head role (docs/method.md M10) of a recording, from head.pose
 // (geometry_msgs/PoseStamped | QuaternionStamped) or from head.images through the image
 // head-pose estimator the vision plugin installs (heed/ingest/image_head.h).
 #pragma once

@@ -1,4 +1,4 @@
-// Internal to heed_ingest: the objects role (METHOD.md M10) of a recording: objects (one per
+// Internal to heed_ingest: the objects role (docs/method.md M10) of a recording: objects (one per
 // message or an array of them) in the vehicle or the map frame, tracked (with ids) or
 // detections run through `heed track`'s tracker, or 2-D boxes localised in a point cloud
 // (box_cloud_reader).

@@ -1,4 +1,4 @@
-// Internal to heed_ingest: the pieces of the role conversion (METHOD.md M10) shared by the
+// Internal to heed_ingest: the pieces of the role conversion (docs/method.md M10) shared by the
 // batch conversion (to_drive.cc and the role readers) and the streaming one of the live node
 // (live_roles.cc).
 #pragma once

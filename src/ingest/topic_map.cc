@@ -260,7 +260,7 @@ class MapParser {
         if (ParseObjectClass(name) == ObjectClass::kUnknown && name != "unknown") {
           return Error(kv.second, "objects.class_map." + k,
                        fmt::format("'{}' is not a class (vehicle, pedestrian, cyclist, an alias "
-                                   "of METHOD.md M2, or unknown)",
+                                   "of docs/method.md M2, or unknown)",
                                    name));
         }
         o->class_map[k] = name;

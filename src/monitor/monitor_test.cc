@@ -1,4 +1,4 @@
-// The live monitor's rules (METHOD.md M11) on hand-built input sequences with exact event
+// The live monitor's rules (docs/method.md M11) on hand-built input sequences with exact event
 // times, the replay's determinism and causality, and the CLI's bad-input contract.
 #include "heed/monitor/monitor.h"
 

@@ -37,7 +37,7 @@ Result<StudyInputs> ReadStudyInputs(const InputOptions& options,
   if (options.require_topics || std::any_of(inputs.begin(), inputs.end(), IsRecordingInput)) {
     if (options.topics_path.empty()) {
       return InvalidInput(options.command +
-                          ": recordings need --topics FILE (the topic map, METHOD.md M10)");
+                          ": recordings need --topics FILE (the topic map, docs/method.md M10)");
     }
     auto m = ingest::ReadTopicMap(options.topics_path);
     if (!m) return m.status();
@@ -49,8 +49,8 @@ Result<StudyInputs> ReadStudyInputs(const InputOptions& options,
 Result<ingest::RecordingDrive> ReadRecordingInput(const std::string& path,
                                                      const StudyInputs& study, Roles roles) {
   if (!study.topics) {
-    return InvalidInput(
-        fmt::format("{}: a recording needs --topics FILE (the topic map, METHOD.md M10)", path));
+    return InvalidInput(fmt::format(
+        "{}: a recording needs --topics FILE (the topic map, docs/method.md M10)", path));
   }
   const ingest::TopicMap& map = *study.topics;
   if (roles == Roles::kAll) {

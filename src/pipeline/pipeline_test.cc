@@ -175,13 +175,13 @@ TEST_F(PipelineTest, BadInputGivesHeedAnalyzesOneLineErrors) {
     auto study = ReadStudyInputs({}, inputs);
     ASSERT_FALSE(study.ok());
     EXPECT_EQ(study.status().message(),
-              "analyze: recordings need --topics FILE (the topic map, METHOD.md M10)");
+              "analyze: recordings need --topics FILE (the topic map, docs/method.md M10)");
     EXPECT_EQ(AnalyzeError(inputs[0] + " --out " + out),
               "heed: error: " + study.status().message() + "\n");
     auto direct = AnalyzeInput(inputs[0], StudyInputs{}, {});
     ASSERT_FALSE(direct.ok());
     EXPECT_EQ(direct.status().message(),
-              inputs[0] + ": a recording needs --topics FILE (the topic map, METHOD.md M10)");
+              inputs[0] + ": a recording needs --topics FILE (the topic map, docs/method.md M10)");
   }
   // Two drives of the same name (the same folder twice).
   {

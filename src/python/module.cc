@@ -323,7 +323,7 @@ PYBIND11_MODULE(_heed, m) {
         if (hp::pl::IsRecordingInput(path)) {
           if (!study.topics) {
             hp::Throw(heed::InvalidInput(
-                path + ": a recording needs --topics FILE (the topic map, METHOD.md M10)"));
+                path + ": a recording needs --topics FILE (the topic map, docs/method.md M10)"));
           }
           return hp::Take(heed::ingest::ReadRecordingMeta(path, study.topics->defaults)).drive;
         }
@@ -372,7 +372,7 @@ PYBIND11_MODULE(_heed, m) {
         return p;
       },
       py::arg("path"), py::arg("study"), py::arg("options") = py::dict(),
-      "One input -> its cases and metrics (METHOD.md M3-M7) as a Part.");
+      "One input -> its cases and metrics (docs/method.md M3-M7) as a Part.");
 
   py::class_<hp::Study>(m, "Study", "A study classified (M8).")
       .def_property_readonly("warnings", [](const hp::Study& s) { return s.result.warnings; })

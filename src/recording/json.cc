@@ -1,4 +1,4 @@
-// AppendJson: a decoded Value as JSON (`heed inspect --jsonl`, METHOD.md M10).
+// AppendJson: a decoded Value as JSON (`heed inspect --jsonl`, docs/method.md M10).
 #include <charconv>
 #include <cmath>
 #include <string>

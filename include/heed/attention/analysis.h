@@ -1,4 +1,4 @@
-// The offline method end to end (METHOD.md M3-M8) over drives already in memory.
+// The offline method end to end (docs/method.md M3-M8) over drives already in memory.
 #pragma once
 
 #include <string>
@@ -15,7 +15,7 @@
 namespace heed::attention {
 
 enum class Method {
-  kPaper,  // METHOD.md M3-M8 exactly (the default)
+  kPaper,  // docs/method.md M3-M8 exactly (the default)
   kHeed,   // per-road-user evidence (evidence.h), label-free threshold; scenario as M8
 };
 

@@ -1,4 +1,4 @@
-// METHOD.md M8: the cascaded K-Means classification (paper: "Attention Classification").
+// docs/method.md M8: the cascaded K-Means classification (paper: "Attention Classification").
 #pragma once
 
 #include <array>

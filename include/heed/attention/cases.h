@@ -1,4 +1,4 @@
-// METHOD.md M6: cases = (drive, lap, site) (paper: "Data Split").
+// docs/method.md M6: cases = (drive, lap, site) (paper: "Data Split").
 #pragma once
 
 #include <optional>

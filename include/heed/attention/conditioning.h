@@ -1,4 +1,4 @@
-// METHOD.md M3: head-yaw conditioning (paper: "Filtering", head orientation).
+// docs/method.md M3: head-yaw conditioning (paper: "Filtering", head orientation).
 #pragma once
 
 #include <optional>

@@ -1,4 +1,4 @@
-// METHOD.md M4 (region of interest) and M5 (focus / peripheral vision zones).
+// docs/method.md M4 (region of interest) and M5 (focus / peripheral vision zones).
 #pragma once
 
 #include <cstdint>

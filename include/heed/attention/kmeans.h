@@ -1,4 +1,4 @@
-// K-Means as METHOD.md M8 fixes it: k-means++ seeding (scikit-learn's greedy variant with
+// K-Means as docs/method.md M8 fixes it: k-means++ seeding (scikit-learn's greedy variant with
 // 2 + floor(ln k) local trials), n_init restarts keeping the lowest inertia, Lloyd iterations.
 #pragma once
 

@@ -1,4 +1,4 @@
-// METHOD.md M7: case metrics (paper: "Attention Classification", percentage metric).
+// docs/method.md M7: case metrics (paper: "Attention Classification", percentage metric).
 #pragma once
 
 #include <optional>

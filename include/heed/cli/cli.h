@@ -13,11 +13,11 @@ namespace heed::cli {
 
 int RunCli(int argc, char** argv);
 
-// Maps a Status to the process exit code (METHOD.md M9: non-zero on bad input).
+// Maps a Status to the process exit code (docs/method.md M9: non-zero on bad input).
 int ExitCode(const Status& s);
 
 struct AnalyzeRequest {
-  std::vector<std::string> drive_dirs;  // drive folders or recordings (METHOD.md M10)
+  std::vector<std::string> drive_dirs;  // drive folders or recordings (docs/method.md M10)
   std::string topics_path;              // topic map of the recordings among drive_dirs
   std::string sites_path;  // empty: each lap is one case at site "all"
   std::string out_dir;

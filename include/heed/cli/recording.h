@@ -1,5 +1,5 @@
-// The CLI's side of recordings (METHOD.md M10): the image head-pose stage the pipeline leaves to
-// its caller (internal to the CLI).
+// The CLI's side of recordings (docs/method.md M10): the image head-pose stage the pipeline leaves
+// to its caller (internal to the CLI).
 #pragma once
 
 #include <string>

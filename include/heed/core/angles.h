@@ -1,4 +1,4 @@
-// Angles (METHOD.md M1): radians inside the code, degrees in files.
+// Angles (docs/method.md M1): radians inside the code, degrees in files.
 #pragma once
 
 #include <cmath>

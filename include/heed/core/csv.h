@@ -1,5 +1,5 @@
 // A streaming CSV reader: fixed-size buffer, fields as views, numbers via std::from_chars.
-// Columns are found by name in the header row (METHOD.md M2).
+// Columns are found by name in the header row (docs/method.md M2).
 #pragma once
 
 #include <cstdint>

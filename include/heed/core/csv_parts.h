@@ -1,4 +1,4 @@
-// Reading one CSV in consecutive parts on several threads (the drive-folder readers, METHOD.md
+// Reading one CSV in consecutive parts on several threads (the drive-folder readers, docs/method.md
 // M2): the data rows are split into parts of about equal size at line starts, each part is parsed
 // by its own CsvReader on a thread of its own, and the time order across the part boundaries is
 // checked afterwards, so that errors come out as the first one in file order, with its line.

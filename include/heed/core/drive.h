@@ -1,4 +1,4 @@
-// In-memory form of one drive (METHOD.md M2), independent of where it came from.
+// In-memory form of one drive (docs/method.md M2), independent of where it came from.
 #pragma once
 
 #include <cstdint>
@@ -13,7 +13,7 @@ namespace heed {
 
 enum class ObjectClass : uint8_t { kVehicle = 0, kPedestrian = 1, kCyclist = 2, kUnknown = 3 };
 
-// METHOD.md M2 class names and aliases, case-insensitive; anything else is kUnknown.
+// docs/method.md M2 class names and aliases, case-insensitive; anything else is kUnknown.
 ObjectClass ParseObjectClass(std::string_view name);
 const char* ObjectClassName(ObjectClass c);
 

@@ -1,4 +1,4 @@
-// Planar geometry (METHOD.md M6): points and polygons in a metric plane.
+// Planar geometry (docs/method.md M6): points and polygons in a metric plane.
 #pragma once
 
 #include <string>

@@ -10,12 +10,12 @@ namespace heed {
 
 enum class ErrorCode {
   kOk = 0,
-  kInvalidInput = 2,   // bad data or arguments: file, line and problem in the message
-  kCannotFit = 3,      // a classifier cannot split the data (METHOD.md M8)
-  kIo = 4,             // a file could not be read or written
+  kInvalidInput = 2,       // bad data or arguments: file, line and problem in the message
+  kCannotFit = 3,          // a classifier cannot split the data (docs/method.md M8)
+  kIo = 4,                 // a file could not be read or written
   kResourceExhausted = 5,  // out of memory (std::bad_alloc) or no thread could be started
-  kOutputClosed = 6,   // the reader of a pipe, FIFO or socket closed it (EPIPE): the CLI stops
-                       // quietly with exit 0, as `heed inspect R --jsonl - | head -1` wants
+  kOutputClosed = 6,       // the reader of a pipe, FIFO or socket closed it (EPIPE): the CLI stops
+                           // quietly with exit 0, as `heed inspect R --jsonl - | head -1` wants
 };
 
 class Status {

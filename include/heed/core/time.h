@@ -1,4 +1,4 @@
-// Time (METHOD.md M1): seconds as float64 on a clock shared by all files of a drive.
+// Time (docs/method.md M1): seconds as float64 on a clock shared by all files of a drive.
 #pragma once
 
 #include <cstddef>

@@ -1,4 +1,4 @@
-// Head pose over a recording (image folder, video file or single image) into METHOD.md
+// Head pose over a recording (image folder, video file or single image) into docs/method.md
 // head.csv: vehicle-frame yaw (left positive), pitch (up positive), roll (right ear down
 // positive), confidence. Frames without a face are written with empty angles and confidence 0.
 #pragma once

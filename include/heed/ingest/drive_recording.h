@@ -1,7 +1,7 @@
 // A drive written as a recording (for `heed simulate --format bag|mcap` and the tests): head pose
 // as geometry_msgs/PoseStamped, odometry as nav_msgs/Odometry and the objects as the custom
 // heed_msgs/TrackedObjectArray (its definition carried in the file), with the topic map that
-// reads them back (METHOD.md M10).
+// reads them back (docs/method.md M10).
 #pragma once
 
 #include <string>

@@ -1,6 +1,6 @@
 // Geodetic positions (sensor_msgs/NavSatFix) into a local metric map frame: the east-north-up
 // tangent plane about a reference point (the first fix), exact on the WGS84 ellipsoid
-// (geodetic -> ECEF -> ENU rotation), so x = east, y = north in metres (METHOD.md M1).
+// (geodetic -> ECEF -> ENU rotation), so x = east, y = north in metres (docs/method.md M1).
 #pragma once
 
 #include "heed/core/geometry.h"

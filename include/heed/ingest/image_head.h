@@ -1,4 +1,4 @@
-// The hook through which `head.images` (METHOD.md M10) reaches the head-pose stage. That stage
+// The hook through which `head.images` (docs/method.md M10) reaches the head-pose stage. That stage
 // needs OpenCV and dlib, which live only in the vision plugin (libheed_vision.so); the plugin
 // exports `heed_image_head_factory`, and the CLI installs it here when the topic map has
 // head.images, so heed_ingest itself never links OpenCV.

@@ -1,4 +1,4 @@
-// The roles of a topic map (METHOD.md M10) read one message at a time as they arrive, for the
+// The roles of a topic map (docs/method.md M10) read one message at a time as they arrive, for the
 // live monitor (M11): each message is decoded with the definition its publisher announced (a
 // ROS 1 connection header's `type` and `message_definition`), no generated code. Supported
 // live: head.pose (geometry_msgs/PoseStamped | QuaternionStamped), ego.pose (nav_msgs/Odometry |

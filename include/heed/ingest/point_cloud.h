@@ -1,5 +1,6 @@
-// Lidar and camera messages of a recording for the boxes + point cloud objects source (METHOD.md
-// M10): sensor_msgs/PointCloud2 points and a sensor_msgs/CameraInfo camera, decoded at run time.
+// Lidar and camera messages of a recording for the boxes + point cloud objects source
+// (docs/method.md M10): sensor_msgs/PointCloud2 points and a sensor_msgs/CameraInfo camera, decoded
+// at run time.
 #pragma once
 
 #include <Eigen/Dense>

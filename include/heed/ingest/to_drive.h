@@ -1,4 +1,4 @@
-// Recording -> Drive (METHOD.md M10): the topics a topic map names, read with compiled field
+// Recording -> Drive (docs/method.md M10): the topics a topic map names, read with compiled field
 // readers, into the same in-memory drive a drive folder gives (core/drive.h).
 #pragma once
 

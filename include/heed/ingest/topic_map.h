@@ -1,4 +1,4 @@
-// The topic map (METHOD.md M10): which topic of a recording plays which role of a drive
+// The topic map (docs/method.md M10): which topic of a recording plays which role of a drive
 // (head, ego, objects), read from a YAML file given as `--topics FILE`.
 #pragma once
 

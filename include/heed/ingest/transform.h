@@ -1,4 +1,4 @@
-// Rigid transforms between the frames of a recording (METHOD.md M10), and the buffer of the
+// Rigid transforms between the frames of a recording (docs/method.md M10), and the buffer of the
 // latest transform of each frame that /tf and /tf_static give, shared by the role readers (the
 // ego's /tf chain and IMU mount, the lidar's extrinsics), as cartographer's transform/ is.
 #pragma once

@@ -1,5 +1,5 @@
-// Drive-folder adapter (METHOD.md M2): reads head.csv, objects.csv, ego.csv and drive.yaml into
-// core types. Writing one: heed/io/drive_folder_writer.h; the sites GeoJSON: heed/io/sites.h
+// Drive-folder adapter (docs/method.md M2): reads head.csv, objects.csv, ego.csv and drive.yaml
+// into core types. Writing one: heed/io/drive_folder_writer.h; the sites GeoJSON: heed/io/sites.h
 // (included here for the callers that read a drive and its sites together).
 #pragma once
 

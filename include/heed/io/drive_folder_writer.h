@@ -1,5 +1,5 @@
-// Writing a drive folder (METHOD.md M2): head.csv, objects.csv, ego.csv and drive.yaml, whole as
-// {name, content} for io::StagedDir (DriveFolderFiles) or streamed row by row to disk
+// Writing a drive folder (docs/method.md M2): head.csv, objects.csv, ego.csv and drive.yaml, whole
+// as {name, content} for io::StagedDir (DriveFolderFiles) or streamed row by row to disk
 // (DriveFolderWriter), in a number format chosen column by column (DriveFolderFormat).
 #pragma once
 

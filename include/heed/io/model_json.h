@@ -1,4 +1,4 @@
-// model.json (METHOD.md M8/M9): the fitted cascade, saved and loaded.
+// model.json (docs/method.md M8/M9): the fitted cascade, saved and loaded.
 #pragma once
 
 #include <string>

@@ -1,4 +1,4 @@
-// Sites (METHOD.md M2): a GeoJSON FeatureCollection of Polygon (or MultiPolygon) features with
+// Sites (docs/method.md M2): a GeoJSON FeatureCollection of Polygon (or MultiPolygon) features with
 // properties.name, in the map frame.
 #pragma once
 

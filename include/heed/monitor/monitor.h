@@ -1,5 +1,5 @@
-// METHOD.md M11: the live monitor. A causal, incremental rules engine fed one input at a time in
-// time order (head samples, perception time steps, ego poses, and AdvanceTo for the timers); it
+// docs/method.md M11: the live monitor. A causal, incremental rules engine fed one input at a time
+// in time order (head samples, perception time steps, ego poses, and AdvanceTo for the timers); it
 // emits warning events (t, level, kind, detail). No ROS, no I/O.
 #pragma once
 

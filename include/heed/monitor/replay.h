@@ -1,4 +1,4 @@
-// METHOD.md M11 replay: a drive folder (M2) streamed whole in time order into the monitor --
+// docs/method.md M11 replay: a drive folder (M2) streamed whole in time order into the monitor --
 // head.csv, objects.csv (one perception step per time) and ego.csv merged by time, laps and the
 // gaps between them included -- as fast as possible or paced by the data's clock. Memory stays
 // flat: the files are read row by row, never whole.

@@ -1,5 +1,5 @@
 // The edge where drive folders meet the method: reads one drive folder and computes its cases
-// and metrics (METHOD.md M2-M7) with objects.csv streamed, never held in memory, on all cores.
+// and metrics (docs/method.md M2-M7) with objects.csv streamed, never held in memory, on all cores.
 #pragma once
 
 #include <string>

@@ -1,5 +1,5 @@
 // The one way in (issue #26): every input of a study (a drive folder, a ROS 1 bag, an MCAP file,
-// a rosbag2 folder) turned into a drive, and a drive into its cases (METHOD.md M2-M8, M10).
+// a rosbag2 folder) turned into a drive, and a drive into its cases (docs/method.md M2-M8, M10).
 // `heed analyze`, `report`, `monitor` and `ingest` call these and keep only their arguments and
 // outputs; the fleet (issue #21) maps AnalyzeInput over workers and runs ClassifyStudy +
 // AnalysisFiles on the client, which gives `heed analyze`'s files byte for byte.

@@ -1,4 +1,4 @@
-// Messages decoded at run time from the definitions a recording carries (METHOD.md M10): ROS 1
+// Messages decoded at run time from the definitions a recording carries (docs/method.md M10): ROS 1
 // `message_definition` text and MCAP `ros2msg` schemas (both: the root type's fields, then
 // "=====" lines and "MSG: pkg/Type" sections for every nested type), constants and fixed,
 // bounded and unbounded arrays included. No generated code.
@@ -130,7 +130,7 @@ Result<Value> Decode(const MessageSchema& schema, std::span<const uint8_t> data,
 // and the stamp is not 0, else the log time.
 double MessageTime(const MessageSchema& schema, const Value& message, int64_t log_time_ns);
 
-// Writes a decoded value as JSON (METHOD.md M10 `heed inspect --jsonl`): fields named as in
+// Writes a decoded value as JSON (docs/method.md M10 `heed inspect --jsonl`): fields named as in
 // the definition, arrays as arrays, times as {"sec","nsec"} (ROS 1) or the message's own
 // {"sec","nanosec"} fields (ROS 2), uint8[] data as arrays of numbers, non-finite floats as
 // null. Numbers are the shortest text that reads back exactly (float32 as a float: 0.1f ->

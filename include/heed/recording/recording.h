@@ -1,4 +1,4 @@
-// Recordings (METHOD.md M10): ROS 1 bags and ROS 2 MCAP files / rosbag2 folders, read as a
+// Recordings (docs/method.md M10): ROS 1 bags and ROS 2 MCAP files / rosbag2 folders, read as a
 // stream of raw messages with the definitions the file carries. No ROS runtime needed.
 // The containers (bag.h, mcap.h) implement Recording; message.h decodes the payloads.
 #pragma once

@@ -1,4 +1,4 @@
-// The analysis outputs of METHOD.md M9 as text: cases.csv and drivers.csv (paper Table II).
+// The analysis outputs of docs/method.md M9 as text: cases.csv and drivers.csv (paper Table II).
 #pragma once
 
 #include <string>
@@ -8,7 +8,7 @@
 
 namespace heed::report {
 
-// cases.csv: one row per case, columns exactly as METHOD.md M9.
+// cases.csv: one row per case, columns exactly as docs/method.md M9.
 std::string CasesCsv(const std::vector<attention::CaseResult>& cases,
                      const std::vector<attention::CaseLabels>& labels);
 

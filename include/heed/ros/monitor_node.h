@@ -1,4 +1,4 @@
-// `heed monitor --ros`: the live monitor (METHOD.md M11) as a ROS 1 node. It subscribes to the
+// `heed monitor --ros`: the live monitor (docs/method.md M11) as a ROS 1 node. It subscribes to the
 // topics of a topic map (M10) with a raw-bytes message type of any type (no generated code for
 // the inputs), decodes each message with the definition from its publisher's connection header
 // (heed/ingest/live_roles.h) and feeds the same engine a replay uses (heed/monitor/monitor.h).

@@ -1,5 +1,5 @@
 // A simulator of the paper's study (a T-junction site, 7 drivers, 25 laps) that writes drive
-// folders (METHOD.md M2) plus the truth per lap. Deterministic for a given seed.
+// folders (docs/method.md M2) plus the truth per lap. Deterministic for a given seed.
 #pragma once
 
 #include <cstdint>
