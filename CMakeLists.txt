@@ -50,6 +50,7 @@ add_library(heed_core
   src/core/csv.cc
   src/core/csv_parts.cc
   src/core/memory.cc
+  src/core/progress.cc
   src/core/drive.cc
   src/core/geometry.cc
   src/core/time.cc

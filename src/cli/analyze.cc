@@ -49,6 +49,8 @@ Result<AnalyzeReport> RunAnalysis(const AnalyzeRequest& req) {
   input_options.topics_path = req.topics_path;
   input_options.sites_path = req.sites_path;
   input_options.progress = !req.quiet;
+  input_options.mcap = req.limits.mcap;
+  input_options.bag = req.limits.bag;
   auto study = pipeline::ReadStudyInputs(input_options, req.drive_dirs);
   if (!study) return study.status();
   std::optional<attention::CascadeModel> model;
@@ -149,6 +151,7 @@ void RegisterAnalyze(CLI::App& app, CommandContext& ctx) {
                 "Also write OUT_DIR/detections.csv: every detection of every case with its ROI, "
                 "head data and gaze zone");
   sub->add_flag("-q,--quiet", req->quiet, "No progress or summary output");
+  AddRecordingLimitFlags(sub, &req->limits);
   ctx.runs.emplace_back(sub, [req]() {
     auto r = RunAnalysis(*req);
     if (!r) return ReportError(r.status());

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <string>
 
+#include "heed/core/progress.h"
 #include "heed/cli/cli.h"
 #include "heed/cli/commands.h"
 
@@ -40,20 +41,7 @@ int CommandLineError(const std::string& what) {
 std::function<void(size_t, size_t)> ProgressPrinter(bool quiet, const char* command,
                                                     const char* what) {
   if (quiet) return nullptr;
-  // On a terminal one line that updates itself; in a log a line every 10 %.
-  const bool tty = isatty(fileno(stderr)) != 0;
-  return [command, what, tty, last = size_t{0}](size_t done, size_t total) mutable {
-    const size_t step = std::max<size_t>(1, total / (tty ? 50 : 10));
-    if (done == total || done >= last + step) {
-      last = done;
-      if (tty) {
-        fmt::print(stderr, "\rheed {}: {} {}/{}{}", command, what, done, total,
-                   done == total ? "\n" : "");
-      } else {
-        fmt::print(stderr, "heed {}: {} {}/{}\n", command, what, done, total);
-      }
-    }
-  };
+  return StderrProgress(command, what);
 }
 
 }  // namespace heed::cli

@@ -104,5 +104,29 @@ TEST(LimitFlagsCli, InspectObeysMessageElementLimit) {
   EXPECT_FALSE(std::filesystem::exists(dir.Sub("bad.jsonl")));
 }
 
+// analyze, ingest and monitor pass --max-chunk-mib to the reader (through the pipeline): a
+// simulated MCAP study whose chunks need more than 1 MiB is refused, naming the flag.
+TEST(LimitFlagsCli, AnalyzeIngestMonitorPassTheChunkBudget) {
+  heed::testing::ScratchDir dir;
+  auto r = heed::testing::RunHeed("simulate -q --seed 2 --format mcap --out " + dir.Sub("s"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string mcap = dir.Sub("s/drive_A.mcap"), topics = dir.Sub("s/topics.yaml");
+  for (const std::string& cmd :
+       {"analyze -q " + mcap + " --topics " + topics + " --out " + dir.Sub("a"),
+        "ingest -q " + mcap + " --topics " + topics + " --out " + dir.Sub("i"),
+        "monitor -q " + mcap + " --topics " + topics + " --events " + dir.Sub("e.csv")}) {
+    SCOPED_TRACE(cmd);
+    r = heed::testing::RunHeed(cmd + " --max-chunk-mib 1");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("--max-chunk-mib"), std::string::npos) << r.output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.Sub("a")));
+  EXPECT_FALSE(std::filesystem::exists(dir.Sub("i")));
+  EXPECT_FALSE(std::filesystem::exists(dir.Sub("e.csv")));
+  r = heed::testing::RunHeed("analyze -q " + mcap + " --topics " + topics + " --out " +
+                             dir.Sub("a"));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
 }  // namespace
 }  // namespace heed::cli

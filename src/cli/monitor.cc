@@ -42,6 +42,7 @@ struct MonitorArgs {
   std::string master;         // --master URI (default $ROS_MASTER_URI)
   double reorder_s = ros_node::MonitorNodeOptions{}.reorder_window_s;
   std::vector<std::string> allowed_hosts;  // --allowed-host: Host headers the dashboard accepts
+  RecordingLimits limits;                  // --max-chunk-mib, --max-record-mib
 };
 
 std::atomic<bool> g_interrupted{false};
@@ -136,6 +137,8 @@ int RunMonitor(const MonitorArgs& a) {
   input_options.sites_path = a.sites;
   input_options.command = "monitor";
   input_options.require_topics = a.ros;
+  input_options.mcap = a.limits.mcap;
+  input_options.bag = a.limits.bag;
   const std::vector<std::string> sources = a.ros ? std::vector<std::string>{}
                                                  : std::vector<std::string>{a.source};
   auto study = pipeline::ReadStudyInputs(input_options, sources);
@@ -271,6 +274,7 @@ void RegisterMonitor(CLI::App& app, CommandContext& ctx) {
                   "With --serve: wait up to this long for a page to connect before replaying")
       ->check(CLI::NonNegativeNumber);
   AddAllowedHostFlag(sub, &args->allowed_hosts);
+  AddRecordingLimitFlags(sub, &args->limits);
   sub->add_flag("--ros", args->ros,
                 "Live: a ROS 1 node subscribing to the --topics map's topics (any message type,\n"
                 "decoded from the publisher's definition); events also on /heed/events\n"

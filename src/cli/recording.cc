@@ -233,6 +233,7 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
     std::vector<std::string> recordings;
     std::string topics, out;
     bool quiet = false;
+    RecordingLimits limits;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -246,6 +247,7 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
       ->required();
   sub->add_option("--out", args->out, "Drive folder to write (or parent folder)")->required();
   sub->add_flag("-q,--quiet", args->quiet, "No progress or summary");
+  AddRecordingLimitFlags(sub, &args->limits);
   ctx.runs.emplace_back(sub, [args]() {
     // No input among what OUT replaces: checked before the reading and again at the swap.
     io::StagedDir out(args->out);
@@ -263,6 +265,8 @@ void RegisterIngest(CLI::App& app, CommandContext& ctx) {
     input_options.progress = !args->quiet;
     input_options.command = "ingest";
     input_options.require_topics = true;
+    input_options.mcap = args->limits.mcap;
+    input_options.bag = args->limits.bag;
     auto study = pipeline::ReadStudyInputs(input_options, args->recordings);
     if (!study) return ReportError(study.status());
     if (const Status st = InstallImageHeadIfNeeded(*study->topics); !st.ok()) {

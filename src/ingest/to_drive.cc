@@ -107,7 +107,7 @@ Result<RecordingDrive> ReadRecordingDrive(const std::string& path, const TopicMa
                                           const ToDriveOptions& options) {
   auto meta = ReadRecordingMeta(path, map.defaults);
   if (!meta) return meta.status();
-  auto rec = recording::OpenRecording(path);
+  auto rec = recording::OpenRecording(path, options.mcap, options.bag);
   if (!rec) return rec.status();
   auto d = ToDrive(**rec, map, options);
   if (!d) return d.status();

@@ -10,7 +10,7 @@
 #include "heed/io/drive_folder.h"
 #include "heed/pipeline/pipeline.h"
 #include "heed/recording/recording.h"
-#include "progress.h"
+#include "heed/core/progress.h"
 
 namespace heed::pipeline {
 
@@ -65,6 +65,8 @@ Result<ingest::RecordingDrive> ReadRecordingInput(const std::string& path,
     }
   }
   ingest::ToDriveOptions options;
+  options.mcap = study.options.mcap;
+  options.bag = study.options.bag;
   if (study.options.progress) options.progress = StderrProgress(study.options.command, "messages");
   return ingest::ReadRecordingDrive(path, map, options);
 }
@@ -108,23 +110,6 @@ std::vector<std::pair<std::string, std::string>> IngestFiles(const IngestResult&
   std::vector<std::pair<std::string, std::string>> files = ingest::DriveFolderFiles(d);
   for (auto& f : files) f.first = sub + f.first;
   return files;
-}
-
-std::function<void(size_t, size_t)> StderrProgress(const std::string& command, const char* what) {
-  // On a terminal one line that updates itself; in a log a line every 10 % (as the CLI's).
-  const bool tty = isatty(fileno(stderr)) != 0;
-  return [command, what, tty, last = size_t{0}](size_t done, size_t total) mutable {
-    const size_t step = std::max<size_t>(1, total / (tty ? 50 : 10));
-    if (done == total || done >= last + step) {
-      last = done;
-      if (tty) {
-        fmt::print(stderr, "\rheed {}: {} {}/{}{}", command, what, done, total,
-                   done == total ? "\n" : "");
-      } else {
-        fmt::print(stderr, "heed {}: {} {}/{}\n", command, what, done, total);
-      }
-    }
-  };
 }
 
 }  // namespace heed::pipeline

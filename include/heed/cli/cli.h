@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "heed/cli/limits.h"
 #include "heed/attention/analysis.h"
 #include "heed/core/status.h"
 #include "heed/pipeline/pipeline.h"
@@ -26,6 +27,7 @@ struct AnalyzeRequest {
   bool quiet = false;
   bool write_detections = false;  // also OUT_DIR/detections.csv
   attention::AnalysisOptions options;
+  RecordingLimits limits;  // the recording readers' limits (--max-chunk-mib, ...)
 };
 
 // What the analysis computed (pipeline::StudyResult: drives, cases, classification, drivers,

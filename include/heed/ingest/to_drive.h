@@ -8,6 +8,8 @@
 
 #include "heed/core/drive.h"
 #include "heed/core/status.h"
+#include "heed/recording/bag.h"
+#include "heed/recording/mcap.h"
 #include "heed/recording/message.h"
 #include "heed/recording/recording.h"
 #include "heed/ingest/topic_map.h"
@@ -20,6 +22,10 @@ struct ToDriveOptions {
   tracking::TrackerConfig tracker = tracking::TrackerConfig::Defaults();
   // Called now and then with (messages read, messages of the mapped topics).
   std::function<void(size_t, size_t)> progress;
+  // The container readers' limits against hostile input (docs/format.md, "Limits on hostile
+  // input"; --max-chunk-mib, --max-record-mib).
+  recording::McapReaderOptions mcap;
+  recording::BagReaderOptions bag;
   std::string Validate() const;
 };
 

@@ -42,6 +42,9 @@ struct InputOptions {
   std::string sites_path;   // sites GeoJSON (map frame); empty: each lap one case at site 'all'
   bool progress = false;    // progress lines on stderr ("[i/n] reading ..." and messages read)
   std::string command = "analyze";  // progress lines read "heed COMMAND: ..."
+  // The recording readers' limits (--max-chunk-mib, --max-record-mib).
+  recording::McapReaderOptions mcap;
+  recording::BagReaderOptions bag;
   std::string Validate() const;
 };
 
