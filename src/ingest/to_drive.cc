@@ -3,7 +3,6 @@
 #include "heed/ingest/to_drive.h"
 
 #include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -88,18 +87,14 @@ Result<DriveMeta> ReadRecordingMeta(const std::string& path, const DriveDefaults
   if (defaults.eye_point_m) meta.eye_point_m = *defaults.eye_point_m;
   if (defaults.laps) meta.laps = *defaults.laps;
   if (!fs::exists(yaml, ec)) return meta;
-  auto own = io::ReadDriveYaml(yaml.string(), stem);
+  // Read once: the file's own keys replace the map's defaults, the others stay.
+  io::DriveYamlKeys keys;
+  auto own = io::ReadDriveYaml(yaml.string(), stem, &keys);
   if (!own) return own.status();
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(yaml.string());
-  } catch (const YAML::Exception& e) {
-    return InvalidInput(fmt::format("{}: malformed YAML: {}", yaml.string(), e.msg));
-  }
-  if (root["drive"].IsDefined()) meta.drive = own->drive;
-  if (root["driver"].IsDefined()) meta.driver = own->driver;
-  if (root["eye_point_m"].IsDefined()) meta.eye_point_m = own->eye_point_m;
-  if (root["laps"].IsDefined()) meta.laps = own->laps;
+  if (keys.drive) meta.drive = own->drive;
+  if (keys.driver) meta.driver = own->driver;
+  if (keys.eye_point_m) meta.eye_point_m = own->eye_point_m;
+  if (keys.laps) meta.laps = own->laps;
   return meta;
 }
 

@@ -6,6 +6,9 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <string>
+
+#include <unistd.h>
 
 #include "heed/io/drive_folder.h"
 #include "heed/tracking/track_detections.h"
@@ -460,6 +463,39 @@ TEST(ToDrive, FolderFilesReadBackToTheSameDrive) {
   EXPECT_EQ(back->meta.drive, "small");
   ASSERT_EQ(back->meta.laps.size(), 1u);
   EXPECT_EQ(back->meta.laps[0].start, 1600000000.123456789);
+  std::filesystem::remove_all(dir);
+}
+
+// The drive keys of a recording (M10): STEM.yaml beside it, read once; each key it sets replaces
+// the topic map's default, each it leaves out keeps it; no file: the defaults, the stem as name.
+TEST(RecordingMeta, OwnKeysReplaceTheMapsDefaultsOthersStay) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("heed_meta_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  DriveDefaults defaults;
+  defaults.driver = "D";
+  defaults.eye_point_m = Vec2{0.5, 0.4};
+  defaults.laps = std::vector<LapInterval>{{1, 0.0, 10.0}};
+  const std::string rec = (dir / "run7.bag").string();
+  auto m = ReadRecordingMeta(rec, defaults);
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->drive, "run7");
+  EXPECT_EQ(m->driver, "D");
+  EXPECT_EQ(m->eye_point_m.x, 0.5);
+  ASSERT_EQ(m->laps.size(), 1u);
+  std::ofstream(dir / "run7.yaml") << "drive: north_loop\nlaps:\n  - {lap: 2, start: 5, end: 9}\n";
+  m = ReadRecordingMeta(rec, defaults);
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->drive, "north_loop");
+  EXPECT_EQ(m->driver, "D");  // not in the file: the map's default
+  EXPECT_EQ(m->eye_point_m.y, 0.4);
+  ASSERT_EQ(m->laps.size(), 1u);
+  EXPECT_EQ(m->laps[0].lap, 2);
+  EXPECT_EQ(m->laps[0].start, 5.0);
+  std::ofstream(dir / "run7.yaml") << "drive: [oops\n";
+  m = ReadRecordingMeta(rec, defaults);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("run7.yaml"), std::string::npos) << m.status().message();
   std::filesystem::remove_all(dir);
 }
 

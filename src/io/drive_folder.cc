@@ -400,7 +400,8 @@ Result<double> YamlFinite(const std::string& path, const YAML::Node& node, const
 
 }  // namespace
 
-Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name) {
+Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name,
+                                DriveYamlKeys* keys) {
   DriveMeta meta;
   meta.drive = folder_name;
   auto text = ReadConfigFile(path, "drive.yaml", ConfigSyntax::kYaml);  // size-capped
@@ -416,6 +417,12 @@ Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& fold
   }
   if (root.IsNull()) return meta;  // an empty file: all defaults
   if (!root.IsMap()) return InvalidInput(fmt::format("{}: top level must be a mapping", path));
+  if (keys != nullptr) {
+    *keys = {.drive = root["drive"].IsDefined(),
+             .driver = root["driver"].IsDefined(),
+             .eye_point_m = root["eye_point_m"].IsDefined(),
+             .laps = root["laps"].IsDefined()};
+  }
   static const std::set<std::string> kKnown = {"drive", "driver", "eye_point_m", "laps"};
   for (const auto& kv : root) {
     if (!kv.first.IsScalar()) {  // `[a]: 1`, `~: 1`: as<std::string> would throw

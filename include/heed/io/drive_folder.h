@@ -35,8 +35,13 @@ Result<StreamSummary> StreamObjectsCsv(const std::string& path, size_t parts,
 using HeadSink = std::function<void(size_t part, const HeadSample& h, uint32_t row)>;
 Result<StreamSummary> StreamHeadCsv(const std::string& path, size_t parts, const HeadSink& sink,
                                     const std::function<void(size_t)>& on_rows_estimate = {});
-// `folder_name` is the default drive name.
-Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name);
+// Which keys a drive.yaml sets (the others keep their defaults).
+struct DriveYamlKeys {
+  bool drive = false, driver = false, eye_point_m = false, laps = false;
+};
+// `folder_name` is the default drive name; `keys`, when given, says which keys the file sets.
+Result<DriveMeta> ReadDriveYaml(const std::string& path, const std::string& folder_name,
+                                DriveYamlKeys* keys = nullptr);
 // drive.yaml of a folder, or the defaults when it has none (the folder must exist).
 Result<DriveMeta> ReadDriveMeta(const std::string& folder);
 // Reads a whole drive folder; drive.yaml is optional, the three CSV files are required.
