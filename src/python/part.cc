@@ -226,6 +226,8 @@ template <class A>
 void Fields(A& a, attention::ContentEvidence& v) {
   All(a, v.fixation_s, v.pursuit_share, v.still_user_share, v.ahead_share, v.nothing_share,
       v.unexplained_share, v.down_share, v.users_looked, v.nothing_looks, v.fixations);
+  All(a, v.moving_user_share, v.static_user_share, v.look_left_s, v.look_right_s,
+      v.demand_left_s, v.demand_right_s);
 }
 template <class A>
 void Fields(A& a, attention::CaseEvidence& v) {
@@ -233,12 +235,24 @@ void Fields(A& a, attention::CaseEvidence& v) {
       v.n_objects, v.mean_time_to_first_glance_s, v.pursuit_share, v.head_down_share,
       v.forward_hold_share, v.look_left_share, v.look_right_share, v.side_balance,
       v.attention_score, v.limiting);
+  All(a, v.timing_score, v.timing_limiting, v.content_score);
   All(a, v.head_time_s, v.engaged_share, v.roi_engaged_share, v.incidental_share, v.ahead_share,
       v.nothing_share, v.rest_share, v.head_noise_deg, v.available_share, v.glance_rate_per_min,
       v.shift_rate_per_min, v.still_off_share, v.users_glanced, v.users_present,
       v.both_sides_demanded, v.engaged_left_share, v.engaged_right_share, v.present_left_share,
       v.present_right_share, v.saccade_share, v.calibration, v.content, v.objects);
 }
+// Every field of these structs must be in its Fields() above, or a part silently drops it (and
+// the fleet's files differ from `heed analyze`'s): a struct whose size changes stops the build
+// here until Fields() and the size below are updated together (x86-64 sizes).
+#if defined(__x86_64__) && defined(__GLIBCXX__)
+static_assert(sizeof(attention::CaseEvidence) == 536, "CaseEvidence changed: update Fields()");
+static_assert(sizeof(attention::ContentEvidence) == 128, "ContentEvidence changed: update Fields()");
+static_assert(sizeof(attention::ObjectEvidence) == 136, "ObjectEvidence changed: update Fields()");
+static_assert(sizeof(attention::HeadCalibration) == 32, "HeadCalibration changed: update Fields()");
+static_assert(sizeof(attention::CaseResult) == 864, "CaseResult changed: update Fields()");
+static_assert(sizeof(attention::DriveSummary) == 144, "DriveSummary changed: update Fields()");
+#endif
 template <class A>
 void Fields(A& a, attention::CaseResult& v) {
   All(a, v.c, v.metrics, v.detections, v.evidence);
